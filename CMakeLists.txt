@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.25)
+project(safetrack VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(SAFETRACK_SANITIZE_ADDRESS "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SAFETRACK_SANITIZE_THREAD "Build with ThreadSanitizer" OFF)
+option(SAFETRACK_BUILD_TESTS "Build the test suite" ON)
+option(SAFETRACK_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(SAFETRACK_WERROR "Treat warnings as errors" OFF)
+
+if(SAFETRACK_SANITIZE_ADDRESS AND SAFETRACK_SANITIZE_THREAD)
+  message(FATAL_ERROR "SAFETRACK_SANITIZE_ADDRESS and SAFETRACK_SANITIZE_THREAD exclude each other")
+endif()
+
+include(GNUInstallDirs)
+include(cmake/safetrack_options.cmake)
+include(cmake/add_subdirs.cmake)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(CycloneDDS REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+
+add_subdirectory(core)
+add_subdirectory(ipc)
+add_subdirectory(drivers)
+add_subdirectory(daemon)
+add_subdirectory(tools)
+
+if(SAFETRACK_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()
+if(SAFETRACK_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()
+
+install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/safetrack
+        FILES_MATCHING PATTERN "*.yaml" PATTERN "*.urdf" PATTERN "*.xml")

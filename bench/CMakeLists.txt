@@ -1,0 +1,1 @@
+safetrack_add_all_subdirectories()

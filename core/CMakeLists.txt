@@ -1,0 +1,11 @@
+# core: pure algorithms. Links Eigen only: no I/O, threads, clocks or logging (the link graph
+# enforces the room rule).
+add_library(safetrack_core
+  src/fusion_grid.cpp
+  src/clustering.cpp
+  src/cluster_tracker.cpp
+  src/fusion_cycle.cpp
+)
+target_include_directories(safetrack_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(safetrack_core PUBLIC Eigen3::Eigen)
+safetrack_target_defaults(safetrack_core)

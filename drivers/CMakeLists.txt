@@ -1,0 +1,5 @@
+safetrack_add_all_subdirectories()
+
+# The room's one target: every sensor driver.
+add_library(safetrack_drivers INTERFACE)
+target_link_libraries(safetrack_drivers INTERFACE safetrack_driver_common safetrack_driver_sim)

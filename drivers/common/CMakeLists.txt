@@ -1,0 +1,3 @@
+add_library(safetrack_driver_common INTERFACE)
+target_include_directories(safetrack_driver_common INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(safetrack_driver_common INTERFACE safetrack_core)

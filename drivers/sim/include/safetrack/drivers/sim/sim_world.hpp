@@ -1,0 +1,103 @@
+#pragma once
+// The built-in simulated world: furniture, walls and walking people around a mobile robot. A
+// world is a pure function of time: every query takes the scenario time t [s] since the start, so
+// the daemon's sensors, the tools and the tests see the same world without sharing state.
+#include <cstdint>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "safetrack/core/expected.hpp"
+#include "safetrack/core/types.hpp"
+
+namespace safetrack::sim {
+
+/// A vertical prism the sensors can hit: a circle or an oriented rectangle, between two heights.
+struct Shape {
+  enum class Kind : std::uint8_t { kCircle, kBox };
+  Kind kind{Kind::kCircle};
+  double cx_m{0.0};
+  double cy_m{0.0};
+  double radius_m{0.0};  ///< circles
+  double half_x_m{0.0};  ///< boxes, along the box's own x axis
+  double half_y_m{0.0};
+  double yaw_rad{0.0};
+  double z_min_m{0.0};
+  double z_max_m{0.0};
+  std::uint32_t object_id{0};  ///< ground-truth object this shape belongs to
+};
+
+/// A ground-truth object at one instant, in the world frame.
+struct TruthObject {
+  std::uint32_t id{0};
+  std::string_view label;  ///< "person", "table", "cabinet", "wall", ...
+  double x_m{0.0};
+  double y_m{0.0};
+  double vx_mps{0.0};
+  double vy_mps{0.0};
+  bool is_moving{false};
+};
+
+struct Waypoint {
+  double x_m{0.0};
+  double y_m{0.0};
+  double pause_s{0.0};  ///< standing still here before walking on
+};
+
+/// A person walking a polyline at constant speed (looping or there-and-back), legs swinging.
+struct Walker {
+  std::uint32_t id{0};
+  std::vector<Waypoint> path;
+  double speed_mps{1.0};
+  double start_s{0.0};  ///< appears at path[0] at this time
+  bool loop{true};      ///< true: closed loop; false: stops at the last waypoint
+};
+
+struct StaticObject {
+  std::uint32_t id{0};
+  std::string label;
+  std::vector<Shape> shapes;
+};
+
+/// Robot base motion: a constant body twist from a start pose (zero twist: stationary).
+struct RobotMotion {
+  Pose2D start;
+  Twist2D twist;
+};
+
+class SimWorld {
+ public:
+  /// Names accepted by from_scenario(), the one list the config validation uses too.
+  static std::span<const std::string_view> scenario_names();
+  static Expected<SimWorld, std::string> from_scenario(std::string_view name);
+
+  SimWorld(RobotMotion robot, std::vector<StaticObject> statics, std::vector<Walker> walkers);
+
+  Pose2D robot_pose(double t_s) const;    ///< T_world_base at time t
+  Twist2D robot_twist(double t_s) const;  ///< in the base frame
+  /// All shapes at time t in the world frame, appended to `out` (cleared first).
+  void shapes_at(double t_s, std::vector<Shape>& out) const;
+  /// Every object's ground truth at time t, in the world frame.
+  std::vector<TruthObject> truth_at(double t_s) const;
+  /// Largest number of shapes shapes_at() can return (to reserve buffers once).
+  std::size_t max_shapes() const;
+
+ private:
+  struct WalkerState {
+    double x_m, y_m, heading_rad, speed_mps;
+    bool visible;
+  };
+  WalkerState walker_state(const Walker& w, double t_s) const;
+
+  RobotMotion robot_;
+  std::vector<StaticObject> statics_;
+  std::vector<Walker> walkers_;
+};
+
+/// Distance along a ray from (ox, oy) in direction (dx, dy) (unit) at height z to the nearest
+/// shape, or +inf when nothing is hit within max_range.
+double raycast(std::span<const Shape> shapes, double ox, double oy, double dx, double dy, double z,
+               double max_range_m);
+
+}  // namespace safetrack::sim

@@ -1,0 +1,61 @@
+#include "safetrack/drivers/sim/sim_lidar.hpp"
+
+#include <cmath>
+
+namespace safetrack::sim {
+
+SimLidar::SimLidar(const SimWorld& world, const LidarMount& mount, const SimLidarParams& params,
+                   MonoTimeNs epoch_ns, std::uint64_t seed)
+    : world_(world),
+      mount_(mount),
+      params_(params),
+      epoch_ns_(epoch_ns),
+      rng_(seed),
+      noise_(0.0, params.range_noise_m > 0.0 ? params.range_noise_m : 1e-12) {
+  shapes_.reserve(world.max_shapes());
+}
+
+std::size_t SimLidar::scan(double t_s, std::span<ObstaclePoint> out, bool* truncated) {
+  world_.shapes_at(t_s, shapes_);  // within reserved capacity
+  const Pose2D base = world_.robot_pose(t_s);
+  const double cb = std::cos(base.yaw_rad);
+  const double sb = std::sin(base.yaw_rad);
+  // Sensor origin in the world.
+  const double ox = base.x_m + cb * mount_.x_m - sb * mount_.y_m;
+  const double oy = base.y_m + sb * mount_.x_m + cb * mount_.y_m;
+  const int beams = params_.beams;
+  const double step = beams > 1 ? params_.fov_rad / (beams - 1) : 0.0;
+  std::size_t n = 0;
+  *truncated = false;
+  for (int i = 0; i < beams; ++i) {
+    const double a_sensor = -0.5 * params_.fov_rad + i * step;
+    const double a_base = mount_.yaw_rad + a_sensor;
+    const double a_world = base.yaw_rad + a_base;
+    double r = raycast(shapes_, ox, oy, std::cos(a_world), std::sin(a_world), mount_.z_m,
+                       params_.max_range_m);
+    if (!std::isfinite(r)) continue;  // no return
+    if (params_.range_noise_m > 0.0) r += noise_(rng_);
+    if (r <= 0.0 || r > params_.max_range_m) continue;
+    if (n >= out.size()) {
+      *truncated = true;
+      break;
+    }
+    out[n++] = ObstaclePoint{static_cast<float>(mount_.x_m + r * std::cos(a_base)),
+                             static_cast<float>(mount_.y_m + r * std::sin(a_base)),
+                             static_cast<float>(mount_.z_m)};
+  }
+  return n;
+}
+
+drivers::AcquireResult SimLidar::acquire(MonoTimeNs now_ns, std::span<ObstaclePoint> out) {
+  drivers::AcquireResult result;
+  const double t_s = 1e-9 * static_cast<double>(now_ns - epoch_ns_);
+  result.point_count = static_cast<std::uint32_t>(scan(t_s, out, &result.truncated));
+  result.stamp_ns = now_ns;
+  result.status = drivers::AcquireResult::Status::kBatch;
+  ++counters_.batches;
+  if (result.truncated) ++counters_.truncated;
+  return result;
+}
+
+}  // namespace safetrack::sim

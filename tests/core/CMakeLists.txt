@@ -1,0 +1,15 @@
+add_executable(core_tests
+  fusion_grid_test.cpp
+  clustering_test.cpp
+  cluster_tracker_test.cpp
+)
+target_link_libraries(core_tests PRIVATE safetrack_core GTest::gtest_main)
+safetrack_target_defaults(core_tests)
+gtest_discover_tests(core_tests PROPERTIES LABELS core)
+
+# The whole cycle against the simulator's ground truth, with the counting allocator.
+add_executable(fusion_cycle_tests fusion_cycle_test.cpp)
+target_link_libraries(fusion_cycle_tests PRIVATE safetrack_core safetrack_driver_sim
+                                                 safetrack_test_alloc_counter GTest::gtest_main)
+safetrack_target_defaults(fusion_cycle_tests)
+gtest_discover_tests(fusion_cycle_tests PROPERTIES LABELS "core;pipeline")

@@ -1,0 +1,152 @@
+// The fusion cycle on the simulated robot: the same cycle the daemon runs, fed by two simulated
+// corner lidars, checked against the simulator's ground truth.
+#include "safetrack/core/fusion_cycle.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+#include "alloc_counter.hpp"
+#include "safetrack/core/pose2d.hpp"
+#include "safetrack/drivers/sim/sim_lidar.hpp"
+
+namespace safetrack {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr MonoTimeNs kCycleNs = 50'000'000;
+
+class SimulatedRobot {
+ public:
+  explicit SimulatedRobot(const char* scenario)
+      : world_(sim::SimWorld::from_scenario(scenario).value()),
+        front_(world_, {0.4, 0.3, 0.2, kPi / 4}, sim::SimLidarParams{}, 0, 1),
+        rear_(world_, {-0.4, -0.3, 0.2, -3 * kPi / 4}, sim::SimLidarParams{}, 0, 2),
+        cycle_(FusionParams{}),
+        buffer_(4096) {}
+
+  void step(MonoTimeNs now) {
+    cycle_.begin();
+    std::uint16_t index = 0;
+    for (sim::SimLidar* lidar : {&front_, &rear_}) {
+      const auto r = lidar->acquire(now, buffer_);
+      BatchHeader h;
+      h.sensor_index = index++;
+      h.stamp_ns = r.stamp_ns;
+      h.point_count = r.point_count;
+      cycle_.add_batch(h, std::span<const ObstaclePoint>(buffer_).first(r.point_count));
+    }
+    const Pose2D pose = world_.robot_pose(1e-9 * static_cast<double>(now));
+    const Pose2D motion = have_pose_ ? relative_motion(last_pose_, pose) : Pose2D{};
+    last_pose_ = pose;
+    have_pose_ = true;
+    cycle_.finish(now, motion);
+  }
+
+  const sim::SimWorld& world() const { return world_; }
+  const FusionCycle& cycle() const { return cycle_; }
+
+ private:
+  sim::SimWorld world_;
+  sim::SimLidar front_;
+  sim::SimLidar rear_;
+  FusionCycle cycle_;
+  std::vector<ObstaclePoint> buffer_;
+  Pose2D last_pose_;
+  bool have_pose_{false};
+};
+
+// Once warmed up, a fusion cycle allocates nothing (the hot-path rule).
+TEST(FusionCycle, AllocatesNothingPerCycleAfterWarmUp) {
+  SimulatedRobot robot("walk_around");
+  MonoTimeNs now = kCycleNs;
+  for (int k = 0; k < 40; ++k, now += kCycleNs) robot.step(now);
+  // Count only the fusion cycle: the simulated sensors are not on the hot path.
+  FusionCycle cycle(FusionParams{});
+  std::vector<ObstaclePoint> pts(2000);
+  auto world = sim::SimWorld::from_scenario("walk_around").value();
+  sim::SimLidar lidar(world, {0.4, 0.3, 0.2, kPi / 4}, sim::SimLidarParams{}, 0, 1);
+  std::vector<std::vector<ObstaclePoint>> scans;
+  for (int k = 0; k < 200; ++k) {
+    const auto r = lidar.acquire(k * kCycleNs, pts);
+    scans.emplace_back(pts.begin(), pts.begin() + r.point_count);
+  }
+  for (int k = 0; k < 50; ++k) {
+    cycle.begin();
+    cycle.add_batch(BatchHeader{}, scans[static_cast<std::size_t>(k)]);
+    cycle.finish((k + 1) * kCycleNs, Pose2D{});
+  }
+  std::size_t allocations = 0;
+  {
+    test::AllocationCounter counter;
+    for (int k = 50; k < 200; ++k) {
+      cycle.begin();
+      cycle.add_batch(BatchHeader{}, scans[static_cast<std::size_t>(k)]);
+      cycle.finish((k + 1) * kCycleNs, Pose2D{});
+    }
+    allocations = counter.allocations();
+  }
+  EXPECT_EQ(allocations, 0U);
+  EXPECT_GT(cycle.stats().tracks, 0U);
+}
+
+// The counter itself sees allocations (so the test above can fail).
+TEST(FusionCycle, AllocationCounterCountsAllocations) {
+  test::AllocationCounter counter;
+  auto* v = new std::vector<int>(100);
+  delete v;
+  EXPECT_GE(counter.allocations(), 2U);
+}
+
+// The person walking around the robot is tracked in most cycles within 0.4 m of the truth.
+TEST(FusionCycle, TracksThePersonWalkingAroundTheRobot) {
+  SimulatedRobot robot("walk_around");
+  int cycles = 0;
+  int tracked = 0;
+  for (MonoTimeNs now = kCycleNs; now < 400 * kCycleNs; now += kCycleNs) {
+    robot.step(now);
+    if (now < 20 * kCycleNs) continue;  // let tracks confirm
+    const double t = 1e-9 * static_cast<double>(now);
+    for (const sim::TruthObject& o : robot.world().truth_at(t)) {
+      if (o.id != 1) continue;
+      ++cycles;
+      // Robot is stationary at the origin in walk_around: world frame = base frame.
+      for (const Track& tr : robot.cycle().tracks()) {
+        if (tr.state != TrackState::kTentative &&
+            std::hypot(tr.x_m - o.x_m, tr.y_m - o.y_m) < 0.4) {
+          ++tracked;
+          break;
+        }
+      }
+    }
+  }
+  ASSERT_GT(cycles, 300);
+  EXPECT_GT(static_cast<double>(tracked) / cycles, 0.9) << tracked << " of " << cycles;
+}
+
+// The furniture is tracked and almost never classified as moving. This first tracker takes the
+// centroid as the position, so a partly occluded wall whose visible end flickers with range noise
+// can show apparent motion for a cycle or two; shape alignment (the tracking issue) removes that.
+// The bound here is what the baseline must keep.
+TEST(FusionCycle, StaticSceneIsAlmostNeverMoving) {
+  SimulatedRobot robot("static_only");
+  int confirmed_cycles = 0;
+  int moving_cycles = 0;
+  for (MonoTimeNs now = kCycleNs; now < 200 * kCycleNs; now += kCycleNs) {
+    robot.step(now);
+    for (const Track& tr : robot.cycle().tracks()) {
+      if (tr.state != TrackState::kConfirmed) continue;
+      ++confirmed_cycles;
+      if (tr.is_moving) ++moving_cycles;
+    }
+  }
+  EXPECT_GE(robot.cycle().tracks().size(), 4U);
+  ASSERT_GT(confirmed_cycles, 500);
+  EXPECT_LT(static_cast<double>(moving_cycles) / confirmed_cycles, 0.01)
+      << moving_cycles << " of " << confirmed_cycles;
+}
+
+}  // namespace
+}  // namespace safetrack
