@@ -1,0 +1,177 @@
+#pragma once
+// Hot path of ShmRing, inline so that producer and consumer loops compile to a few loads and
+// stores. Included at the end of shm_ring.hpp; include that header, not this one.
+//
+// Memory-order summary (the only two synchronising pairs):
+//   producer: write slot -> head.store(release)   ==>  consumer: head.load(acquire) -> read slot
+//   consumer: read slot  -> tail.store(release)   ==>  producer: tail.load(acquire) -> reuse slot
+// Everything else (counters, stamps, the private caches) is relaxed or not atomic at all: each is
+// written by one side only and orders nothing.
+#include <algorithm>
+#include <atomic>
+#include <cstring>
+#include <type_traits>
+#include <utility>
+
+namespace safetrack::ipc {
+
+inline void ShmRing::bump(std::atomic<std::uint64_t>& counter) noexcept {
+  // Each counter has a single writer, so a relaxed load + store is exact and avoids a locked
+  // read-modify-write on the hot path. Relaxed: monitors want the value, not an ordering.
+  counter.store(counter.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+}
+
+inline std::byte* ShmRing::claim_slot() noexcept {
+  if (!can_produce_) [[unlikely]] {
+    return nullptr;  // no producer role (or a moved-from handle): never touch the segment
+  }
+  const std::uint64_t head = producer_.head;
+  // `>=` rather than `==`: a corrupted tail (ahead of head) then reads as "full" and the producer
+  // drops instead of overwriting unread slots.
+  if (head - producer_.tail_cache >= capacity_) {
+    // The cache says full: look at the real consumer index. Acquire pairs with the consumer's
+    // release store of tail, so its reads of the slot we are about to overwrite happen-before our
+    // writes to it.
+    producer_.tail_cache = header_->tail.load(std::memory_order_acquire);
+    if (head - producer_.tail_cache >= capacity_) {
+      bump(header_->dropped_full);
+      return nullptr;
+    }
+  }
+#ifndef SAFETRACK_RING_PREFETCH
+#define SAFETRACK_RING_PREFETCH 4
+#endif
+  if constexpr (SAFETRACK_RING_PREFETCH > 0) {
+    // Ask for ownership of a slot a few ahead while this one is written, so that the transfer of
+    // its line from the consumer's cache overlaps with our work. Only slots the consumer has
+    // released (per our cache) are touched: prefetching an unread slot would steal its line.
+    if (head + SAFETRACK_RING_PREFETCH - producer_.tail_cache < capacity_) {
+      __builtin_prefetch(slot_at(head + SAFETRACK_RING_PREFETCH), 1, 3);
+    }
+  }
+  return slot_at(head);
+}
+
+inline void ShmRing::publish(std::byte* slot, std::size_t bytes, MonoTimeNs stamp) noexcept {
+  const detail::SlotHeader slot_header{static_cast<std::uint32_t>(bytes), 0, stamp};
+  std::memcpy(slot, &slot_header, sizeof(slot_header));
+  const std::uint64_t next = producer_.head + 1;
+  // Release: the slot header and payload written above are visible to a consumer whose acquire
+  // load of head returns `next` (or later).
+  header_->head.store(next, std::memory_order_release);
+  producer_.head = next;
+  producer_.claimed = false;
+  // Relaxed: a monitoring stamp that orders nothing.
+  header_->last_pushed_ns.store(stamp, std::memory_order_relaxed);
+}
+
+inline bool ShmRing::try_push(std::span<const std::byte> payload, MonoTimeNs stamp) noexcept {
+  if (payload.size() > slot_bytes_) [[unlikely]] {
+    if (can_produce_) {
+      bump(header_->dropped_oversize);
+    }
+    return false;
+  }
+  std::byte* slot = claim_slot();
+  if (slot == nullptr) {
+    return false;
+  }
+  if (!payload.empty()) {
+    std::memcpy(slot + detail::kSlotHeaderBytes, payload.data(), payload.size());
+  }
+  publish(slot, payload.size(), stamp);
+  return true;
+}
+
+inline std::span<std::byte> ShmRing::try_claim() noexcept {
+  std::byte* slot = claim_slot();
+  if (slot == nullptr) {
+    return {};
+  }
+  producer_.claimed = true;
+  return {slot + detail::kSlotHeaderBytes, slot_bytes_};
+}
+
+inline void ShmRing::commit(std::size_t bytes, MonoTimeNs stamp) noexcept {
+  if (!producer_.claimed) [[unlikely]] {
+    return;  // commit without claim: nothing to publish
+  }
+  if (bytes > slot_bytes_) [[unlikely]] {
+    producer_.claimed = false;
+    bump(header_->dropped_oversize);
+    return;
+  }
+  // The claimed slot is still free: the consumer never passes head, and head has not moved.
+  publish(slot_at(producer_.head), bytes, stamp);
+}
+
+inline void ShmRing::heartbeat(MonoTimeNs now) noexcept {
+  if (can_produce_) {
+    header_->producer_heartbeat_ns.store(now, std::memory_order_relaxed);
+  }
+}
+
+template <class F>
+std::size_t ShmRing::consume_all(F&& f, std::size_t max_items) {
+  using Payload = std::span<const std::byte>;
+  constexpr bool kWithStamp = std::is_invocable_v<F&, Payload, MonoTimeNs>;
+  static_assert(kWithStamp || std::is_invocable_v<F&, Payload>,
+                "f must be callable as f(std::span<const std::byte>) or "
+                "f(std::span<const std::byte>, MonoTimeNs)");
+  if (!can_consume_ || max_items == 0) [[unlikely]] {
+    return 0;
+  }
+  const std::uint64_t tail = consumer_.tail;
+  std::uint64_t available = consumer_.head_cache - tail;
+  if (available < max_items) {
+    // The cache has fewer items than asked for: read the real producer index once. Acquire pairs
+    // with the producer's release store of head, so every slot below it is fully written.
+    consumer_.head_cache = header_->head.load(std::memory_order_acquire);
+    available = consumer_.head_cache - tail;
+    // More than capacity pending only if the producer corrupted head; masking keeps every access
+    // in bounds, the clamp keeps this call bounded.
+    available = std::min<std::uint64_t>(available, capacity_);
+  }
+  const std::uint64_t count = std::min<std::uint64_t>(available, max_items);
+  if (count == 0) {
+    return 0;
+  }
+  MonoTimeNs last_stamp = 0;
+  for (std::uint64_t i = 0; i < count; ++i) {
+    if constexpr (SAFETRACK_RING_PREFETCH > 0) {
+      // Published slots only (below the cached head): their lines are final.
+      if (tail + i + SAFETRACK_RING_PREFETCH < consumer_.head_cache) {
+        __builtin_prefetch(slot_at(tail + i + SAFETRACK_RING_PREFETCH), 0, 3);
+      }
+    }
+    const std::byte* slot = slot_at(tail + i);
+    detail::SlotHeader slot_header;
+    std::memcpy(&slot_header, slot, sizeof(slot_header));
+    std::size_t size = slot_header.size;
+    if (size > slot_bytes_) [[unlikely]] {
+      size = slot_bytes_;  // never hand out bytes beyond the slot, whatever the producer wrote
+      bump(header_->corrupt_slots);
+    }
+    const Payload payload(slot + detail::kSlotHeaderBytes, size);
+    if constexpr (kWithStamp) {
+      f(payload, slot_header.stamp_ns);
+    } else {
+      f(payload);
+    }
+    last_stamp = slot_header.stamp_ns;
+  }
+  // One publication for the whole batch. Release: our reads of these slots (inside f)
+  // happen-before a producer acquire load that sees the new tail, so it never overwrites a slot
+  // that is still being read.
+  header_->tail.store(tail + count, std::memory_order_release);
+  consumer_.tail = tail + count;
+  header_->last_popped_ns.store(last_stamp, std::memory_order_relaxed);
+  return static_cast<std::size_t>(count);
+}
+
+template <class F>
+bool ShmRing::try_pop(F&& f) {
+  return consume_all(std::forward<F>(f), 1) == 1;
+}
+
+}  // namespace safetrack::ipc

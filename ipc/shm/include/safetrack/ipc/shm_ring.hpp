@@ -1,0 +1,294 @@
+#pragma once
+// ShmRing: a bounded, lock-free single-producer/single-consumer ring of variable-sized items in a
+// POSIX shared-memory segment, for moving sensor batches between processes (or threads).
+//
+//   producer process                 /dev/shm/<name>                   consumer process (daemon)
+//   try_push / try_claim+commit -->  [header | slot | slot | ...]  -->  consume_all / try_pop
+//                                            ^ RingStatusView (monitor, read-only mapping)
+//
+// Properties: shm-usable, 1:1, lock-free (and wait-free per call), bounded, overflow = the
+// producer drops the new item and counts it (it never blocks and never overwrites).
+//
+// Index arithmetic. head and tail count items ever committed/released (u64, never wrap in
+// practice); the slot of item s is s & (capacity - 1):
+//
+//          tail (consumer)           head (producer)
+//            v                         v
+//   slots: [ . | x | x | x | x | x | . | . ]     x = committed, not yet released
+//   head - tail == 0         -> empty
+//   head - tail == capacity  -> full: try_push returns false, dropped_full += 1
+//
+// Each side keeps a private cached copy of the other side's index in its process-local handle,
+// and reads the shared index only when the cache says full (producer) or empty (consumer). So in
+// steady state the sides touch each other's cache line once per "lap" of the cache, not per item.
+//
+// Thread-safety in one line per method (hoofs style):
+//   @concurrent producer: exactly one thread of one process at a time uses the producer methods.
+//   @concurrent consumer: exactly one thread of one process at a time uses the consumer methods.
+//   A handle of Role::kProducerConsumer may be used by one producer thread and one consumer
+//   thread at the same time (each touches only its own half of the handle).
+#include <sys/types.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <span>
+#include <string>
+#include <string_view>
+
+#include "safetrack/core/expected.hpp"
+#include "safetrack/core/types.hpp"
+#include "safetrack/ipc/detail/shm_ring_layout.hpp"
+#include "safetrack/ipc/ring_error.hpp"
+
+namespace safetrack::ipc {
+
+/// Which side(s) of the ring a handle plays. Each side may be held by one live process at a
+/// time; attach refuses a second one (RingErrc::kRoleTaken) and takes over a dead one's claim.
+enum class Role : std::uint8_t {
+  kProducer = 1,
+  kConsumer = 2,
+  kProducerConsumer = 3,  ///< both sides in one process, used from two threads
+};
+
+/// Options of ShmRing::create.
+struct CreateOptions {
+  Role role{Role::kConsumer};    ///< side(s) the creator plays (the daemon usually consumes)
+  bool unlink_on_destroy{true};  ///< unlink the name (and retire the segment) on destruction
+  bool lock_memory{false};       ///< mlock the mapping; failure is reported, not fatal
+  mode_t mode{0600};             ///< permission bits of the new segment
+};
+
+/// Options of ShmRing::attach.
+struct AttachOptions {
+  bool lock_memory{false};  ///< mlock the mapping; failure is reported, not fatal
+};
+
+/// Counters and stamps of a ring, as a monitor sees them. Read field by field without a lock:
+/// each value is exact, their combination approximate (the ring moves while it is read).
+struct RingStatus {
+  std::uint64_t pushed{0};            ///< items committed (the producer index)
+  std::uint64_t popped{0};            ///< items released by the consumer (the consumer index)
+  std::uint64_t depth{0};             ///< pushed - popped: items waiting
+  std::uint64_t dropped_full{0};      ///< pushes/claims refused because the ring was full
+  std::uint64_t dropped_oversize{0};  ///< pushes/commits refused: payload > slot_bytes
+  std::uint64_t corrupt_slots{0};     ///< slots whose size field exceeded slot_bytes (clamped)
+  MonoTimeNs last_pushed_ns{0};       ///< stamp of the newest committed item, 0 if none
+  MonoTimeNs last_popped_ns{0};       ///< stamp of the newest released item, 0 if none
+  MonoTimeNs producer_heartbeat_ns{0};  ///< last ShmRing::heartbeat() stamp, 0 if never
+  MonoTimeNs created_ns{0};             ///< CLOCK_MONOTONIC when the segment was created
+  std::uint64_t slot_bytes{0};
+  std::uint64_t capacity{0};
+  pid_t owner_pid{0};     ///< creator
+  pid_t producer_pid{0};  ///< attached producer, 0 if none
+  pid_t consumer_pid{0};  ///< attached consumer, 0 if none
+  bool retired{false};    ///< the owner has unlinked or replaced the segment
+};
+
+/// Handle on one ring segment. Move-only RAII: the creator unlinks the name on destruction
+/// (CreateOptions::unlink_on_destroy), attachers only unmap. A handle copied into a fork()ed child
+/// never unlinks or releases its parent's claims.
+class ShmRing {
+ public:
+  /// Consumes every pending item in one call (consume_all's default).
+  static constexpr std::size_t kAllPending = std::numeric_limits<std::size_t>::max();
+
+  /// Creates the segment `name` ("/name") with `capacity` slots of up to `slot_bytes` payload
+  /// bytes. An existing segment of that name is stale if its header is garbage (short, wrong
+  /// magic) or its owner process is dead or its pid was reused: it is retired, unlinked and
+  /// replaced, and replaced_stale()/stale_reason() say so. If its owner lives, create refuses.
+  /// @concurrent not concurrent with another create() of the same name (the loser of such a race
+  ///             may take the winner's half-initialised segment for garbage).
+  /// @return kInvalidName, kInvalidSlotSize, kInvalidCapacity, kOwnerAlive (message names the
+  ///         pid), kPermissionDenied or kSystemError on failure. The daemon must treat any error
+  ///         as "this input is not available".
+  static Expected<ShmRing, RingError> create(std::string_view name, std::size_t slot_bytes,
+                                             std::size_t capacity,
+                                             const CreateOptions& options = {});
+
+  /// Attaches to an existing segment as `role`, checking it against what the caller expects.
+  /// @concurrent any thread, any time; safe against a concurrent producer and consumer.
+  /// @return kInvalidName, kInvalidSlotSize, kInvalidCapacity (arguments or header), kNotFound,
+  ///         kTruncated, kBadMagic, kBadVersion, kCorruptHeader, kSlotSizeMismatch,
+  ///         kCapacityMismatch, kRetired, kRoleTaken, kPermissionDenied or kSystemError.
+  static Expected<ShmRing, RingError> attach(std::string_view name, Role role,
+                                             std::size_t slot_bytes, std::size_t capacity,
+                                             const AttachOptions& options = {});
+
+  ShmRing(ShmRing&& other) noexcept;
+  ShmRing& operator=(ShmRing&& other) noexcept;
+  ShmRing(const ShmRing&) = delete;
+  ShmRing& operator=(const ShmRing&) = delete;
+  /// @concurrent not concurrent with any other method of this handle.
+  ~ShmRing();
+
+  // ---- producer ---------------------------------------------------------------------------
+
+  /// Copies `payload` into the next slot and publishes it with `stamp`. Never blocks, never
+  /// allocates.
+  /// @concurrent producer only.
+  /// @return false if the ring is full (dropped_full += 1) or payload.size() > slot_bytes()
+  ///         (dropped_oversize += 1): the item is lost and the caller should count it as such.
+  [[nodiscard]] bool try_push(std::span<const std::byte> payload, MonoTimeNs stamp) noexcept;
+
+  /// Zero-copy push, step 1: the next free slot's payload area (slot_bytes() bytes, 16-byte
+  /// aligned), or an empty span if the ring is full (dropped_full += 1). Nothing is visible to
+  /// the consumer until commit(). Claiming again without commit returns the same slot.
+  /// @concurrent producer only.
+  [[nodiscard]] std::span<std::byte> try_claim() noexcept;
+
+  /// Zero-copy push, step 2: publishes the claimed slot with `bytes` payload bytes. Without an
+  /// outstanding claim this does nothing; bytes > slot_bytes() abandons the claim and counts
+  /// dropped_oversize (both are caller bugs, handled without touching unclaimed memory). A
+  /// try_push between try_claim and commit uses the claimed slot and ends the claim.
+  /// @concurrent producer only.
+  void commit(std::size_t bytes, MonoTimeNs stamp) noexcept;
+
+  /// Records that the producer is alive even when it has nothing to push.
+  /// @concurrent producer only.
+  void heartbeat(MonoTimeNs now) noexcept;
+
+  // ---- consumer ---------------------------------------------------------------------------
+
+  /// Hands up to `max_items` pending items, oldest first, to `f` in one pass, then releases them
+  /// all with a single store of the consumer index. `f` is called as
+  /// f(std::span<const std::byte> payload) or f(std::span<const std::byte>, MonoTimeNs stamp); the
+  /// span is valid only during the call. If f throws, no item of this call is released (they are
+  /// handed again next time). f must not call back into this ring. Never allocates.
+  /// @concurrent consumer only.
+  /// @return the number of items handed to f (0 if the ring was empty).
+  template <class F>
+  std::size_t consume_all(F&& f, std::size_t max_items = kAllPending);
+
+  /// Hands the oldest pending item to `f` (same signatures as consume_all) and releases it.
+  /// @concurrent consumer only.
+  /// @return false if the ring was empty.
+  template <class F>
+  [[nodiscard]] bool try_pop(F&& f);
+
+  // ---- any side ---------------------------------------------------------------------------
+
+  /// Items waiting, read from the shared indices.
+  /// @concurrent any thread; approximate while the ring moves.
+  [[nodiscard]] std::size_t size_approx() const noexcept;
+
+  /// Counters and stamps.
+  /// @concurrent any thread; see RingStatus for consistency.
+  [[nodiscard]] RingStatus status() const noexcept;
+
+  /// True once the owner has unlinked or replaced the segment: an attached producer/consumer
+  /// should drop this handle and attach again.
+  /// @concurrent any thread.
+  [[nodiscard]] bool retired() const noexcept;
+
+  /// Whether the segment's owner process still runs (a /proc lookup, not for the hot path).
+  /// @concurrent any thread.
+  [[nodiscard]] bool owner_alive() const;
+
+  /// @concurrent any thread (immutable after create/attach).
+  [[nodiscard]] const std::string& name() const noexcept { return name_; }
+  /// @concurrent any thread (immutable after create/attach).
+  [[nodiscard]] std::size_t slot_bytes() const noexcept { return slot_bytes_; }
+  /// @concurrent any thread (immutable after create/attach).
+  [[nodiscard]] std::size_t capacity() const noexcept { return capacity_; }
+  /// @concurrent any thread (immutable after create/attach).
+  [[nodiscard]] Role role() const noexcept { return role_; }
+  /// True for the handle create() returned.
+  /// @concurrent any thread (immutable after create/attach).
+  [[nodiscard]] bool is_owner() const noexcept { return owner_; }
+  /// create(): whether a stale segment of the same name was replaced.
+  /// @concurrent any thread (immutable after create/attach).
+  [[nodiscard]] bool replaced_stale() const noexcept { return !stale_reason_.empty(); }
+  /// create(): why the replaced segment was judged stale, e.g. "owner pid 4242 is dead"; empty
+  /// if nothing was replaced.
+  /// @concurrent any thread (immutable after create/attach).
+  [[nodiscard]] const std::string& stale_reason() const noexcept { return stale_reason_; }
+  /// Whether lock_memory was asked for and mlock succeeded.
+  /// @concurrent any thread (immutable after create/attach).
+  [[nodiscard]] bool memory_locked() const noexcept { return memory_locked_; }
+
+ private:
+  ShmRing() = default;
+  void reset() noexcept;
+  void steal(ShmRing& other) noexcept;
+  [[nodiscard]] std::byte* slot_at(std::uint64_t sequence) const noexcept {
+    return slots_ + (sequence & mask_) * stride_;
+  }
+  [[nodiscard]] std::byte* claim_slot() noexcept;
+  void publish(std::byte* slot, std::size_t bytes, MonoTimeNs stamp) noexcept;
+  static void bump(std::atomic<std::uint64_t>& counter) noexcept;
+
+  // ---- immutable after create/attach: read by both sides, written by neither ----
+  detail::SegmentHeader* header_{nullptr};
+  std::byte* slots_{nullptr};
+  std::uint64_t mask_{0};
+  std::uint64_t stride_{0};
+  std::size_t slot_bytes_{0};
+  std::size_t capacity_{0};
+  bool can_produce_{false};
+  bool can_consume_{false};
+  Role role_{Role::kConsumer};
+
+  // ---- cold: lifetime bookkeeping ----
+  bool owner_{false};
+  bool unlink_on_destroy_{false};
+  bool memory_locked_{false};
+  std::size_t mapped_bytes_{0};
+  pid_t handle_pid_{0};        ///< process that made this handle (fork children do not clean up)
+  std::uint64_t claim_{0};     ///< our claim word in producer_claim / consumer_claim
+  dev_t device_{0};            ///< identity of our segment file, to unlink only our own
+  ino_t inode_{0};
+  std::string name_;
+  std::string stale_reason_;
+
+  // ---- producer-private, on its own line pair: the producer's index and its cached copy of the
+  // consumer index (refreshed only when the cache says full) ----
+  struct alignas(detail::kGroupAlignBytes) ProducerSide {
+    std::uint64_t head{0};
+    std::uint64_t tail_cache{0};
+    bool claimed{false};
+  } producer_;
+
+  // ---- consumer-private, on its own line pair: the consumer's index and its cached copy of the
+  // producer index (refreshed only when the cache says empty or too few) ----
+  struct alignas(detail::kGroupAlignBytes) ConsumerSide {
+    std::uint64_t tail{0};
+    std::uint64_t head_cache{0};
+  } consumer_;
+};
+
+/// Read-only window on a ring for monitoring processes: maps the segment header O_RDONLY with
+/// PROT_READ and never writes a byte, so it cannot disturb the producer or the consumer (it holds
+/// no role claim either). Move-only; unmaps on destruction.
+class RingStatusView {
+ public:
+  /// Maps `name` read-only after checking name, magic, version, header consistency and size.
+  /// @concurrent any thread, any time.
+  /// @return the same errors as ShmRing::attach, minus the expectation and role ones.
+  static Expected<RingStatusView, RingError> attach_readonly(std::string_view name);
+
+  RingStatusView(RingStatusView&& other) noexcept;
+  RingStatusView& operator=(RingStatusView&& other) noexcept;
+  RingStatusView(const RingStatusView&) = delete;
+  RingStatusView& operator=(const RingStatusView&) = delete;
+  /// @concurrent not concurrent with any other method of this view.
+  ~RingStatusView();
+
+  /// @concurrent any thread; see RingStatus for consistency.
+  [[nodiscard]] RingStatus status() const noexcept;
+  /// Whether the segment's owner process still runs (a /proc lookup).
+  /// @concurrent any thread.
+  [[nodiscard]] bool owner_alive() const;
+  /// @concurrent any thread (immutable).
+  [[nodiscard]] const std::string& name() const noexcept { return name_; }
+
+ private:
+  RingStatusView() = default;
+  const detail::SegmentHeader* header_{nullptr};
+  std::size_t mapped_bytes_{0};
+  std::string name_;
+};
+
+}  // namespace safetrack::ipc
+
+#include "safetrack/ipc/detail/shm_ring.inl"

@@ -1,0 +1,767 @@
+#include "safetrack/ipc/shm_ring.hpp"
+
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cinttypes>
+#include <cstdio>
+#include <new>
+#include <string>
+#include <system_error>
+#include <utility>
+
+#include "safetrack/ipc/detail/process_identity.hpp"
+
+namespace safetrack::ipc {
+
+using detail::SegmentHeader;
+using detail::SegmentState;
+
+std::string_view to_string(RingErrc code) noexcept {
+  switch (code) {
+    case RingErrc::kInvalidName:
+      return "invalid name";
+    case RingErrc::kInvalidSlotSize:
+      return "invalid slot size";
+    case RingErrc::kInvalidCapacity:
+      return "invalid capacity";
+    case RingErrc::kNotFound:
+      return "not found";
+    case RingErrc::kOwnerAlive:
+      return "owner alive";
+    case RingErrc::kTruncated:
+      return "truncated segment";
+    case RingErrc::kBadMagic:
+      return "bad magic";
+    case RingErrc::kBadVersion:
+      return "bad layout version";
+    case RingErrc::kCorruptHeader:
+      return "corrupt header";
+    case RingErrc::kSlotSizeMismatch:
+      return "slot size mismatch";
+    case RingErrc::kCapacityMismatch:
+      return "capacity mismatch";
+    case RingErrc::kRetired:
+      return "segment retired";
+    case RingErrc::kRoleTaken:
+      return "role taken";
+    case RingErrc::kPermissionDenied:
+      return "permission denied";
+    case RingErrc::kSystemError:
+      return "system error";
+  }
+  return "unknown ring error";
+}
+
+namespace {
+
+constexpr std::size_t kMaxNameBytes = 255;  // NAME_MAX, the leading '/' included
+constexpr int kCreateAttempts = 4;
+constexpr int kClaimAttempts = 16;
+
+std::string label(std::string_view name) {
+  std::string text = "shm ring '";
+  text.append(name);
+  text += '\'';
+  return text;
+}
+
+std::string hex(std::uint64_t value) {
+  char buffer[24];
+  std::snprintf(buffer, sizeof(buffer), "0x%016" PRIx64, value);
+  return buffer;
+}
+
+Unexpected<RingError> fail(RingErrc code, std::string message, int sys_errno = 0) {
+  return Unexpected<RingError>{RingError{code, std::move(message), sys_errno}};
+}
+
+Unexpected<RingError> fail_errno(std::string_view name, std::string_view what, int err) {
+  const RingErrc code =
+      (err == EACCES || err == EPERM) ? RingErrc::kPermissionDenied : RingErrc::kSystemError;
+  std::string message = label(name) + ": " + std::string(what) +
+                        " failed: " + std::generic_category().message(err);
+  return fail(code, std::move(message), err);
+}
+
+MonoTimeNs monotonic_now() {
+  timespec now{};
+  ::clock_gettime(CLOCK_MONOTONIC, &now);
+  return static_cast<MonoTimeNs>(now.tv_sec) * 1'000'000'000 + now.tv_nsec;
+}
+
+Status<RingError> validate_name(std::string_view name) {
+  const auto bad = [&](std::string_view why) {
+    return fail(RingErrc::kInvalidName, "shm ring name '" + std::string(name) + "' is invalid: " +
+                                            std::string(why));
+  };
+  if (name.size() < 2 || name.front() != '/') {
+    return bad("it must be '/' followed by at least one character");
+  }
+  if (name.size() > kMaxNameBytes) {
+    return bad("it is " + std::to_string(name.size()) + " bytes long, the limit is " +
+               std::to_string(kMaxNameBytes));
+  }
+  if (name.find('/', 1) != std::string_view::npos) {
+    return bad("it contains a '/' after the leading one");
+  }
+  if (name.find('\0') != std::string_view::npos) {
+    return bad("it contains a NUL byte");
+  }
+  if (name == "/." || name == "/..") {
+    return bad("'.' and '..' are not allowed");
+  }
+  return {};
+}
+
+Status<RingError> validate_role(std::string_view name, Role role) {
+  if (role != Role::kProducer && role != Role::kConsumer && role != Role::kProducerConsumer) {
+    return fail(RingErrc::kSystemError,
+                label(name) + ": invalid role value " + std::to_string(static_cast<int>(role)));
+  }
+  return {};
+}
+
+/// `where` says whose values these are ("requested" or "segment header").
+Status<RingError> validate_geometry(std::string_view name, std::uint64_t slot_bytes,
+                                    std::uint64_t capacity, std::string_view where) {
+  const std::string prefix = label(name) + ": " + std::string(where) + " ";
+  if (slot_bytes == 0 || slot_bytes > detail::kMaxSlotBytes) {
+    return fail(RingErrc::kInvalidSlotSize, prefix + "slot size " + std::to_string(slot_bytes) +
+                                                " is invalid (must be 1.." +
+                                                std::to_string(detail::kMaxSlotBytes) + " bytes)");
+  }
+  if (!detail::is_power_of_two(capacity)) {
+    return fail(RingErrc::kInvalidCapacity,
+                prefix + "capacity " + std::to_string(capacity) + " is not a power of two");
+  }
+  if (capacity > detail::kMaxCapacity) {
+    return fail(RingErrc::kInvalidCapacity, prefix + "capacity " + std::to_string(capacity) +
+                                                " is above the limit of " +
+                                                std::to_string(detail::kMaxCapacity) + " slots");
+  }
+  const std::uint64_t bytes = detail::segment_bytes_for(slot_bytes, capacity);
+  if (bytes > detail::kMaxSegmentBytes) {
+    return fail(RingErrc::kInvalidCapacity,
+                prefix + "capacity " + std::to_string(capacity) + " x slot size " +
+                    std::to_string(slot_bytes) + " needs a " + std::to_string(bytes) +
+                    "-byte segment, above the limit of " +
+                    std::to_string(detail::kMaxSegmentBytes) + " bytes");
+  }
+  return {};
+}
+
+/// Checks a mapped header on its own (no caller expectations). `file_bytes` is the segment's
+/// size according to fstat.
+Status<RingError> validate_header(std::string_view name, const SegmentHeader& header,
+                                  std::uint64_t file_bytes) {
+  // Acquire pairs with the creator's release store of magic: the identity fields written before
+  // it are visible below.
+  const std::uint64_t magic = header.magic.load(std::memory_order_acquire);
+  if (magic != detail::kSegmentMagic) {
+    return fail(RingErrc::kBadMagic, label(name) + ": bad magic " + hex(magic) + " (expected " +
+                                         hex(detail::kSegmentMagic) +
+                                         "): not a safetrack ring, or not initialised yet");
+  }
+  if (header.layout_version != detail::kLayoutVersion) {
+    return fail(RingErrc::kBadVersion, label(name) + ": layout version " +
+                                           std::to_string(header.layout_version) +
+                                           ", this build speaks version " +
+                                           std::to_string(detail::kLayoutVersion));
+  }
+  if (header.header_bytes != sizeof(SegmentHeader)) {
+    return fail(RingErrc::kCorruptHeader,
+                label(name) + ": corrupt header: header size field is " +
+                    std::to_string(header.header_bytes) + ", expected " +
+                    std::to_string(sizeof(SegmentHeader)));
+  }
+  if (auto ok = validate_geometry(name, header.slot_bytes, header.capacity, "segment header");
+      !ok) {
+    return Unexpected<RingError>{ok.error()};
+  }
+  if (header.slot_stride != detail::slot_stride_for(header.slot_bytes) ||
+      header.segment_bytes != detail::segment_bytes_for(header.slot_bytes, header.capacity)) {
+    return fail(RingErrc::kCorruptHeader,
+                label(name) + ": corrupt header: slot stride " +
+                    std::to_string(header.slot_stride) + " / segment size " +
+                    std::to_string(header.segment_bytes) + " do not follow from slot size " +
+                    std::to_string(header.slot_bytes) + " and capacity " +
+                    std::to_string(header.capacity));
+  }
+  if (file_bytes < header.segment_bytes) {
+    return fail(RingErrc::kTruncated, label(name) + ": truncated segment: it is " +
+                                          std::to_string(file_bytes) +
+                                          " bytes, its header says " +
+                                          std::to_string(header.segment_bytes));
+  }
+  return {};
+}
+
+/// An open, fstat-ed segment whose header is mapped and validated.
+struct ValidatedSegment {
+  int fd{-1};
+  struct stat file {};
+  const SegmentHeader* header{nullptr};  ///< mapping of sizeof(SegmentHeader) bytes
+};
+
+void close_segment(ValidatedSegment& segment) {
+  if (segment.header != nullptr) {
+    ::munmap(const_cast<SegmentHeader*>(segment.header), sizeof(SegmentHeader));
+    segment.header = nullptr;
+  }
+  if (segment.fd >= 0) {
+    ::close(segment.fd);
+    segment.fd = -1;
+  }
+}
+
+Expected<ValidatedSegment, RingError> open_validated(std::string_view name, bool writable) {
+  const std::string path(name);
+  ValidatedSegment segment;
+  segment.fd = ::shm_open(path.c_str(), writable ? O_RDWR : O_RDONLY, 0);
+  if (segment.fd < 0) {
+    const int err = errno;
+    if (err == ENOENT) {
+      return fail(RingErrc::kNotFound,
+                  label(name) + ": no such segment (is its owner running?)", err);
+    }
+    return fail_errno(name, writable ? "shm_open(O_RDWR)" : "shm_open(O_RDONLY)", err);
+  }
+  if (::fstat(segment.fd, &segment.file) != 0) {
+    const int err = errno;
+    close_segment(segment);
+    return fail_errno(name, "fstat", err);
+  }
+  const auto file_bytes = static_cast<std::uint64_t>(segment.file.st_size);
+  if (file_bytes < sizeof(SegmentHeader)) {
+    close_segment(segment);
+    return fail(RingErrc::kTruncated, label(name) + ": truncated segment: it is " +
+                                          std::to_string(file_bytes) +
+                                          " bytes, shorter than the " +
+                                          std::to_string(sizeof(SegmentHeader)) +
+                                          "-byte header");
+  }
+  void* base = ::mmap(nullptr, sizeof(SegmentHeader), PROT_READ, MAP_SHARED, segment.fd, 0);
+  if (base == MAP_FAILED) {
+    const int err = errno;
+    close_segment(segment);
+    return fail_errno(name, "mmap of the header", err);
+  }
+  segment.header = static_cast<const SegmentHeader*>(base);
+  if (auto ok = validate_header(name, *segment.header, file_bytes); !ok) {
+    close_segment(segment);
+    return Unexpected<RingError>{ok.error()};
+  }
+  return segment;
+}
+
+/// Takes `side` for `mine`, or takes it over from a dead holder.
+Status<RingError> claim_side(std::string_view name, std::atomic<std::uint64_t>& side,
+                             std::uint64_t mine, std::string_view side_name) {
+  for (int attempt = 0; attempt < kClaimAttempts; ++attempt) {
+    std::uint64_t current = side.load(std::memory_order_acquire);
+    if (current == mine) {
+      return fail(RingErrc::kRoleTaken, label(name) + ": the " + std::string(side_name) +
+                                            " role is already held by this process (pid " +
+                                            std::to_string(::getpid()) + ")");
+    }
+    if (current != 0) {
+      const pid_t holder = detail::claim_pid(current);
+      const auto liveness =
+          detail::probe_process(holder, detail::claim_start_low(current), 0xFFFFFFFFULL);
+      if (liveness == detail::Liveness::kAlive) {
+        return fail(RingErrc::kRoleTaken, label(name) + ": the " + std::string(side_name) +
+                                              " role is held by live process pid " +
+                                              std::to_string(holder));
+      }
+      // Dead or reused holder: its claim is void, take it over (the CAS fails if someone else
+      // took it first, and the next attempt judges the new holder).
+    }
+    // acq_rel: we see the previous holder's index writes; our later writes follow the claim.
+    if (side.compare_exchange_strong(current, mine, std::memory_order_acq_rel)) {
+      return {};
+    }
+  }
+  return fail(RingErrc::kRoleTaken, label(name) + ": the " + std::string(side_name) +
+                                        " role is contended by several processes");
+}
+
+void release_side(std::atomic<std::uint64_t>& side, std::uint64_t mine) noexcept {
+  std::uint64_t expected = mine;
+  side.compare_exchange_strong(expected, 0, std::memory_order_acq_rel);
+}
+
+bool has_producer(Role role) { return role == Role::kProducer || role == Role::kProducerConsumer; }
+bool has_consumer(Role role) { return role == Role::kConsumer || role == Role::kProducerConsumer; }
+
+/// Looks at an existing segment that blocks create(). Returns why it is stale, an empty string if
+/// it vanished meanwhile, or kOwnerAlive / a system error.
+Expected<std::string, RingError> judge_existing(std::string_view name) {
+  const std::string path(name);
+  const int fd = ::shm_open(path.c_str(), O_RDWR, 0);
+  if (fd < 0) {
+    const int err = errno;
+    if (err == ENOENT) {
+      return std::string{};
+    }
+    return fail_errno(name, "shm_open of the existing segment", err);
+  }
+  struct stat file {};
+  if (::fstat(fd, &file) != 0) {
+    const int err = errno;
+    ::close(fd);
+    return fail_errno(name, "fstat of the existing segment", err);
+  }
+  const auto file_bytes = static_cast<std::uint64_t>(file.st_size);
+  if (file_bytes < detail::kIdentityPrefixBytes) {
+    ::close(fd);
+    return "it is truncated (" + std::to_string(file_bytes) + " bytes, shorter than a header)";
+  }
+  const std::size_t map_bytes =
+      file_bytes < sizeof(SegmentHeader) ? detail::kIdentityPrefixBytes : sizeof(SegmentHeader);
+  void* base = ::mmap(nullptr, map_bytes, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+  const int map_err = errno;
+  ::close(fd);
+  if (base == MAP_FAILED) {
+    return fail_errno(name, "mmap of the existing segment", map_err);
+  }
+  auto* header = static_cast<SegmentHeader*>(base);
+  std::string reason;
+  const std::uint64_t magic = header->magic.load(std::memory_order_acquire);
+  if (magic != detail::kSegmentMagic) {
+    reason = "its header is garbage (magic " + hex(magic) + ", expected " +
+             hex(detail::kSegmentMagic) + ")";
+  } else {
+    const pid_t owner = header->owner_pid;
+    const std::uint64_t started = header->owner_start_time;
+    switch (detail::probe_process(owner, started)) {
+      case detail::Liveness::kAlive:
+        ::munmap(base, map_bytes);
+        return fail(RingErrc::kOwnerAlive,
+                    label(name) + ": exists and its owner, pid " + std::to_string(owner) +
+                        ", is alive; refusing to replace it (stop that process or use another "
+                        "name)");
+      case detail::Liveness::kDead:
+        reason = "its owner pid " + std::to_string(owner) + " is dead";
+        break;
+      case detail::Liveness::kReused:
+        reason = "its owner pid " + std::to_string(owner) +
+                 " is gone (the pid now belongs to a process with another start time than " +
+                 std::to_string(started) + ")";
+        break;
+    }
+    if (map_bytes == sizeof(SegmentHeader)) {
+      // Tell producers/consumers still attached to the old segment to re-attach.
+      header->state.store(static_cast<std::uint32_t>(SegmentState::kRetired),
+                          std::memory_order_release);
+    }
+  }
+  ::munmap(base, map_bytes);
+  return reason;
+}
+
+/// Unlinks `name` only if it still denotes our segment file (not a successor of the same name).
+void unlink_if_ours(const std::string& name, dev_t device, ino_t inode) noexcept {
+  const int fd = ::shm_open(name.c_str(), O_RDONLY, 0);
+  if (fd < 0) {
+    return;
+  }
+  struct stat file {};
+  const bool ours = ::fstat(fd, &file) == 0 && file.st_dev == device && file.st_ino == inode;
+  ::close(fd);
+  if (ours) {
+    ::shm_unlink(name.c_str());
+  }
+}
+
+RingStatus read_status(const SegmentHeader& header) noexcept {
+  RingStatus status;
+  // tail before head: head only grows and never passes tail + capacity, so pushed >= popped.
+  status.popped = header.tail.load(std::memory_order_acquire);
+  status.pushed = header.head.load(std::memory_order_acquire);
+  status.depth = status.pushed >= status.popped ? status.pushed - status.popped : 0;
+  status.dropped_full = header.dropped_full.load(std::memory_order_relaxed);
+  status.dropped_oversize = header.dropped_oversize.load(std::memory_order_relaxed);
+  status.corrupt_slots = header.corrupt_slots.load(std::memory_order_relaxed);
+  status.last_pushed_ns = header.last_pushed_ns.load(std::memory_order_relaxed);
+  status.last_popped_ns = header.last_popped_ns.load(std::memory_order_relaxed);
+  status.producer_heartbeat_ns = header.producer_heartbeat_ns.load(std::memory_order_relaxed);
+  status.created_ns = header.created_ns;
+  status.slot_bytes = header.slot_bytes;
+  status.capacity = header.capacity;
+  status.owner_pid = header.owner_pid;
+  status.producer_pid = detail::claim_pid(header.producer_claim.load(std::memory_order_relaxed));
+  status.consumer_pid = detail::claim_pid(header.consumer_claim.load(std::memory_order_relaxed));
+  status.retired = header.state.load(std::memory_order_acquire) ==
+                   static_cast<std::uint32_t>(SegmentState::kRetired);
+  return status;
+}
+
+bool owner_alive_of(const SegmentHeader& header) {
+  return detail::probe_process(header.owner_pid, header.owner_start_time) ==
+         detail::Liveness::kAlive;
+}
+
+}  // namespace
+
+// ---- ShmRing -------------------------------------------------------------------------------
+
+Expected<ShmRing, RingError> ShmRing::create(std::string_view name, std::size_t slot_bytes,
+                                             std::size_t capacity, const CreateOptions& options) {
+  if (auto ok = validate_name(name); !ok) {
+    return Unexpected<RingError>{ok.error()};
+  }
+  if (auto ok = validate_role(name, options.role); !ok) {
+    return Unexpected<RingError>{ok.error()};
+  }
+  if (auto ok = validate_geometry(name, slot_bytes, capacity, "requested"); !ok) {
+    return Unexpected<RingError>{ok.error()};
+  }
+  const std::string path(name);
+  const detail::ProcessIdentity self = detail::self_identity();
+
+  std::string stale_reason;
+  int fd = -1;
+  for (int attempt = 0;; ++attempt) {
+    fd = ::shm_open(path.c_str(), O_RDWR | O_CREAT | O_EXCL, options.mode);
+    if (fd >= 0) {
+      break;
+    }
+    if (const int err = errno; err != EEXIST) {
+      return fail_errno(name, "shm_open(O_CREAT | O_EXCL)", err);
+    }
+    if (attempt + 1 >= kCreateAttempts) {
+      return fail(RingErrc::kSystemError,
+                  label(name) + ": keeps reappearing while being replaced (another process is "
+                                "creating it at the same time)");
+    }
+    auto verdict = judge_existing(name);
+    if (!verdict) {
+      return Unexpected<RingError>{verdict.error()};
+    }
+    if (verdict->empty()) {
+      continue;  // vanished between our two shm_open calls
+    }
+    if (::shm_unlink(path.c_str()) != 0) {
+      if (const int err = errno; err != ENOENT) {
+        return fail_errno(name, "shm_unlink of the stale segment", err);
+      }
+    }
+    stale_reason = std::move(*verdict);
+  }
+
+  const std::uint64_t segment_bytes = detail::segment_bytes_for(slot_bytes, capacity);
+  const auto abandon = [&](std::string_view what, int err) {
+    ::close(fd);
+    ::shm_unlink(path.c_str());
+    return fail_errno(name, what, err);
+  };
+  if (::ftruncate(fd, static_cast<off_t>(segment_bytes)) != 0) {
+    const int err = errno;
+    return abandon("ftruncate to " + std::to_string(segment_bytes) + " bytes", err);
+  }
+  // Reserve the pages now: a full /dev/shm then fails here with ENOSPC instead of raising SIGBUS
+  // at the first push into an unbacked page.
+  if (const int err = ::posix_fallocate(fd, 0, static_cast<off_t>(segment_bytes)); err != 0) {
+    return abandon("reserving " + std::to_string(segment_bytes) + " bytes in /dev/shm", err);
+  }
+  struct stat file {};
+  if (::fstat(fd, &file) != 0) {
+    const int err = errno;
+    return abandon("fstat", err);
+  }
+  // MAP_POPULATE pre-faults the page tables, so the first pushes do not page-fault.
+  void* base = ::mmap(nullptr, segment_bytes, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_POPULATE,
+                      fd, 0);
+  if (base == MAP_FAILED) {
+    const int err = errno;
+    return abandon("mmap of " + std::to_string(segment_bytes) + " bytes", err);
+  }
+  ::close(fd);
+
+  // Start the lifetime of the header's atomics; the pages are zero, so every index, counter and
+  // claim starts at 0.
+  auto* header = ::new (base) SegmentHeader{};
+  header->layout_version = detail::kLayoutVersion;
+  header->header_bytes = sizeof(SegmentHeader);
+  header->owner_pid = self.pid;
+  header->owner_start_time = self.start_time;
+  header->slot_bytes = slot_bytes;
+  header->slot_stride = detail::slot_stride_for(slot_bytes);
+  header->capacity = capacity;
+  header->segment_bytes = segment_bytes;
+  header->created_ns = monotonic_now();
+  header->state.store(static_cast<std::uint32_t>(SegmentState::kReady), std::memory_order_relaxed);
+  const std::uint64_t claim = detail::claim_word(self.pid, self.start_time);
+  if (has_producer(options.role)) {
+    header->producer_claim.store(claim, std::memory_order_relaxed);
+  }
+  if (has_consumer(options.role)) {
+    header->consumer_claim.store(claim, std::memory_order_relaxed);
+  }
+  // Release: publishes every field above to an attacher whose acquire load sees the magic.
+  header->magic.store(detail::kSegmentMagic, std::memory_order_release);
+
+  ShmRing ring;
+  ring.header_ = header;
+  ring.slots_ = static_cast<std::byte*>(base) + sizeof(SegmentHeader);
+  ring.mask_ = capacity - 1;
+  ring.stride_ = header->slot_stride;
+  ring.slot_bytes_ = slot_bytes;
+  ring.capacity_ = capacity;
+  ring.can_produce_ = has_producer(options.role);
+  ring.can_consume_ = has_consumer(options.role);
+  ring.role_ = options.role;
+  ring.owner_ = true;
+  ring.unlink_on_destroy_ = options.unlink_on_destroy;
+  ring.mapped_bytes_ = segment_bytes;
+  ring.handle_pid_ = self.pid;
+  ring.claim_ = claim;
+  ring.device_ = file.st_dev;
+  ring.inode_ = file.st_ino;
+  ring.name_ = path;
+  ring.stale_reason_ = std::move(stale_reason);
+  ring.memory_locked_ = options.lock_memory && ::mlock(base, segment_bytes) == 0;
+  return ring;
+}
+
+Expected<ShmRing, RingError> ShmRing::attach(std::string_view name, Role role,
+                                             std::size_t slot_bytes, std::size_t capacity,
+                                             const AttachOptions& options) {
+  if (auto ok = validate_name(name); !ok) {
+    return Unexpected<RingError>{ok.error()};
+  }
+  if (auto ok = validate_role(name, role); !ok) {
+    return Unexpected<RingError>{ok.error()};
+  }
+  if (auto ok = validate_geometry(name, slot_bytes, capacity, "requested"); !ok) {
+    return Unexpected<RingError>{ok.error()};
+  }
+  auto opened = open_validated(name, /*writable=*/true);
+  if (!opened) {
+    return Unexpected<RingError>{opened.error()};
+  }
+  ValidatedSegment& segment = *opened;
+  const SegmentHeader& seen = *segment.header;
+  if (seen.slot_bytes != slot_bytes) {
+    const std::uint64_t has = seen.slot_bytes;
+    close_segment(segment);
+    return fail(RingErrc::kSlotSizeMismatch,
+                label(name) + ": slot size mismatch: the segment has " + std::to_string(has) +
+                    "-byte slots, the caller expects " + std::to_string(slot_bytes));
+  }
+  if (seen.capacity != capacity) {
+    const std::uint64_t has = seen.capacity;
+    close_segment(segment);
+    return fail(RingErrc::kCapacityMismatch,
+                label(name) + ": capacity mismatch: the segment has " + std::to_string(has) +
+                    " slots, the caller expects " + std::to_string(capacity));
+  }
+  if (seen.state.load(std::memory_order_acquire) !=
+      static_cast<std::uint32_t>(SegmentState::kReady)) {
+    close_segment(segment);
+    return fail(RingErrc::kRetired,
+                label(name) + ": the segment was retired by its owner; attach again once the "
+                              "owner has created a new one");
+  }
+  const std::uint64_t segment_bytes = seen.segment_bytes;
+  void* base = ::mmap(nullptr, segment_bytes, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_POPULATE,
+                      segment.fd, 0);
+  if (base == MAP_FAILED) {
+    const int err = errno;
+    close_segment(segment);
+    return fail_errno(name, "mmap of " + std::to_string(segment_bytes) + " bytes", err);
+  }
+  const struct stat file = segment.file;
+  close_segment(segment);
+  auto* header = static_cast<SegmentHeader*>(base);
+
+  const detail::ProcessIdentity self = detail::self_identity();
+  const std::uint64_t claim = detail::claim_word(self.pid, self.start_time);
+  if (has_producer(role)) {
+    if (auto ok = claim_side(name, header->producer_claim, claim, "producer"); !ok) {
+      ::munmap(base, segment_bytes);
+      return Unexpected<RingError>{ok.error()};
+    }
+  }
+  if (has_consumer(role)) {
+    if (auto ok = claim_side(name, header->consumer_claim, claim, "consumer"); !ok) {
+      if (has_producer(role)) {
+        release_side(header->producer_claim, claim);
+      }
+      ::munmap(base, segment_bytes);
+      return Unexpected<RingError>{ok.error()};
+    }
+  }
+
+  ShmRing ring;
+  ring.header_ = header;
+  ring.slots_ = static_cast<std::byte*>(base) + sizeof(SegmentHeader);
+  ring.mask_ = capacity - 1;
+  ring.stride_ = header->slot_stride;
+  ring.slot_bytes_ = slot_bytes;
+  ring.capacity_ = capacity;
+  ring.can_produce_ = has_producer(role);
+  ring.can_consume_ = has_consumer(role);
+  ring.role_ = role;
+  ring.owner_ = false;
+  ring.unlink_on_destroy_ = false;
+  ring.mapped_bytes_ = segment_bytes;
+  ring.handle_pid_ = self.pid;
+  ring.claim_ = claim;
+  ring.device_ = file.st_dev;
+  ring.inode_ = file.st_ino;
+  ring.name_ = std::string(name);
+  // Resume from the shared indices (a previous producer or consumer may have left them anywhere).
+  ring.producer_.head = header->head.load(std::memory_order_acquire);
+  ring.producer_.tail_cache = header->tail.load(std::memory_order_acquire);
+  ring.consumer_.tail = header->tail.load(std::memory_order_acquire);
+  ring.consumer_.head_cache = header->head.load(std::memory_order_acquire);
+  ring.memory_locked_ = options.lock_memory && ::mlock(base, segment_bytes) == 0;
+  return ring;
+}
+
+ShmRing::ShmRing(ShmRing&& other) noexcept { steal(other); }
+
+ShmRing& ShmRing::operator=(ShmRing&& other) noexcept {
+  if (this != &other) {
+    reset();
+    steal(other);
+  }
+  return *this;
+}
+
+ShmRing::~ShmRing() { reset(); }
+
+void ShmRing::steal(ShmRing& other) noexcept {
+  header_ = std::exchange(other.header_, nullptr);
+  slots_ = std::exchange(other.slots_, nullptr);
+  mask_ = other.mask_;
+  stride_ = other.stride_;
+  slot_bytes_ = other.slot_bytes_;
+  capacity_ = other.capacity_;
+  can_produce_ = std::exchange(other.can_produce_, false);
+  can_consume_ = std::exchange(other.can_consume_, false);
+  role_ = other.role_;
+  owner_ = std::exchange(other.owner_, false);
+  unlink_on_destroy_ = std::exchange(other.unlink_on_destroy_, false);
+  memory_locked_ = std::exchange(other.memory_locked_, false);
+  mapped_bytes_ = std::exchange(other.mapped_bytes_, 0);
+  handle_pid_ = other.handle_pid_;
+  claim_ = std::exchange(other.claim_, 0);
+  device_ = other.device_;
+  inode_ = other.inode_;
+  name_ = std::move(other.name_);
+  stale_reason_ = std::move(other.stale_reason_);
+  producer_ = other.producer_;
+  consumer_ = other.consumer_;
+  other.producer_ = {};
+  other.consumer_ = {};
+}
+
+void ShmRing::reset() noexcept {
+  if (header_ == nullptr) {
+    return;
+  }
+  // A handle inherited through fork() belongs to the parent: the child only unmaps.
+  if (::getpid() == handle_pid_) {
+    if (can_produce_) {
+      release_side(header_->producer_claim, claim_);
+    }
+    if (can_consume_) {
+      release_side(header_->consumer_claim, claim_);
+    }
+    if (owner_ && unlink_on_destroy_) {
+      header_->state.store(static_cast<std::uint32_t>(SegmentState::kRetired),
+                           std::memory_order_release);
+      unlink_if_ours(name_, device_, inode_);
+    }
+  }
+  if (memory_locked_) {
+    ::munlock(header_, mapped_bytes_);
+  }
+  ::munmap(header_, mapped_bytes_);
+  header_ = nullptr;
+  slots_ = nullptr;
+  can_produce_ = false;
+  can_consume_ = false;
+  owner_ = false;
+  memory_locked_ = false;
+  mapped_bytes_ = 0;
+}
+
+std::size_t ShmRing::size_approx() const noexcept {
+  if (header_ == nullptr) {
+    return 0;
+  }
+  const std::uint64_t tail = header_->tail.load(std::memory_order_acquire);
+  const std::uint64_t head = header_->head.load(std::memory_order_acquire);
+  return head >= tail ? static_cast<std::size_t>(head - tail) : 0;
+}
+
+RingStatus ShmRing::status() const noexcept {
+  return header_ == nullptr ? RingStatus{} : read_status(*header_);
+}
+
+bool ShmRing::retired() const noexcept {
+  return header_ == nullptr || header_->state.load(std::memory_order_acquire) ==
+                                   static_cast<std::uint32_t>(SegmentState::kRetired);
+}
+
+bool ShmRing::owner_alive() const { return header_ != nullptr && owner_alive_of(*header_); }
+
+// ---- RingStatusView ------------------------------------------------------------------------
+
+Expected<RingStatusView, RingError> RingStatusView::attach_readonly(std::string_view name) {
+  if (auto ok = validate_name(name); !ok) {
+    return Unexpected<RingError>{ok.error()};
+  }
+  auto opened = open_validated(name, /*writable=*/false);
+  if (!opened) {
+    return Unexpected<RingError>{opened.error()};
+  }
+  ValidatedSegment& segment = *opened;
+  RingStatusView view;
+  view.header_ = std::exchange(segment.header, nullptr);  // keep the PROT_READ header mapping
+  view.mapped_bytes_ = sizeof(SegmentHeader);
+  view.name_ = std::string(name);
+  close_segment(segment);
+  return view;
+}
+
+RingStatusView::RingStatusView(RingStatusView&& other) noexcept
+    : header_(std::exchange(other.header_, nullptr)),
+      mapped_bytes_(std::exchange(other.mapped_bytes_, 0)),
+      name_(std::move(other.name_)) {}
+
+RingStatusView& RingStatusView::operator=(RingStatusView&& other) noexcept {
+  if (this != &other) {
+    if (header_ != nullptr) {
+      ::munmap(const_cast<SegmentHeader*>(header_), mapped_bytes_);
+    }
+    header_ = std::exchange(other.header_, nullptr);
+    mapped_bytes_ = std::exchange(other.mapped_bytes_, 0);
+    name_ = std::move(other.name_);
+  }
+  return *this;
+}
+
+RingStatusView::~RingStatusView() {
+  if (header_ != nullptr) {
+    ::munmap(const_cast<SegmentHeader*>(header_), mapped_bytes_);
+  }
+}
+
+RingStatus RingStatusView::status() const noexcept {
+  return header_ == nullptr ? RingStatus{} : read_status(*header_);
+}
+
+bool RingStatusView::owner_alive() const {
+  return header_ != nullptr && owner_alive_of(*header_);
+}
+
+}  // namespace safetrack::ipc
