@@ -1,0 +1,28 @@
+# safetrack_daemon_support: config loading and validation, systemd notify and watchdog
+# supervision, real-time thread set-up, logging. Uses core's headers only (Params structs and
+# plain types), so it does not link safetrack_core.
+add_library(safetrack_daemon_support
+  src/config_archive.cpp
+  src/config.cpp
+  src/notify.cpp
+  src/watchdog.cpp
+  src/realtime.cpp
+  src/logging.cpp
+)
+target_include_directories(safetrack_daemon_support
+  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/core/include)
+target_link_libraries(safetrack_daemon_support
+  PUBLIC spdlog::spdlog Eigen3::Eigen Threads::Threads
+  PRIVATE yaml-cpp PkgConfig::SYSTEMD)
+safetrack_target_defaults(safetrack_daemon_support)
+
+# Prints the config parameter table, checks or updates docs/CONFIG.md. Not installed:
+# safetrackd --print-config-schema is the installed way to see the table.
+add_executable(safetrack_config_schema tools/config_schema_main.cpp)
+target_link_libraries(safetrack_config_schema PRIVATE safetrack_daemon_support)
+safetrack_target_defaults(safetrack_config_schema)
+
+add_custom_target(update_config_doc
+  COMMAND safetrack_config_schema --update ${PROJECT_SOURCE_DIR}/docs/CONFIG.md
+  COMMENT "Regenerating the parameter table in docs/CONFIG.md"
+  VERBATIM)

@@ -1,0 +1,406 @@
+#pragma once
+// The daemon's configuration: what `safetrackd --config FILE` reads. Loading validates the whole
+// file before anything starts and reports every problem at once, each naming its key path, the
+// reason and the line:column in the file. The parameter table in docs/CONFIG.md is generated from
+// the serialize() members below (see config_schema()).
+//
+// Adding a sensor type: write a struct like SimLidarConfig (kTypeName, kSimulated, kKind,
+// max_points_per_batch(), serialize()) and add it to SensorDriverConfig. Its block, named after
+// the type, is then accepted for that type only, listed in the schema and echoed.
+// Adding a simulation scenario: add it to Scenario and its enum_names() below.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <iosfwd>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <variant>
+#include <vector>
+
+#include "safetrack/core/cluster_tracker.hpp"
+#include "safetrack/core/clustering.hpp"
+#include "safetrack/core/expected.hpp"
+#include "safetrack/core/fusion_cycle.hpp"
+#include "safetrack/core/fusion_grid.hpp"
+#include "safetrack/core/param_archive.hpp"
+#include "safetrack/core/types.hpp"
+#include "safetrack/daemon/config_archive.hpp"
+
+namespace safetrack::daemon {
+
+// ---------------------------------------------------------------------------------------------
+// Enums
+
+enum class SchedPolicy { kOther, kFifo, kRoundRobin };
+constexpr auto enum_names(SchedPolicy /*unused*/) {
+  using P = std::pair<SchedPolicy, std::string_view>;
+  return std::array{P{SchedPolicy::kOther, "other"}, P{SchedPolicy::kFifo, "fifo"},
+                    P{SchedPolicy::kRoundRobin, "rr"}};
+}
+
+enum class LogLevel { kTrace, kDebug, kInfo, kWarn, kError, kCritical };
+constexpr auto enum_names(LogLevel /*unused*/) {
+  using P = std::pair<LogLevel, std::string_view>;
+  return std::array{P{LogLevel::kTrace, "trace"}, P{LogLevel::kDebug, "debug"},
+                    P{LogLevel::kInfo, "info"},   P{LogLevel::kWarn, "warn"},
+                    P{LogLevel::kError, "error"}, P{LogLevel::kCritical, "critical"}};
+}
+
+enum class LogSink { kAuto, kConsole, kJournal };
+constexpr auto enum_names(LogSink /*unused*/) {
+  using P = std::pair<LogSink, std::string_view>;
+  return std::array{P{LogSink::kAuto, "auto"}, P{LogSink::kConsole, "console"},
+                    P{LogSink::kJournal, "journal"}};
+}
+
+enum class OdometrySource { kSim, kDds };
+constexpr auto enum_names(OdometrySource /*unused*/) {
+  using P = std::pair<OdometrySource, std::string_view>;
+  return std::array{P{OdometrySource::kSim, "sim"}, P{OdometrySource::kDds, "dds"}};
+}
+
+/// Scenarios of the built-in simulator. The one list: the simulator switches over this enum.
+enum class Scenario { kWalkAround, kCrossing, kStaticOnly };
+constexpr auto enum_names(Scenario /*unused*/) {
+  using P = std::pair<Scenario, std::string_view>;
+  return std::array{P{Scenario::kWalkAround, "walk_around"}, P{Scenario::kCrossing, "crossing"},
+                    P{Scenario::kStaticOnly, "static_only"}};
+}
+
+// ---------------------------------------------------------------------------------------------
+// Formats and checks shared by several fields
+
+bool is_valid_robot_id(std::string_view s);     ///< [A-Za-z0-9_-]{1,63}
+bool is_valid_sensor_name(std::string_view s);  ///< [a-z0-9_]{1,31}
+bool is_power_of_two(double v);
+
+inline constexpr StringFormat kRobotIdFormat{"[A-Za-z0-9_-]{1,63}", &is_valid_robot_id};
+inline constexpr StringFormat kSensorNameFormat{"[a-z0-9_]{1,31}", &is_valid_sensor_name};
+inline constexpr NumberCheck kPowerOfTwo{"a power of two", &is_power_of_two};
+
+// ---------------------------------------------------------------------------------------------
+// Sections
+
+/// Scheduling of one thread. Applied with apply_thread_policy() (realtime.hpp).
+struct ThreadConfig {
+  SchedPolicy policy{SchedPolicy::kOther};
+  int priority{0};        ///< 0 for other; 1..99 for fifo/rr
+  std::vector<int> cpus;  ///< CPU indices the thread may run on; empty = any
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("policy", policy, kAny,
+      "scheduling policy: other (time-sharing), fifo or rr (real-time, needs CAP_SYS_NICE or "
+      "LimitRTPRIO)");
+    a("priority", priority, Bounds{0, 99}, "real-time priority: 0 for other, 1..99 for fifo/rr");
+    a("cpus", cpus, Bounds{0, 1023}, "CPU indices the thread may run on; empty = any CPU");
+  }
+};
+
+struct DdsConfig {
+  int domain_id{0};
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("domain_id", domain_id, Bounds{0, 232}, "DDS domain id of all topics");
+  }
+};
+
+struct LoggingConfig {
+  LogLevel level{LogLevel::kInfo};
+  LogSink sink{LogSink::kAuto};
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("level", level, kAny, "lowest level logged");
+    a("sink", sink, kAny,
+      "auto: journal when started by systemd (JOURNAL_STREAM or INVOCATION_ID set), else "
+      "console");
+  }
+};
+
+struct RealtimeConfig {
+  bool lock_memory{true};
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("lock_memory", lock_memory, kAny,
+      "mlockall(MCL_CURRENT|MCL_FUTURE) at start-up; failure is a warning");
+  }
+};
+
+struct FusionConfig {
+  double rate_hz{20.0};        ///< fusion loop rate [Hz]
+  ThreadConfig thread;         ///< scheduling of the fusion thread
+  int watchdog_stall_ms{500};  ///< heartbeat older than this = unhealthy [ms]
+  GridParams grid;
+  ClusteringParams clustering;
+  ClusterTrackerParams tracking;
+
+  /// The core parameters of one FusionCycle.
+  FusionParams fusion_params() const { return FusionParams{grid, clustering, tracking}; }
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("rate_hz", rate_hz, Bounds{0.0, 200.0, Bounds::kOpenMin}, "fusion loop rate [Hz]");
+    a.nested("thread", thread);
+    a("watchdog_stall_ms", watchdog_stall_ms, Bounds{1, 60000},
+      "a fusion heartbeat older than this stops WATCHDOG=1 to systemd; must exceed the fusion "
+      "period [ms]");
+    a.nested("grid", grid);
+    a.nested("clustering", clustering);
+    a.nested("tracking", tracking);
+  }
+};
+
+/// Pose of a sensor in the robot base frame (x forward, y left, yaw counter-clockwise).
+struct MountConfig {
+  double x_m{0.0};
+  double y_m{0.0};
+  double z_m{0.2};
+  double yaw_deg{0.0};
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("x_m", x_m, Bounds{-20.0, 20.0}, "sensor origin in the base frame, forward [m]");
+    a("y_m", y_m, Bounds{-20.0, 20.0}, "sensor origin in the base frame, left [m]");
+    a("z_m", z_m, Bounds{-5.0, 5.0}, "sensor origin height above the floor [m]");
+    a("yaw_deg", yaw_deg, Bounds{-360.0, 360.0},
+      "sensor heading in the base frame, counter-clockwise from forward [deg]");
+  }
+};
+
+/// Shared-memory ring between the sensor's driver thread and the fusion thread.
+struct RingConfig {
+  std::uint32_t capacity{16};
+  std::uint32_t slot_bytes{32768};
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("capacity", capacity, Bounds{2, 1024}, "number of slots", FieldRule{.check = &kPowerOfTwo});
+    a("slot_bytes", slot_bytes, Bounds{256, 1048576},
+      "bytes per slot; must hold one batch header plus the largest batch's points [bytes]");
+  }
+};
+
+/// The built-in simulated 2D lidar (block `sim_lidar:` of a sensor of type sim_lidar).
+struct SimLidarConfig {
+  static constexpr std::string_view kTypeName = "sim_lidar";
+  static constexpr bool kSimulated = true;
+  static constexpr SensorKind kKind = SensorKind::kLidar2D;
+
+  double fov_deg{270.0};
+  int beams{541};
+  double max_range_m{20.0};
+  double range_noise_m{0.01};
+
+  /// Largest number of points one batch of this sensor carries (sizes the ring slots).
+  std::size_t max_points_per_batch() const { return static_cast<std::size_t>(beams); }
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("fov_deg", fov_deg, Bounds{0.0, 360.0, Bounds::kOpenMin},
+      "field of view, centred on the sensor heading [deg]");
+    a("beams", beams, Bounds{2, 4000}, "beams per scan, evenly spread over the field of view");
+    a("max_range_m", max_range_m, Bounds{0.0, 100.0, Bounds::kOpenMin}, "maximum range [m]");
+    a("range_noise_m", range_noise_m, Bounds{0.0, 1.0},
+      "standard deviation of the simulated range noise [m]");
+  }
+};
+
+/// Type-specific settings of a sensor; the alternative is chosen by the sensor's `type`.
+using SensorDriverConfig = std::variant<SimLidarConfig>;
+
+struct SensorConfig {
+  std::string name;      ///< unique; names the sensor in logs, health and topics
+  double rate_hz{15.0};  ///< expected batch rate [Hz]
+  int deadline_ms{200};  ///< no valid batch for this long = stale [ms]
+  bool required{true};   ///< stale required sensor = fail-safe safety output
+  MountConfig mount;
+  RingConfig ring;
+  ThreadConfig thread;        ///< scheduling of the sensor's driver thread
+  SensorDriverConfig driver;  ///< the `type` and its block
+
+  /// The `type` value, e.g. "sim_lidar".
+  std::string_view type_name() const;
+  /// Whether the sensor is simulated (needs the `simulation` section).
+  bool simulated() const;
+  SensorKind kind() const;
+  std::size_t max_points_per_batch() const;
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("name", name, kAny, "unique sensor name",
+      FieldRule{.required = true, .format = &kSensorNameFormat});
+    a.tagged_variant("type", driver,
+                     "sensor type; its settings go in the block named after the type",
+                     FieldRule{.required = true});
+    a("rate_hz", rate_hz, Bounds{0.0, 100.0, Bounds::kOpenMin}, "expected batch rate [Hz]");
+    a("deadline_ms", deadline_ms, Bounds{1, 60000},
+      "no valid batch for this long makes the sensor stale; must exceed 1000/rate_hz [ms]");
+    a("required", required, kAny, "a stale required sensor makes the safety output fail-safe");
+    a.nested("mount", mount);
+    a.nested("ring", ring);
+    a.nested("thread", thread);
+  }
+};
+
+struct OdometryInputConfig {
+  bool enabled{true};
+  OdometrySource source{OdometrySource::kSim};
+  int deadline_ms{200};
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("enabled", enabled, kAny, "use odometry; disabled = robot assumed stationary");
+    a("source", source, kAny, "sim (built-in simulator) or dds (topic from the robot)");
+    a("deadline_ms", deadline_ms, Bounds{1, 60000},
+      "no odometry for this long = stale = fail-safe [ms]");
+  }
+};
+
+struct JointStatesInputConfig {
+  bool enabled{false};
+  int deadline_ms{200};
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("enabled", enabled, kAny, "use joint states; disabled = arm assumed at its home pose");
+    a("deadline_ms", deadline_ms, Bounds{1, 60000},
+      "no joint states for this long = stale = fail-safe [ms]");
+  }
+};
+
+struct PlanInputConfig {
+  bool enabled{false};
+  int deadline_ms{500};
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("enabled", enabled, kAny, "use the motion plan; disabled = current velocity assumed held");
+    a("deadline_ms", deadline_ms, Bounds{1, 60000},
+      "no plan for this long = stale = fail-safe [ms]");
+  }
+};
+
+struct InputsConfig {
+  OdometryInputConfig odometry;
+  JointStatesInputConfig joint_states;
+  PlanInputConfig plan;
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a.nested("odometry", odometry);
+    a.nested("joint_states", joint_states);
+    a.nested("plan", plan);
+  }
+};
+
+struct SimulationConfig {
+  Scenario scenario{Scenario::kWalkAround};
+  std::uint64_t seed{1};
+  double duration_s{0.0};
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("scenario", scenario, kAny, "what the simulated world does");
+    a("seed", seed, kAny, "random seed of the simulator (same seed = same run)");
+    a("duration_s", duration_s, Bounds{0.0},
+      "0 = run forever; otherwise the daemon stops itself after this long [s]");
+  }
+};
+
+struct FaultInjectionConfig {
+  double fusion_stall_after_s{0.0};
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("fusion_stall_after_s", fusion_stall_after_s, Bounds{0.0},
+      "tests only: > 0 makes the fusion loop stop beating after this long [s]");
+  }
+};
+
+/// The whole configuration of one daemon.
+struct Config {
+  std::string robot_id{"demo"};
+  std::filesystem::path urdf;  ///< robot model; empty = none. Absolute after loading.
+  DdsConfig dds;
+  LoggingConfig logging;
+  RealtimeConfig realtime;
+  FusionConfig fusion;
+  std::vector<SensorConfig> sensors;
+  InputsConfig inputs;
+  std::optional<SimulationConfig> simulation;  ///< set when the file has the section
+  FaultInjectionConfig fault_injection;
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("robot_id", robot_id, kAny, "identifies this robot in topics and logs",
+      FieldRule{.format = &kRobotIdFormat});
+    a("urdf", urdf, kAny,
+      "robot model (URDF) for the self-filter; empty = none; relative to the config file");
+    a.nested("dds", dds);
+    a.nested("logging", logging);
+    a.nested("realtime", realtime);
+    a.nested("fusion", fusion);
+    a.list("sensors", sensors, ListRule{.min_size = 1, .max_size = kMaxSensors, .required = true},
+           "the sensors to fuse");
+    a.nested("inputs", inputs);
+    a.optional_nested("simulation", simulation,
+                      "the built-in simulator; required when a sensor type is sim_* or "
+                      "odometry source is sim");
+    a.nested("fault_injection", fault_injection);
+  }
+};
+
+// ---------------------------------------------------------------------------------------------
+// Loading
+
+using ConfigErrors = std::vector<ConfigError>;
+
+/// Loads and fully validates a config file. On failure returns every problem found.
+Expected<Config, ConfigErrors> load_config(const std::filesystem::path& file);
+
+/// Same for YAML text; relative file paths resolve against `base_dir`; `file_name` only labels
+/// the errors.
+Expected<Config, ConfigErrors> load_config_from_string(std::string_view yaml,
+                                                       const std::filesystem::path& base_dir,
+                                                       std::string file_name = {});
+
+/// Cross-field checks of an already loaded config (ceiling above floor, deadlines above periods,
+/// unique sensor names, ...). load_config() runs them; exposed for tests and for code that
+/// builds a Config by hand. `reader`, when given, supplies line:column marks.
+ConfigErrors check_consistency(const Config& config, const YamlReader* reader = nullptr);
+
+/// The effective configuration as YAML text (every key, defaults filled in), for the start-up
+/// log. Loading this text gives the same configuration.
+std::string effective_config_yaml(const Config& config);
+
+/// What the daemon assumes because of disabled inputs and other choices, one sentence each,
+/// e.g. "odometry disabled: robot assumed stationary". Log them at start-up.
+std::vector<std::string> assumptions(const Config& config);
+
+/// Whether any sensor or input is simulated (then `simulation` is required).
+bool needs_simulation(const Config& config);
+
+// ---------------------------------------------------------------------------------------------
+// Schema and docs/CONFIG.md
+
+/// Every parameter with type, default, allowed values and description.
+std::vector<SchemaRow> config_schema();
+/// The parameter table as Markdown.
+std::string config_schema_markdown();
+/// Prints the parameter table (for `safetrackd --print-config-schema`).
+void print_config_schema(std::ostream& out);
+/// Markers around the generated table in docs/CONFIG.md.
+inline constexpr std::string_view kSchemaBeginMarker =
+    "<!-- BEGIN GENERATED: config schema (update with safetrack_config_schema --update) -->";
+inline constexpr std::string_view kSchemaEndMarker = "<!-- END GENERATED: config schema -->";
+/// `doc` with the text between the markers replaced by the current table; nothing when the
+/// markers are missing.
+std::optional<std::string> with_current_schema(std::string_view doc);
+
+}  // namespace safetrack::daemon

@@ -1,0 +1,346 @@
+#include "safetrack/daemon/config.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <ostream>
+#include <set>
+#include <sstream>
+#include <system_error>
+
+namespace safetrack::daemon {
+namespace {
+
+/// Largest grid side in cells: a bigger grid would need hundreds of MB of locked memory.
+constexpr double kMaxCellsPerSide = 4096.0;
+
+bool all_of_chars(std::string_view s, bool (*ok)(char)) {
+  return std::all_of(s.begin(), s.end(), ok);
+}
+
+/// Collects cross-field errors with marks, skipping checks on fields that already failed.
+class Checker {
+ public:
+  Checker(const YamlReader* reader, ConfigErrors& out) : reader_(reader), out_(out) {
+    if (reader_ != nullptr) {
+      for (const ConfigError& e : reader_->errors()) failed_.insert(e.path);
+    }
+  }
+
+  /// True when none of `paths` had an error of its own (then a cross-check is meaningful).
+  bool usable(std::initializer_list<std::string_view> paths) const {
+    return std::none_of(paths.begin(), paths.end(),
+                        [this](std::string_view p) { return failed_.count(std::string(p)) > 0; });
+  }
+
+  void add(ConfigErrorKind kind, const std::string& path, std::string message) {
+    SourceMark mark;
+    if (reader_ != nullptr) mark = reader_->mark_of(path).value_or(SourceMark{});
+    out_.push_back(ConfigError{kind, path, std::move(message), {}, mark});
+  }
+
+ private:
+  const YamlReader* reader_;
+  ConfigErrors& out_;
+  std::set<std::string, std::less<>> failed_;
+};
+
+void check_thread(const ThreadConfig& t, const std::string& at, Checker& c) {
+  const std::string priority = at + ".priority";
+  if (c.usable({at + ".policy", priority})) {
+    if (t.policy == SchedPolicy::kOther && t.priority != 0) {
+      c.add(ConfigErrorKind::kInconsistent, priority,
+            fmt::format("must be 0 for policy 'other', got {}", t.priority));
+    } else if (t.policy != SchedPolicy::kOther && t.priority < 1) {
+      c.add(ConfigErrorKind::kInconsistent, priority,
+            fmt::format("must be in [1, 99] for policy '{}', got {}", enum_name(t.policy),
+                        t.priority));
+    }
+  }
+  std::set<int> seen;
+  for (std::size_t i = 0; i < t.cpus.size(); ++i) {
+    if (!seen.insert(t.cpus[i]).second) {
+      c.add(ConfigErrorKind::kInconsistent, fmt::format("{}.cpus[{}]", at, i),
+            fmt::format("CPU {} is listed twice", t.cpus[i]));
+    }
+  }
+}
+
+/// The period of a rate in ms, for messages: "66.7".
+std::string period_ms_text(double rate_hz) {
+  return fmt::format("{:.3g}", 1000.0 / rate_hz);
+}
+
+}  // namespace
+
+bool is_valid_robot_id(std::string_view s) {
+  return !s.empty() && s.size() <= 63 && all_of_chars(s, [](char ch) {
+    return std::isalnum(static_cast<unsigned char>(ch)) != 0 || ch == '_' || ch == '-';
+  });
+}
+
+bool is_valid_sensor_name(std::string_view s) {
+  return !s.empty() && s.size() <= 31 && all_of_chars(s, [](char ch) {
+    return (ch >= 'a' && ch <= 'z') || (ch >= '0' && ch <= '9') || ch == '_';
+  });
+}
+
+bool is_power_of_two(double v) {
+  if (!(v >= 1.0) || v > 9.0e15 || std::floor(v) != v) return false;
+  const auto n = static_cast<std::uint64_t>(v);
+  return (n & (n - 1)) == 0;
+}
+
+std::string_view SensorConfig::type_name() const {
+  return std::visit([](const auto& d) { return std::decay_t<decltype(d)>::kTypeName; }, driver);
+}
+
+bool SensorConfig::simulated() const {
+  return std::visit([](const auto& d) { return std::decay_t<decltype(d)>::kSimulated; }, driver);
+}
+
+SensorKind SensorConfig::kind() const {
+  return std::visit([](const auto& d) { return std::decay_t<decltype(d)>::kKind; }, driver);
+}
+
+std::size_t SensorConfig::max_points_per_batch() const {
+  return std::visit([](const auto& d) { return d.max_points_per_batch(); }, driver);
+}
+
+bool needs_simulation(const Config& config) {
+  const bool sim_sensor = std::any_of(config.sensors.begin(), config.sensors.end(),
+                                      [](const SensorConfig& s) { return s.simulated(); });
+  const bool sim_odometry =
+      config.inputs.odometry.enabled && config.inputs.odometry.source == OdometrySource::kSim;
+  return sim_sensor || sim_odometry;
+}
+
+ConfigErrors check_consistency(const Config& config, const YamlReader* reader) {
+  ConfigErrors errors;
+  Checker c(reader, errors);
+
+  // Fusion loop.
+  const FusionConfig& f = config.fusion;
+  check_thread(f.thread, "fusion.thread", c);
+  if (c.usable({"fusion.rate_hz", "fusion.watchdog_stall_ms"}) &&
+      static_cast<double>(f.watchdog_stall_ms) <= 1000.0 / f.rate_hz) {
+    c.add(ConfigErrorKind::kInconsistent, "fusion.watchdog_stall_ms",
+          fmt::format("must be greater than the fusion period 1000/rate_hz = {} ms, got {}",
+                      period_ms_text(f.rate_hz), f.watchdog_stall_ms));
+  }
+  const GridParams& g = f.grid;
+  if (c.usable({"fusion.grid.floor_height_m", "fusion.grid.ceiling_height_m"}) &&
+      g.ceiling_height_m <= g.floor_height_m) {
+    c.add(ConfigErrorKind::kInconsistent, "fusion.grid.ceiling_height_m",
+          fmt::format("must be greater than fusion.grid.floor_height_m ({}), got {}",
+                      format_number(g.floor_height_m), format_number(g.ceiling_height_m)));
+  }
+  if (c.usable({"fusion.grid.size_m", "fusion.grid.resolution_m"}) &&
+      g.size_m / g.resolution_m > kMaxCellsPerSide) {
+    c.add(ConfigErrorKind::kInconsistent, "fusion.grid.resolution_m",
+          fmt::format("a {} m grid at {} m per cell has {} cells per side, more than {}; "
+                      "increase resolution_m or reduce size_m",
+                      format_number(g.size_m), format_number(g.resolution_m),
+                      std::ceil(g.size_m / g.resolution_m), kMaxCellsPerSide));
+  }
+
+  const ClusterTrackerParams& t = f.tracking;
+  if (c.usable({"fusion.tracking.moving_enter_mps", "fusion.tracking.moving_leave_mps"}) &&
+      t.moving_leave_mps > t.moving_enter_mps) {
+    c.add(ConfigErrorKind::kInconsistent, "fusion.tracking.moving_leave_mps",
+          fmt::format("must not exceed fusion.tracking.moving_enter_mps ({}), got {}",
+                      format_number(t.moving_enter_mps), format_number(t.moving_leave_mps)));
+  }
+
+  // Sensors. An entry that is no mapping or has no valid type holds defaults only: skip it.
+  std::vector<bool> sensor_loaded(config.sensors.size());
+  for (std::size_t i = 0; i < config.sensors.size(); ++i) {
+    const SensorConfig& s = config.sensors[i];
+    const std::string at = fmt::format("sensors[{}]", i);
+    sensor_loaded[i] = c.usable({at, at + ".type"});
+    if (!sensor_loaded[i]) continue;
+    for (std::size_t j = 0; j < i; ++j) {
+      if (!s.name.empty() && config.sensors[j].name == s.name) {
+        c.add(ConfigErrorKind::kDuplicateName, at + ".name",
+              fmt::format("duplicate sensor name '{}' (also sensors[{}].name)", s.name, j));
+        break;
+      }
+    }
+    if (c.usable({at + ".rate_hz", at + ".deadline_ms"}) &&
+        static_cast<double>(s.deadline_ms) <= 1000.0 / s.rate_hz) {
+      c.add(ConfigErrorKind::kInconsistent, at + ".deadline_ms",
+            fmt::format("must be greater than the sensor period 1000/rate_hz = {} ms, got {}",
+                        period_ms_text(s.rate_hz), s.deadline_ms));
+    }
+    const std::size_t needed = batch_bytes(s.max_points_per_batch());
+    if (c.usable({at + ".ring.slot_bytes", at + "." + std::string(s.type_name())}) &&
+        s.ring.slot_bytes < needed) {
+      c.add(ConfigErrorKind::kInconsistent, at + ".ring.slot_bytes",
+            fmt::format("must hold one batch of {} points ({} bytes), got {}",
+                        s.max_points_per_batch(), needed, s.ring.slot_bytes));
+    }
+    check_thread(s.thread, at + ".thread", c);
+  }
+
+  // The simulator is needed by simulated sensors and simulated odometry.
+  if (!config.simulation) {
+    std::string why;
+    for (std::size_t i = 0; i < config.sensors.size() && why.empty(); ++i) {
+      if (sensor_loaded[i] && config.sensors[i].simulated()) {
+        why = fmt::format("sensors[{}] ({}) has type {}", i, config.sensors[i].name,
+                          config.sensors[i].type_name());
+      }
+    }
+    const OdometryInputConfig& odo = config.inputs.odometry;
+    if (why.empty() && odo.enabled && odo.source == OdometrySource::kSim &&
+        c.usable({"inputs.odometry.enabled", "inputs.odometry.source"})) {
+      why = "inputs.odometry.source is sim";
+    }
+    if (!why.empty()) {
+      c.add(ConfigErrorKind::kMissingRequired, "simulation",
+            fmt::format("required key missing: {}", why));
+    }
+  }
+  return errors;
+}
+
+Expected<Config, ConfigErrors> load_config_from_string(std::string_view yaml,
+                                                       const std::filesystem::path& base_dir,
+                                                       std::string file_name) {
+  YamlReader reader(yaml, base_dir, file_name);
+  Config config;
+  reader.load(config);
+  ConfigErrors errors = reader.errors();
+  if (reader.loaded()) {
+    ConfigErrors more = check_consistency(config, &reader);
+    for (ConfigError& e : more) {
+      e.file = file_name;
+      errors.push_back(std::move(e));
+    }
+  }
+  if (!errors.empty()) return Unexpected{std::move(errors)};
+  return config;
+}
+
+Expected<Config, ConfigErrors> load_config(const std::filesystem::path& file) {
+  const auto fail = [&file](ConfigErrorKind kind, std::string message) {
+    return Unexpected{ConfigErrors{ConfigError{kind, {}, std::move(message), file.string(), {}}}};
+  };
+  std::error_code ec;
+  const auto status = std::filesystem::status(file, ec);
+  if (!std::filesystem::exists(status)) {
+    return fail(ConfigErrorKind::kFileNotFound,
+                fmt::format("config file '{}' not found", file.string()));
+  }
+  if (!std::filesystem::is_regular_file(status)) {
+    return fail(ConfigErrorKind::kCannotRead,
+                fmt::format("config file '{}' is not a regular file", file.string()));
+  }
+  std::ifstream in(file, std::ios::binary);
+  if (!in) {
+    return fail(ConfigErrorKind::kCannotRead, fmt::format("cannot read config file '{}': {}",
+                                                          file.string(), std::strerror(errno)));
+  }
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) {
+    return fail(ConfigErrorKind::kCannotRead,
+                fmt::format("cannot read config file '{}'", file.string()));
+  }
+  const std::filesystem::path base_dir = std::filesystem::absolute(file, ec).parent_path();
+  return load_config_from_string(text.str(), base_dir, file.string());
+}
+
+std::string effective_config_yaml(const Config& config) {
+  return YamlWriter::write(config);
+}
+
+std::vector<std::string> assumptions(const Config& config) {
+  std::vector<std::string> out;
+  const InputsConfig& in = config.inputs;
+  if (!in.odometry.enabled) out.emplace_back("odometry disabled: robot assumed stationary");
+  if (!in.joint_states.enabled) {
+    out.emplace_back("joint states disabled: arm assumed at its home pose");
+  }
+  if (!in.plan.enabled) out.emplace_back("plan disabled: current velocity assumed held");
+  for (const SensorConfig& s : config.sensors) {
+    if (!s.required) {
+      out.push_back(fmt::format(
+          "sensor {} not required: the safety output stays active while it is stale", s.name));
+    }
+  }
+  if (config.simulation && needs_simulation(config)) {
+    std::vector<std::string> simulated;
+    for (const SensorConfig& s : config.sensors) {
+      if (s.simulated()) simulated.push_back(s.name);
+    }
+    if (in.odometry.enabled && in.odometry.source == OdometrySource::kSim) {
+      simulated.emplace_back("odometry");
+    }
+    out.push_back(fmt::format(
+        "simulated inputs ({}): scenario {}, seed {}; the output describes a simulated world, "
+        "not the robot's surroundings",
+        fmt::join(simulated, ", "), enum_name(config.simulation->scenario),
+        config.simulation->seed));
+  }
+  if (config.simulation && config.simulation->duration_s > 0.0) {
+    out.push_back(fmt::format("simulation.duration_s: the daemon stops itself after {} s",
+                              format_number(config.simulation->duration_s)));
+  }
+  if (config.fault_injection.fusion_stall_after_s > 0.0) {
+    out.push_back(
+        fmt::format("fault injection (tests only): the fusion loop stops beating after {} s",
+                    format_number(config.fault_injection.fusion_stall_after_s)));
+  }
+  return out;
+}
+
+std::vector<SchemaRow> config_schema() {
+  return SchemaCollector::collect<Config>();
+}
+
+std::string config_schema_markdown() {
+  const auto cell = [](std::string_view text, bool code) {
+    std::string out;
+    for (const char ch : text) {
+      if (ch == '|') out += '\\';
+      out += ch;
+    }
+    if (code && !out.empty()) return fmt::format("`{}`", out);
+    return out;
+  };
+  std::string md = "| Key | Type | Default | Allowed | Description |\n";
+  md += "|---|---|---|---|---|\n";
+  for (const SchemaRow& r : config_schema()) {
+    const bool code_default =
+        !r.default_value.empty() && r.default_value != "required" && r.default_value != "absent";
+    md += fmt::format("| {} | {} | {} | {} | {} |\n", cell(r.key, true), cell(r.type, false),
+                      cell(r.default_value, code_default), cell(r.allowed, false),
+                      cell(r.description, false));
+  }
+  return md;
+}
+
+void print_config_schema(std::ostream& out) {
+  out << config_schema_markdown();
+}
+
+std::optional<std::string> with_current_schema(std::string_view doc) {
+  const auto begin = doc.find(kSchemaBeginMarker);
+  if (begin == std::string_view::npos) return std::nullopt;
+  const auto body = begin + kSchemaBeginMarker.size();
+  const auto end = doc.find(kSchemaEndMarker, body);
+  if (end == std::string_view::npos) return std::nullopt;
+  std::string out(doc.substr(0, body));
+  out += "\n\n";
+  out += config_schema_markdown();
+  out += "\n";
+  out += doc.substr(end);
+  return out;
+}
+
+}  // namespace safetrack::daemon

@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# Checks systemd/safetrackd.service offline, on any machine:
+#   1. `systemd-analyze verify`: syntax, directives, and that ExecStart is executable. On a
+#      development machine /usr/bin/safetrackd is not installed, so the check runs on a copy of
+#      the unit whose ExecStart names the build tree's binary (--binary PATH) or, without one,
+#      /bin/true. Everything else in the copy is the unit as shipped.
+#   2. `systemd-analyze security --offline=true` (systemd >= 250): prints the exposure table and
+#      score (0 = most locked down, 10 = unprotected).
+#
+#   systemd/check-unit.sh [--binary PATH] [--max-exposure SCORE] [--unit FILE] [--quiet]
+#
+# Exits non-zero when verify reports anything, or when the exposure is above --max-exposure
+# (default 3.0; the shipped unit measured 2.2 "OK" with systemd 252, so this catches a
+# regression). --unit checks another unit file (default: safetrackd.service next to this script).
+set -euo pipefail
+
+here=$(cd "$(dirname "$0")" && pwd)
+unit="$here/safetrackd.service"
+binary=/bin/true
+max_exposure=3.0
+quiet=0
+while (($#)); do
+  case "$1" in
+    --binary) binary="$2"; shift 2 ;;
+    --max-exposure) max_exposure="$2"; shift 2 ;;
+    --unit) unit="$2"; shift 2 ;;
+    --quiet) quiet=1; shift ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    *) echo "check-unit: unknown option '$1' (see --help)" >&2; exit 2 ;;
+  esac
+done
+
+command -v systemd-analyze >/dev/null || { echo "check-unit: systemd-analyze not found" >&2; exit 2; }
+if [[ ! -x "$binary" ]]; then
+  echo "check-unit: note: '$binary' is not built (yet); checking with ExecStart=/bin/true"
+  binary=/bin/true
+fi
+binary=$(cd "$(dirname "$binary")" && pwd)/$(basename "$binary")
+
+work=$(mktemp -d /tmp/safetrack-check-unit-XXXXXX)
+trap 'rm -rf "$work"' EXIT
+# The copy keeps the unit's name: verify and security report per unit name.
+sed "s|^ExecStart=/usr/bin/safetrackd |ExecStart=$binary |" "$unit" > "$work/safetrackd.service"
+grep -q "^ExecStart=$binary " "$work/safetrackd.service" || {
+  echo "check-unit: ExecStart=/usr/bin/safetrackd ... not found in $unit" >&2; exit 1; }
+
+echo "== systemd-analyze verify (ExecStart=$binary)"
+# verify prints problems and may still exit 0 for some of them: any output is a failure.
+if ! verify_out=$(systemd-analyze verify --man=no "$work/safetrackd.service" 2>&1) ||
+   [[ -n "$verify_out" ]]; then
+  echo "$verify_out"
+  echo "check-unit: FAILED: systemd-analyze verify reported problems" >&2
+  exit 1
+fi
+echo "ok"
+
+echo "== systemd-analyze security --offline=true"
+security_out=$(systemd-analyze security --offline=true --no-pager "$work/safetrackd.service" 2>&1) || true
+if ((quiet == 0)); then echo "$security_out"; fi
+score=$(sed -n 's/.*Overall exposure level for safetrackd.service: \([0-9.]*\).*/\1/p' <<<"$security_out")
+if [[ -z "$score" ]]; then
+  echo "$security_out"
+  echo "check-unit: FAILED: no exposure score (systemd-analyze security --offline needs systemd >= 250)" >&2
+  exit 1
+fi
+echo "exposure score: $score (max allowed $max_exposure)"
+if awk -v s="$score" -v m="$max_exposure" 'BEGIN { exit !(s > m) }'; then
+  echo "check-unit: FAILED: exposure $score is above $max_exposure" >&2
+  exit 1
+fi

@@ -1,0 +1,38 @@
+# Tests of daemon/support (LABEL daemon) and of the systemd unit (LABEL systemd).
+
+# Plays systemd's side of sd_notify for tests, also for the safetrackd integration test.
+add_library(safetrack_test_fake_systemd fake_systemd.cpp)
+target_include_directories(safetrack_test_fake_systemd PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+safetrack_target_defaults(safetrack_test_fake_systemd)
+
+function(safetrack_daemon_test name)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE safetrack_daemon_support safetrack_test_fake_systemd
+                                        GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE SAFETRACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  safetrack_target_defaults(${name})
+  gtest_discover_tests(${name} PROPERTIES LABELS daemon DISCOVERY_MODE PRE_TEST)
+endfunction()
+
+safetrack_daemon_test(config_test)
+safetrack_daemon_test(config_archive_test)
+safetrack_daemon_test(config_files_test)
+safetrack_daemon_test(notify_test)
+safetrack_daemon_test(watchdog_test)
+safetrack_daemon_test(realtime_test)
+safetrack_daemon_test(logging_test)
+if(TARGET safetrack_driver_sim)
+  safetrack_daemon_test(sim_scenarios_test)
+  target_link_libraries(sim_scenarios_test PRIVATE safetrack_driver_sim)
+endif()
+
+# systemd-analyze verify + security on the unit. With the safetrackd target built, the check
+# runs against that binary; otherwise against /bin/true (see the script).
+if(TARGET safetrackd)
+  set(unit_check_binary --binary $<TARGET_FILE:safetrackd>)
+else()
+  set(unit_check_binary)
+endif()
+add_test(NAME systemd_unit_check
+         COMMAND ${PROJECT_SOURCE_DIR}/systemd/check-unit.sh ${unit_check_binary})
+set_tests_properties(systemd_unit_check PROPERTIES LABELS systemd TIMEOUT 120)

@@ -1,0 +1,105 @@
+// Tests of the shipped files: config/safetrack.yaml (the reference integrators copy),
+// config/sim.yaml (the simulated demo robot) and the generated table in docs/CONFIG.md.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "safetrack/daemon/config.hpp"
+
+namespace safetrack::daemon {
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path kSourceDir = SAFETRACK_SOURCE_DIR;
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string dump(const ConfigErrors& errors) {
+  std::string out;
+  for (const ConfigError& e : errors) out += "  " + e.to_string() + "\n";
+  return out;
+}
+
+// Confirms the reference config validates.
+TEST(ShippedConfigs, ReferenceConfigValidates) {
+  const auto c = load_config(kSourceDir / "config/safetrack.yaml");
+  ASSERT_TRUE(c.has_value()) << dump(c.error());
+}
+
+// Confirms the reference config sets every key of the schema (it documents all of them).
+TEST(ShippedConfigs, ReferenceConfigNamesEveryKey) {
+  const fs::path file = kSourceDir / "config/safetrack.yaml";
+  YamlReader reader(read_text(file), file.parent_path(), file.string());
+  Config c;
+  reader.load(c);
+  ASSERT_TRUE(reader.errors().empty()) << dump(reader.errors());
+  const std::vector<std::string> present = reader.present_keys();
+  for (const SchemaRow& row : config_schema()) {
+    EXPECT_TRUE(std::find(present.begin(), present.end(), row.key) != present.end())
+        << "config/safetrack.yaml does not show " << row.key;
+  }
+}
+
+// Confirms the reference config's values are the defaults (apart from the one example sensor's
+// required name), so that it documents the defaults truthfully.
+TEST(ShippedConfigs, ReferenceConfigStatesTheDefaults) {
+  const auto loaded = load_config(kSourceDir / "config/safetrack.yaml");
+  ASSERT_TRUE(loaded.has_value()) << dump(loaded.error());
+  ASSERT_EQ(loaded->sensors.size(), 1U);
+  Config expected;
+  expected.sensors.resize(1);
+  expected.sensors[0].name = loaded->sensors[0].name;
+  expected.simulation = SimulationConfig{};
+  EXPECT_EQ(effective_config_yaml(*loaded), effective_config_yaml(expected));
+}
+
+// Confirms the demo config validates and is the robot the demo describes: two 270 deg sim
+// lidars at opposite corners of a 0.8 m x 0.6 m platform, 15 Hz, simulated odometry, forever.
+TEST(ShippedConfigs, SimConfigIsTheDemoRobot) {
+  const auto c = load_config(kSourceDir / "config/sim.yaml");
+  ASSERT_TRUE(c.has_value()) << dump(c.error());
+  ASSERT_EQ(c->sensors.size(), 2U);
+  const SensorConfig& fl = c->sensors[0];
+  const SensorConfig& rr = c->sensors[1];
+  EXPECT_EQ(fl.name, "front_left");
+  EXPECT_EQ(rr.name, "rear_right");
+  EXPECT_EQ(fl.mount.x_m, 0.4);
+  EXPECT_EQ(fl.mount.y_m, 0.3);
+  EXPECT_EQ(fl.mount.yaw_deg, 45.0);
+  EXPECT_EQ(rr.mount.x_m, -0.4);
+  EXPECT_EQ(rr.mount.y_m, -0.3);
+  EXPECT_EQ(rr.mount.yaw_deg, -135.0);
+  for (const SensorConfig& s : c->sensors) {
+    ASSERT_EQ(s.type_name(), "sim_lidar");
+    EXPECT_EQ(std::get<SimLidarConfig>(s.driver).fov_deg, 270.0);
+    EXPECT_EQ(s.rate_hz, 15.0);
+  }
+  EXPECT_TRUE(c->inputs.odometry.enabled);
+  EXPECT_EQ(c->inputs.odometry.source, OdometrySource::kSim);
+  ASSERT_TRUE(c->simulation.has_value());
+  EXPECT_EQ(c->simulation->scenario, Scenario::kWalkAround);
+  EXPECT_EQ(c->simulation->duration_s, 0.0);
+}
+
+// Confirms docs/CONFIG.md carries the current parameter table (regenerate with
+// `cmake --build <build> --target update_config_doc`).
+TEST(ShippedDocs, ConfigDocTableIsCurrent) {
+  const std::string doc = read_text(kSourceDir / "docs/CONFIG.md");
+  const auto current = with_current_schema(doc);
+  ASSERT_TRUE(current.has_value()) << "docs/CONFIG.md lacks the generated-table markers";
+  EXPECT_TRUE(*current == doc) << "docs/CONFIG.md is out of date: run the update_config_doc "
+                                  "target (safetrack_config_schema --update docs/CONFIG.md)";
+}
+
+}  // namespace
+}  // namespace safetrack::daemon
