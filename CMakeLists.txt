@@ -25,9 +25,11 @@ include(cmake/add_subdirs.cmake)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
+find_package(fmt REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 find_package(CycloneDDS REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
@@ -49,5 +51,6 @@ if(SAFETRACK_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 
-install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/safetrack
+# Debian expects /etc/safetrack even for the /usr prefix, hence the FULL variant.
+install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/safetrack
         FILES_MATCHING PATTERN "*.yaml" PATTERN "*.urdf" PATTERN "*.xml")

@@ -9,7 +9,8 @@ packages=(
   clang clang-format libclang-rt-14-dev          # fuzzers (libFuzzer), formatting
   libeigen3-dev libpcl-dev liburdfdom-dev libnanoflann-dev
   cyclonedds-dev cyclonedds-tools
-  libspdlog-dev libfmt-dev libyaml-cpp-dev libcli11-dev libsystemd-dev systemd
+  libspdlog-dev libfmt-dev libyaml-cpp-dev libcli11-dev libsystemd-dev systemd nlohmann-json3-dev
+  librsvg2-bin                                   # demo picture as PNG as well as SVG
   libfreenect-dev libfreenect-bin
   libgtest-dev libgmock-dev libbenchmark-dev libboost-dev
 )

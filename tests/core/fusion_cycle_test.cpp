@@ -24,7 +24,7 @@ class SimulatedRobot {
       : world_(sim::SimWorld::from_scenario(scenario).value()),
         front_(world_, {0.4, 0.3, 0.2, kPi / 4}, sim::SimLidarParams{}, 0, 1),
         rear_(world_, {-0.4, -0.3, 0.2, -3 * kPi / 4}, sim::SimLidarParams{}, 0, 2),
-        cycle_(FusionParams{}),
+        cycle_(FusionParams{}, std::vector<std::size_t>{4096, 4096}),
         buffer_(4096) {}
 
   void step(MonoTimeNs now) {
@@ -64,7 +64,7 @@ TEST(FusionCycle, AllocatesNothingPerCycleAfterWarmUp) {
   MonoTimeNs now = kCycleNs;
   for (int k = 0; k < 40; ++k, now += kCycleNs) robot.step(now);
   // Count only the fusion cycle: the simulated sensors are not on the hot path.
-  FusionCycle cycle(FusionParams{});
+  FusionCycle cycle(FusionParams{}, std::vector<std::size_t>{2000});
   std::vector<ObstaclePoint> pts(2000);
   auto world = sim::SimWorld::from_scenario("walk_around").value();
   sim::SimLidar lidar(world, {0.4, 0.3, 0.2, kPi / 4}, sim::SimLidarParams{}, 0, 1);
@@ -73,19 +73,18 @@ TEST(FusionCycle, AllocatesNothingPerCycleAfterWarmUp) {
     const auto r = lidar.acquire(k * kCycleNs, pts);
     scans.emplace_back(pts.begin(), pts.begin() + r.point_count);
   }
-  for (int k = 0; k < 50; ++k) {
+  auto run_cycle = [&](int k) {
+    BatchHeader h;
+    h.stamp_ns = (k + 1) * kCycleNs;
     cycle.begin();
-    cycle.add_batch(BatchHeader{}, scans[static_cast<std::size_t>(k)]);
-    cycle.finish((k + 1) * kCycleNs, Pose2D{});
-  }
+    cycle.add_batch(h, scans[static_cast<std::size_t>(k)]);
+    cycle.finish(h.stamp_ns, Pose2D{0.01, 0.0, 0.001});  // moving: the transform path runs too
+  };
+  for (int k = 0; k < 50; ++k) run_cycle(k);
   std::size_t allocations = 0;
   {
     test::AllocationCounter counter;
-    for (int k = 50; k < 200; ++k) {
-      cycle.begin();
-      cycle.add_batch(BatchHeader{}, scans[static_cast<std::size_t>(k)]);
-      cycle.finish((k + 1) * kCycleNs, Pose2D{});
-    }
+    for (int k = 50; k < 200; ++k) run_cycle(k);
     allocations = counter.allocations();
   }
   EXPECT_EQ(allocations, 0U);
@@ -98,6 +97,50 @@ TEST(FusionCycle, AllocationCounterCountsAllocations) {
   auto* v = new std::vector<int>(100);
   delete v;
   EXPECT_GE(counter.allocations(), 2U);
+}
+
+// A sensor slower than the fusion loop still contributes every cycle: its latest batch is held
+// (and moved with the robot) until it is max_batch_age_s old.
+TEST(FusionCycle, HoldsTheLatestBatchOfASlowSensor) {
+  FusionParams params;
+  params.max_batch_age_s = 0.2;
+  FusionCycle cycle(params, std::vector<std::size_t>{16, 16});
+  const std::vector<ObstaclePoint> pts{{1.05F, 0.05F, 0.3F}};
+  BatchHeader h;
+  h.sensor_index = 1;
+  h.stamp_ns = kCycleNs;
+  cycle.begin();
+  cycle.add_batch(h, pts);
+  cycle.finish(kCycleNs, Pose2D{});
+  EXPECT_EQ(cycle.fused_sensor_mask(), 2U);
+  // Next cycle, no new batch, robot moved 0.5 m forward: the held point is now 0.5 m closer.
+  cycle.begin();
+  cycle.finish(2 * kCycleNs, Pose2D{0.5, 0.0, 0.0});
+  EXPECT_EQ(cycle.fused_sensor_mask(), 2U);
+  ASSERT_EQ(cycle.clustering().clusters().size(), 1U);
+  EXPECT_NEAR(cycle.clustering().clusters()[0].centroid_x_m, 0.55, 1e-6);
+  // Too old: no longer fused.
+  cycle.begin();
+  cycle.finish(6 * kCycleNs, Pose2D{});
+  EXPECT_EQ(cycle.fused_sensor_mask(), 0U);
+  EXPECT_TRUE(cycle.clustering().clusters().empty());
+}
+
+// A batch of a sensor that is not configured is counted, not fused; points beyond the sensor's
+// capacity are counted as truncated.
+TEST(FusionCycle, CountsUnknownSensorsAndTruncatedPoints) {
+  FusionCycle cycle(FusionParams{}, std::vector<std::size_t>{2});
+  const std::vector<ObstaclePoint> pts{{1.0F, 0.0F, 0.3F}, {1.0F, 0.1F, 0.3F}, {1.0F, 0.2F, 0.3F}};
+  BatchHeader h;
+  h.stamp_ns = kCycleNs;
+  cycle.begin();
+  cycle.add_batch(h, pts);
+  h.sensor_index = 5;
+  cycle.add_batch(h, pts);
+  cycle.finish(kCycleNs, Pose2D{});
+  EXPECT_EQ(cycle.stats().truncated_points, 1U);
+  EXPECT_EQ(cycle.stats().unknown_sensor, 1U);
+  EXPECT_EQ(cycle.stats().points, 2U);
 }
 
 // The person walking around the robot is tracked in most cycles within 0.4 m of the truth.

@@ -4,10 +4,12 @@
 // so a test can run the exact cycle the daemon runs.
 #include <cstdint>
 #include <span>
+#include <vector>
 
 #include "safetrack/core/cluster_tracker.hpp"
 #include "safetrack/core/clustering.hpp"
 #include "safetrack/core/fusion_grid.hpp"
+#include "safetrack/core/pose2d.hpp"
 
 namespace safetrack {
 
@@ -15,27 +17,38 @@ struct FusionParams {
   GridParams grid;
   ClusteringParams clustering;
   ClusterTrackerParams tracking;
+  double max_batch_age_s{0.25};  ///< a sensor's latest batch is fused until it is this old [s]
 };
 
 struct FusionCycleStats {
   std::uint64_t cycle{0};
-  std::uint32_t batches{0};  ///< batches fused this cycle
-  std::uint32_t points{0};   ///< points offered this cycle
+  std::uint32_t batches{0};           ///< batches offered this cycle
+  std::uint32_t points{0};            ///< points fused this cycle
+  std::uint64_t truncated_points{0};  ///< since start: points beyond a sensor's capacity
+  std::uint64_t unknown_sensor{0};    ///< since start: batches of a sensor not configured
   std::uint32_t clusters{0};
   std::uint32_t tracks{0};
 };
 
 class FusionCycle {
  public:
+  /// `max_points_per_sensor[i]`: the most points a batch of sensor i carries.
   /// @note Allocates everything it will ever need here.
-  explicit FusionCycle(const FusionParams& params);
+  FusionCycle(const FusionParams& params, std::span<const std::size_t> max_points_per_sensor);
 
-  /// Starts a cycle: the grid forgets the previous cycle's points.
+  /// Starts a cycle.
   void begin();
-  /// Adds one sensor batch (points in the base frame).
+  /// Offers one sensor batch (points in the base frame at the batch's stamp). It replaces the
+  /// sensor's previous batch: each cycle fuses the latest batch of every sensor, so sensors
+  /// slower than the fusion rate still contribute every cycle. Points beyond the sensor's
+  /// capacity, and batches of unknown sensors, are counted and dropped.
   void add_batch(const BatchHeader& header, std::span<const ObstaclePoint> points);
-  /// Clusters, associates and updates tracks. `T_prev_curr`: base motion since the last cycle.
+  /// Moves every held batch into the current base frame (`T_prev_curr`: base motion since the
+  /// last cycle), fuses those younger than max_batch_age_s into the grid, clusters, associates
+  /// and updates tracks.
   void finish(MonoTimeNs stamp_ns, const Pose2D& T_prev_curr);
+  /// Sensors whose batch was fused in the last cycle (bit i = sensor i).
+  std::uint32_t fused_sensor_mask() const { return fused_mask_; }
 
   std::span<const Track> tracks() const { return tracker_.tracks(); }
   std::span<const GridCell> footprint(const Track& t) const { return tracker_.footprint(t); }
@@ -45,6 +58,18 @@ class FusionCycle {
   const FusionCycleStats& stats() const { return stats_; }
 
  private:
+  /// The latest batch of one sensor, and the base motion since its stamp.
+  struct HeldBatch {
+    std::vector<ObstaclePoint> points;  ///< capacity fixed at construction
+    MonoTimeNs stamp_ns{0};
+    Pose2D T_curr_batch;  ///< batch frame in the current base frame
+    bool valid{false};
+  };
+
+  FusionParams params_;
+  std::vector<HeldBatch> held_;
+  std::vector<ObstaclePoint> scratch_;
+  std::uint32_t fused_mask_{0};
   FusionGrid grid_;
   Clustering clustering_;
   ClusterTracker tracker_;

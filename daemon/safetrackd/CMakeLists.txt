@@ -1,0 +1,12 @@
+# The daemon's wiring as a library (so integration tests can drive it) and the thin executable.
+add_library(safetrack_daemon daemon.cpp snapshot.cpp)
+target_include_directories(safetrack_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(safetrack_daemon PUBLIC
+  safetrack_core safetrack_drivers safetrack_ipc safetrack_daemon_support spdlog::spdlog
+  Threads::Threads)
+safetrack_target_defaults(safetrack_daemon)
+
+add_executable(safetrackd main.cpp)
+target_link_libraries(safetrackd PRIVATE safetrack_daemon CLI11::CLI11)
+safetrack_target_defaults(safetrackd)
+install(TARGETS safetrackd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

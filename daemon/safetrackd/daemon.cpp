@@ -1,0 +1,496 @@
+#include "daemon.hpp"
+
+#include <fmt/format.h>
+#include <pthread.h>
+#include <signal.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <numbers>
+
+#include "safetrack/core/pose2d.hpp"
+#include "safetrack/daemon/notify.hpp"
+#include "safetrack/daemon/realtime.hpp"
+#include "safetrack/drivers/sim/sim_lidar.hpp"
+#include "snapshot.hpp"
+
+namespace safetrack::daemon {
+namespace {
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+/// Footprint cells a snapshot carries at most, all tracks together.
+constexpr std::size_t kMaxSnapshotCells = 16384;
+/// Health is published at this period, and at once when the state changes.
+constexpr MonoTimeNs kHealthPeriodNs = 500'000'000;
+
+std::string ring_name(std::string_view robot_id, std::string_view channel) {
+  return fmt::format("/safetrack.{}.{}", robot_id, channel);
+}
+
+ipc::dds::TrackState to_dds(TrackState s) {
+  switch (s) {
+    case TrackState::kTentative:
+      return ipc::dds::TrackState::kTentative;
+    case TrackState::kConfirmed:
+      return ipc::dds::TrackState::kConfirmed;
+    case TrackState::kCoasting:
+      return ipc::dds::TrackState::kCoasting;
+  }
+  return ipc::dds::TrackState::kTentative;
+}
+
+ipc::dds::SensorState to_dds(SensorStatus s) {
+  switch (s) {
+    case SensorStatus::kOk:
+      return ipc::dds::SensorState::kOk;
+    case SensorStatus::kStale:
+      return ipc::dds::SensorState::kStale;
+    case SensorStatus::kFaulted:
+      return ipc::dds::SensorState::kFaulted;
+  }
+  return ipc::dds::SensorState::kFaulted;
+}
+
+/// Signals are taken synchronously by the main thread; every other thread has them blocked.
+sigset_t stop_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  return set;
+}
+
+void log_warnings(spdlog::logger& log, const std::vector<std::string>& warnings) {
+  for (const std::string& w : warnings) log.warn("{}", w);
+}
+
+}  // namespace
+
+Daemon::Daemon(const Config& config, std::shared_ptr<spdlog::logger> logger)
+    : config_(config), log_(std::move(logger)) {}
+
+Daemon::~Daemon() {
+  stop();
+}
+
+Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
+    const Config& config, std::shared_ptr<spdlog::logger> logger) {
+  std::unique_ptr<Daemon> d(new Daemon(config, std::move(logger)));
+  d->epoch_ns_ = mono_now_ns();
+  d->assumptions_ = assumptions(config);
+
+  if (config.simulation) {
+    auto world = sim::SimWorld::from_scenario(enum_name(config.simulation->scenario));
+    if (!world) return Unexpected{"simulation.scenario: " + world.error()};
+    d->world_.emplace(std::move(*world));
+    d->assumptions_.push_back(
+        fmt::format("simulated robot: scenario {}, scenario time 0 at monotonic {} ns",
+                    enum_name(config.simulation->scenario), d->epoch_ns_));
+  }
+
+  std::uint64_t seed = config.simulation ? config.simulation->seed : 1;
+  for (std::size_t i = 0; i < config.sensors.size(); ++i) {
+    const SensorConfig& sc = config.sensors[i];
+    auto sensor = std::make_unique<Sensor>();
+    sensor->config = sc;
+    sensor->index = static_cast<std::uint16_t>(i);
+    const std::size_t needed = batch_bytes(sc.max_points_per_batch());
+    if (needed > sc.ring.slot_bytes) {
+      return Unexpected{fmt::format(
+          "sensors[{}].ring.slot_bytes: {} bytes cannot hold one batch of sensor '{}' ({} points "
+          "need {} bytes)",
+          i, sc.ring.slot_bytes, sc.name, sc.max_points_per_batch(), needed)};
+    }
+    if (const auto* lidar = std::get_if<SimLidarConfig>(&sc.driver)) {
+      sim::LidarMount mount{sc.mount.x_m, sc.mount.y_m, sc.mount.z_m, sc.mount.yaw_deg * kDegToRad};
+      sim::SimLidarParams params{lidar->fov_deg * kDegToRad, lidar->beams, lidar->max_range_m,
+                                 lidar->range_noise_m};
+      sensor->driver =
+          std::make_unique<sim::SimLidar>(*d->world_, mount, params, d->epoch_ns_, seed + i);
+    }
+    ipc::CreateOptions ring_options;
+    ring_options.role = ipc::Role::kProducerConsumer;
+    ring_options.lock_memory = config.realtime.lock_memory;
+    auto ring = ipc::ShmRing::create(ring_name(config.robot_id, sc.name), sc.ring.slot_bytes,
+                                     sc.ring.capacity, ring_options);
+    if (!ring)
+      return Unexpected{fmt::format("sensor '{}': ring: {}", sc.name, ring.error().message)};
+    if (ring->replaced_stale()) {
+      d->log_->warn("sensor '{}': replaced a stale ring segment {} ({})", sc.name, ring->name(),
+                    ring->stale_reason());
+    }
+    sensor->ring.emplace(std::move(*ring));
+    d->sensors_.push_back(std::move(sensor));
+  }
+
+  std::vector<std::size_t> max_points;
+  for (const SensorConfig& sc : config.sensors) max_points.push_back(sc.max_points_per_batch());
+  d->fusion_.emplace(config.fusion.fusion_params(), max_points);
+
+  const std::size_t max_tracks = static_cast<std::size_t>(config.fusion.tracking.max_tracks);
+  auto out = ipc::ShmRing::create(ring_name(config.robot_id, "snapshots"),
+                                  snapshot_bytes(d->sensors_.size(), max_tracks, kMaxSnapshotCells),
+                                  4, ipc::CreateOptions{.role = ipc::Role::kProducerConsumer});
+  if (!out) return Unexpected{"snapshot ring: " + out.error().message};
+  d->snapshots_.emplace(std::move(*out));
+
+  auto dds = ipc::dds::DdsContext::create(
+      ipc::dds::DdsContextOptions{static_cast<std::uint32_t>(config.dds.domain_id), {}});
+  if (!dds) return Unexpected{"dds: " + dds.error().message};
+  d->dds_.emplace(std::move(*dds));
+  const auto period =
+      std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / config.fusion.rate_hz));
+  auto tracks = ipc::dds::TrackWriter::create(
+      *d->dds_, ipc::dds::WriterOptions{config.robot_id, 4 * period, std::nullopt});
+  if (!tracks) return Unexpected{"dds tracks writer: " + tracks.error().message};
+  d->track_writer_.emplace(std::move(*tracks));
+  auto health =
+      ipc::dds::HealthWriter::create(*d->dds_, ipc::dds::WriterOptions{config.robot_id, {}, {}});
+  if (!health) return Unexpected{"dds health writer: " + health.error().message};
+  d->health_writer_.emplace(std::move(*health));
+  return d;
+}
+
+void Daemon::start() {
+  // Threads inherit the mask: only the main thread takes SIGINT/SIGTERM (in sigtimedwait).
+  const sigset_t signals = stop_signals();
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  if (config_.realtime.lock_memory) {
+    if (auto warning = lock_memory()) log_->warn("{}", *warning);
+  }
+  for (auto& sensor : sensors_) {
+    Sensor& s = *sensor;
+    s.thread = std::thread([this, &s] { sensor_loop(s); });
+  }
+  fusion_thread_ = std::thread([this] { fusion_loop(); });
+  publisher_thread_ = std::thread([this] { publisher_loop(); });
+  started_ = true;
+  log_->info("started: {} sensor(s), fusion at {} Hz, robot_id '{}', DDS domain {}",
+             sensors_.size(), config_.fusion.rate_hz, config_.robot_id, config_.dds.domain_id);
+}
+
+void Daemon::sensor_loop(Sensor& sensor) {
+  log_warnings(*log_, apply_thread_policy(sensor.config.thread, "st-" + sensor.config.name));
+  const auto period =
+      std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / sensor.config.rate_hz));
+  PeriodicTimer timer(period);
+  ipc::ShmRing& ring = *sensor.ring;
+  std::uint64_t sequence = 0;
+  while (!stop_requested_.load(std::memory_order_relaxed)) {
+    timer.wait_next();
+    const MonoTimeNs now = mono_now_ns();
+    ring.heartbeat(now);
+    const std::span<std::byte> slot = ring.try_claim();
+    if (slot.empty()) continue;  // full: the ring counted the drop
+    const std::size_t capacity = (slot.size() - sizeof(BatchHeader)) / sizeof(ObstaclePoint);
+    const std::span<ObstaclePoint> points(
+        reinterpret_cast<ObstaclePoint*>(slot.data() + sizeof(BatchHeader)), capacity);
+    const drivers::AcquireResult r = sensor.driver->acquire(now, points);
+    if (r.status == drivers::AcquireResult::Status::kFault) {
+      sensor.counters.driver_faults.fetch_add(1, std::memory_order_relaxed);
+      continue;
+    }
+    if (r.status == drivers::AcquireResult::Status::kNoData) {
+      sensor.counters.no_data.fetch_add(1, std::memory_order_relaxed);
+      continue;  // the claim stays open for the next period
+    }
+    if (r.truncated) sensor.counters.truncated.fetch_add(1, std::memory_order_relaxed);
+    BatchHeader header;
+    header.sequence = ++sequence;
+    header.stamp_ns = r.stamp_ns;
+    header.point_count = r.point_count;
+    header.sensor_index = sensor.index;
+    header.kind = sensor.driver->kind();
+    std::memcpy(slot.data(), &header, sizeof header);
+    ring.commit(batch_bytes(r.point_count), r.stamp_ns);
+  }
+}
+
+bool Daemon::sensor_fresh(const Sensor& sensor, MonoTimeNs now) const {
+  const MonoTimeNs deadline_ns = static_cast<MonoTimeNs>(sensor.config.deadline_ms) * 1'000'000;
+  // Before the first batch the sensor counts from the daemon's start.
+  const MonoTimeNs since = sensor.last_stamp_ns != 0 ? sensor.last_stamp_ns : epoch_ns_;
+  return now - since <= deadline_ns;
+}
+
+void Daemon::fusion_loop() {
+  log_warnings(*log_, apply_thread_policy(config_.fusion.thread, "st-fusion"));
+  const auto period =
+      std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / config_.fusion.rate_hz));
+  PeriodicTimer timer(period);
+  FusionCycle& cycle = *fusion_;
+  const double cell = config_.fusion.grid.resolution_m;
+  const double origin = -0.5 * cycle.grid().cells_per_side() * cell;
+  const bool sim_odometry = config_.inputs.odometry.enabled && world_.has_value() &&
+                            config_.inputs.odometry.source == OdometrySource::kSim;
+  const double stall_after_s = config_.fault_injection.fusion_stall_after_s;
+  Pose2D last_pose;
+  bool have_pose = false;
+  double time_sum_us = 0.0;
+  double time_max_us = 0.0;
+  std::uint64_t overruns = 0;
+
+  while (!stop_requested_.load(std::memory_order_relaxed)) {
+    overruns += timer.wait_next();
+    const MonoTimeNs now = mono_now_ns();
+    if (stall_after_s > 0.0 && 1e-9 * static_cast<double>(now - epoch_ns_) > stall_after_s) {
+      continue;  // fault injection: the loop keeps running but never beats again
+    }
+
+    cycle.begin();
+    bool healthy = true;
+    for (auto& sensor_ptr : sensors_) {
+      Sensor& s = *sensor_ptr;
+      s.ring->consume_all([&](std::span<const std::byte> bytes) {
+        BatchHeader h;
+        if (bytes.size() < sizeof h) {
+          ++s.malformed;
+          return;
+        }
+        std::memcpy(&h, bytes.data(), sizeof h);
+        if (bytes.size() != batch_bytes(h.point_count) || h.sensor_index != s.index) {
+          ++s.malformed;
+          return;
+        }
+        cycle.add_batch(
+            h, {reinterpret_cast<const ObstaclePoint*>(bytes.data() + sizeof h), h.point_count});
+        ++s.batches;
+        s.last_stamp_ns = std::max(s.last_stamp_ns, h.stamp_ns);
+      });
+    }
+
+    Pose2D motion;
+    if (sim_odometry) {
+      const Pose2D pose = world_->robot_pose(1e-9 * static_cast<double>(now - epoch_ns_));
+      if (have_pose) motion = relative_motion(last_pose, pose);
+      last_pose = pose;
+      have_pose = true;
+    }
+    cycle.finish(now, motion);
+
+    // Snapshot for the publisher.
+    const std::span<std::byte> slot = snapshots_->try_claim();
+    const MonoTimeNs done = mono_now_ns();
+    const double cycle_us = 1e-3 * static_cast<double>(done - now);
+    time_sum_us += cycle_us;
+    time_max_us = std::max(time_max_us, cycle_us);
+    for (const auto& s : sensors_) {
+      if (s->config.required && !sensor_fresh(*s, now)) healthy = false;
+    }
+    if (!slot.empty()) {
+      SnapshotHeader h;
+      h.stamp_ns = now;
+      h.cycle = cycle.stats().cycle;
+      h.sensor_count = static_cast<std::uint32_t>(sensors_.size());
+      h.cycle_time_us = cycle_us;
+      h.cycle_time_max_us = time_max_us;
+      h.cycle_time_mean_us = time_sum_us / static_cast<double>(h.cycle);
+      h.overruns = overruns;
+      h.healthy = healthy;
+      h.grid_origin_m = origin;
+      h.cell_size_m = cell;
+      std::byte* p = slot.data() + sizeof h;
+      for (const auto& s : sensors_) {
+        SensorSnapshot ss;
+        ss.last_stamp_ns = s->last_stamp_ns;
+        ss.batches = s->batches;
+        const ipc::RingStatus rs = s->ring->status();
+        ss.ring_drops = rs.dropped_full + rs.dropped_oversize;
+        ss.malformed = s->malformed;
+        ss.driver_faults = s->counters.driver_faults.load(std::memory_order_relaxed);
+        ss.status = sensor_fresh(*s, now) ? SensorStatus::kOk : SensorStatus::kStale;
+        ss.required = s->config.required;
+        std::memcpy(p, &ss, sizeof ss);
+        p += sizeof ss;
+      }
+      const auto tracks = cycle.tracks();
+      const std::size_t max_tracks = static_cast<std::size_t>(config_.fusion.tracking.max_tracks);
+      h.track_count = static_cast<std::uint32_t>(std::min(tracks.size(), max_tracks));
+      std::byte* cells_at = p + h.track_count * sizeof(Track);
+      std::uint32_t cells = 0;
+      for (std::uint32_t i = 0; i < h.track_count; ++i) {
+        Track t = tracks[i];
+        const auto fp = cycle.footprint(tracks[i]);
+        const auto n =
+            static_cast<std::uint32_t>(std::min<std::size_t>(fp.size(), kMaxSnapshotCells - cells));
+        h.footprint_cells_dropped += static_cast<std::uint32_t>(fp.size()) - n;
+        std::memcpy(cells_at + cells * sizeof(GridCell), fp.data(), n * sizeof(GridCell));
+        t.footprint_first = cells;
+        t.footprint_count = n;
+        cells += n;
+        std::memcpy(p, &t, sizeof t);
+        p += sizeof t;
+      }
+      h.cell_count = cells;
+      std::memcpy(slot.data(), &h, sizeof h);
+      snapshots_->commit(snapshot_bytes(h.sensor_count, h.track_count, h.cell_count), now);
+      snapshots_published_.fetch_add(1, std::memory_order_release);
+      snapshots_published_.notify_one();
+    }
+    heartbeat_.beat(now, healthy);
+  }
+}
+
+void Daemon::publisher_loop() {
+  log_warnings(*log_, apply_thread_policy(ThreadConfig{}, "st-publish"));
+  const std::size_t max_tracks = static_cast<std::size_t>(config_.fusion.tracking.max_tracks);
+  ipc::dds::TracksSample tracks(max_tracks, kMaxSnapshotCells);
+  ipc::dds::HealthSample health;
+  std::vector<ipc::dds::FootprintCell> cells(kMaxSnapshotCells);
+  std::uint64_t seen = 0;
+  MonoTimeNs last_health_ns = 0;
+  bool last_healthy = false;
+  std::uint64_t write_errors = 0;
+
+  while (!stop_requested_.load(std::memory_order_relaxed)) {
+    snapshots_published_.wait(seen, std::memory_order_acquire);
+    seen = snapshots_published_.load(std::memory_order_acquire);
+    SnapshotView latest;
+    bool have = false;
+    // Only the newest snapshot matters; older ones are released unread.
+    snapshots_->consume_all([&](std::span<const std::byte> bytes) {
+      have = decode_snapshot(bytes, latest);
+      if (!have) return;
+      tracks.clear();
+      tracks.set_stamp(latest.header.stamp_ns, latest.header.cycle);
+      tracks.set_grid(
+          {latest.header.cell_size_m, latest.header.grid_origin_m, latest.header.grid_origin_m});
+      for (const Track& t : latest.tracks) {
+        ipc::dds::TrackData d;
+        d.id = t.id;
+        d.x_m = t.x_m;
+        d.y_m = t.y_m;
+        d.vx_mps = t.vx_mps;
+        d.vy_mps = t.vy_mps;
+        d.covariance = t.covariance;
+        d.is_moving = t.is_moving;
+        d.height_min_m = t.min_z_m;
+        d.height_max_m = t.max_z_m;
+        d.sensor_mask = t.sensor_mask;
+        d.age_s = 1e-9 * static_cast<double>(latest.header.stamp_ns - t.first_seen_ns);
+        d.state = to_dds(t.state);
+        for (std::uint32_t k = 0; k < t.footprint_count; ++k) {
+          const GridCell& c = latest.cells[t.footprint_first + k];
+          cells[k] = {c.ix, c.iy};
+        }
+        if (!tracks.add_track(d, {cells.data(), t.footprint_count})) break;
+      }
+      // Health: on change, and periodically.
+      const SnapshotHeader& h = latest.header;
+      if (h.healthy != last_healthy || h.stamp_ns - last_health_ns >= kHealthPeriodNs) {
+        health.clear();
+        health.set_stamp(h.stamp_ns);
+        health.set_state(h.healthy ? ipc::dds::HealthState::kOk : ipc::dds::HealthState::kFault);
+        health.set_fusion_timing(
+            {h.cycle_time_us, h.cycle_time_max_us, h.cycle_time_mean_us, h.cycle, h.overruns});
+        for (std::size_t i = 0; i < latest.sensors.size(); ++i) {
+          const SensorSnapshot& s = latest.sensors[i];
+          ipc::dds::SensorHealthData sd;
+          sd.name = config_.sensors[i].name;
+          sd.state = to_dds(s.status);
+          sd.age_ms = s.last_stamp_ns == 0
+                          ? ipc::dds::kInfinity
+                          : 1e-6 * static_cast<double>(h.stamp_ns - s.last_stamp_ns);
+          sd.batches = s.batches;
+          sd.drops = s.ring_drops;
+          sd.malformed = s.malformed;
+          (void)health.add_sensor(sd);
+          if (s.status != SensorStatus::kOk) {
+            (void)health.add_message(fmt::format("sensor '{}' stale: no batch for {:.0f} ms{}",
+                                                 config_.sensors[i].name, sd.age_ms,
+                                                 s.required ? " (required: fail-safe)" : ""));
+          }
+        }
+        for (const std::string& a : assumptions_) (void)health.add_assumption(a);
+        if (!health_writer_->write(health)) ++write_errors;
+        if (h.healthy != last_healthy) {
+          if (h.healthy) {
+            log_->info("fusion healthy: every required sensor fresh");
+          } else {
+            log_->warn("fusion unhealthy: a required sensor is stale (see health)");
+          }
+        }
+        last_healthy = h.healthy;
+        last_health_ns = h.stamp_ns;
+      }
+    });
+    if (have && !track_writer_->write(tracks)) ++write_errors;
+  }
+  if (write_errors > 0) log_->warn("publisher: {} DDS write errors", write_errors);
+}
+
+int Daemon::run_until_stopped() {
+  Notifier notifier;
+  const auto stall = std::chrono::milliseconds(config_.fusion.watchdog_stall_ms);
+  WatchdogSupervisor supervisor(heartbeat_, stall);
+  const auto wd = watchdog_interval();
+  // Tick often enough for the watchdog (half its interval) and for a prompt stop.
+  auto tick = std::chrono::nanoseconds(std::chrono::milliseconds(100));
+  if (wd) tick = std::min<std::chrono::nanoseconds>(tick, *wd);
+  const double duration_s = config_.simulation ? config_.simulation->duration_s : 0.0;
+  bool ready_sent = false;
+  int exit_code = 0;
+
+  const sigset_t signals = stop_signals();
+  for (;;) {
+    timespec timeout{static_cast<time_t>(tick.count() / 1'000'000'000),
+                     static_cast<long>(tick.count() % 1'000'000'000)};
+    const int sig = sigtimedwait(&signals, nullptr, &timeout);
+    if (sig == SIGINT || sig == SIGTERM) {
+      log_->info("received {}: stopping", sig == SIGINT ? "SIGINT" : "SIGTERM");
+      break;
+    }
+    const MonoTimeNs now = mono_now_ns();
+    if (duration_s > 0.0 && 1e-9 * static_cast<double>(now - epoch_ns_) >= duration_s) {
+      log_->info("simulation.duration_s {} s reached: stopping", duration_s);
+      break;
+    }
+    const WatchdogDecision decision = supervisor.tick(now);
+    if (!ready_sent && heartbeat_.last_beat_ns() != 0) {
+      // READY once every sensor thread runs and the fusion loop has completed a cycle.
+      (void)notifier.ready(fmt::format("tracking with {} sensor(s)", sensors_.size()));
+      ready_sent = true;
+      log_->info("ready");
+    }
+    if (decision.changed) {
+      log_->log(decision.ping ? spdlog::level::info : spdlog::level::warn, "watchdog: {}",
+                supervisor.describe(decision));
+    }
+    if (decision.ping && wd) (void)notifier.watchdog();
+  }
+  (void)notifier.stopping("stopping");
+  stop();
+  return exit_code;
+}
+
+void Daemon::stop() {
+  if (stopped_ || !started_) return;
+  stopped_ = true;
+  stop_requested_.store(true);
+  snapshots_published_.fetch_add(1, std::memory_order_release);
+  snapshots_published_.notify_all();
+  for (auto& s : sensors_) {
+    if (s->thread.joinable()) s->thread.join();
+  }
+  if (fusion_thread_.joinable()) fusion_thread_.join();
+  snapshots_published_.fetch_add(1, std::memory_order_release);
+  snapshots_published_.notify_all();
+  if (publisher_thread_.joinable()) publisher_thread_.join();
+  for (const auto& s : sensors_) {
+    const ipc::RingStatus rs = s->ring->status();
+    log_->info(
+        "final: sensor '{}': {} batches fused, {} dropped by the ring, {} malformed, {} driver "
+        "faults",
+        s->config.name, s->batches, rs.dropped_full + rs.dropped_oversize, s->malformed,
+        s->counters.driver_faults.load());
+  }
+  const auto& stats = fusion_->stats();
+  const auto& tc = fusion_->tracker().counters();
+  log_->info("final: {} fusion cycles, {} tracks created, {} deleted, {} track overflows",
+             stats.cycle, tc.created, tc.deleted, tc.overflow);
+}
+
+}  // namespace safetrack::daemon

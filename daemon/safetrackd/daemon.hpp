@@ -1,0 +1,90 @@
+#pragma once
+// The daemon's wiring, nav2 on_configure style: configure() parses nothing (the config is already
+// validated) but creates every ring, driver, DDS entity and buffer, and fails before any thread
+// runs; start() spawns the threads; the hot loops only move data.
+#include <spdlog/logger.h>
+
+#include <atomic>
+#include <memory>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "safetrack/core/expected.hpp"
+#include "safetrack/core/fusion_cycle.hpp"
+#include "safetrack/daemon/config.hpp"
+#include "safetrack/daemon/watchdog.hpp"
+#include "safetrack/drivers/sensor_driver.hpp"
+#include "safetrack/drivers/sim/sim_world.hpp"
+#include "safetrack/ipc/dds/dds.hpp"
+#include "safetrack/ipc/shm_ring.hpp"
+
+namespace safetrack::daemon {
+
+/// Counters a sensor thread shares with the fusion thread (relaxed atomics: statistics only).
+struct SensorThreadCounters {
+  std::atomic<std::uint64_t> driver_faults{0};
+  std::atomic<std::uint64_t> truncated{0};
+  std::atomic<std::uint64_t> no_data{0};
+};
+
+class Daemon {
+ public:
+  /// Creates everything the daemon needs. Nothing runs yet.
+  /// @return a message naming what could not be created.
+  static Expected<std::unique_ptr<Daemon>, std::string> configure(
+      const Config& config, std::shared_ptr<spdlog::logger> logger);
+  ~Daemon();
+  Daemon(const Daemon&) = delete;
+  Daemon& operator=(const Daemon&) = delete;
+
+  /// Spawns the sensor, fusion and publisher threads.
+  void start();
+  /// Main thread: waits for SIGINT/SIGTERM (or the configured duration), pings the systemd
+  /// watchdog while the fusion loop is healthy, then stops every thread.
+  /// @return the process exit code.
+  int run_until_stopped();
+  /// Stops and joins every thread; logs the final counters. Idempotent.
+  void stop();
+
+ private:
+  struct Sensor {
+    SensorConfig config;
+    std::uint16_t index{0};  ///< position in the configured sensor list
+    std::unique_ptr<drivers::SensorDriver> driver;
+    std::optional<ipc::ShmRing> ring;
+    SensorThreadCounters counters;
+    std::uint64_t malformed{0};   ///< fusion thread only
+    std::uint64_t batches{0};     ///< fusion thread only
+    MonoTimeNs last_stamp_ns{0};  ///< fusion thread only
+    std::thread thread;
+  };
+
+  Daemon(const Config& config, std::shared_ptr<spdlog::logger> logger);
+  void sensor_loop(Sensor& sensor);
+  void fusion_loop();
+  void publisher_loop();
+  bool sensor_fresh(const Sensor& sensor, MonoTimeNs now) const;
+
+  Config config_;
+  std::shared_ptr<spdlog::logger> log_;
+  std::optional<sim::SimWorld> world_;
+  MonoTimeNs epoch_ns_{0};  ///< scenario time 0, and the time the daemon started
+  std::vector<std::unique_ptr<Sensor>> sensors_;
+  std::optional<FusionCycle> fusion_;
+  std::optional<ipc::ShmRing> snapshots_;  ///< fusion -> publisher, in-process
+  std::optional<ipc::dds::DdsContext> dds_;
+  std::optional<ipc::dds::TrackWriter> track_writer_;
+  std::optional<ipc::dds::HealthWriter> health_writer_;
+  std::vector<std::string> assumptions_;
+  FusionHeartbeat heartbeat_;
+  std::atomic<bool> stop_requested_{false};
+  std::atomic<std::uint64_t> snapshots_published_{0};  ///< wakes the publisher
+  std::thread fusion_thread_;
+  std::thread publisher_thread_;
+  bool started_{false};
+  bool stopped_{false};
+};
+
+}  // namespace safetrack::daemon

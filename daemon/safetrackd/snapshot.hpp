@@ -1,0 +1,66 @@
+#pragma once
+// What the fusion thread hands to the publisher thread once per cycle, through an in-process
+// SPSC ring: plain bytes, so the fusion thread does no I/O and no allocation.
+//
+//   [SnapshotHeader][SensorSnapshot x sensor_count][Track x track_count][GridCell x cell_count]
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "safetrack/core/clustering.hpp"
+#include "safetrack/core/track.hpp"
+#include "safetrack/core/types.hpp"
+
+namespace safetrack::daemon {
+
+enum class SensorStatus : std::uint8_t { kOk = 0, kStale = 1, kFaulted = 2 };
+
+struct SensorSnapshot {
+  MonoTimeNs last_stamp_ns{0};  ///< newest batch, 0 if none yet
+  std::uint64_t batches{0};     ///< batches fused since start
+  std::uint64_t ring_drops{0};  ///< batches the ring refused (full or oversize)
+  std::uint64_t malformed{0};   ///< batches the fusion thread rejected
+  std::uint64_t driver_faults{0};
+  SensorStatus status{SensorStatus::kOk};
+  bool required{true};
+};
+
+struct SnapshotHeader {
+  MonoTimeNs stamp_ns{0};
+  std::uint64_t cycle{0};
+  std::uint32_t sensor_count{0};
+  std::uint32_t track_count{0};
+  std::uint32_t cell_count{0};
+  std::uint32_t footprint_cells_dropped{0};  ///< cells that did not fit the snapshot
+  double cycle_time_us{0.0};
+  double cycle_time_max_us{0.0};
+  double cycle_time_mean_us{0.0};
+  std::uint64_t overruns{0};
+  bool healthy{false};  ///< every required sensor fresh and the loop on time
+  double grid_origin_m{0.0};
+  double cell_size_m{0.0};
+};
+
+constexpr std::size_t snapshot_bytes(std::size_t sensors, std::size_t tracks, std::size_t cells) {
+  return sizeof(SnapshotHeader) + sensors * sizeof(SensorSnapshot) + tracks * sizeof(Track) +
+         cells * sizeof(GridCell);
+}
+
+/// A decoded view of snapshot bytes; spans point into the bytes.
+struct SnapshotView {
+  SnapshotHeader header;
+  std::span<const SensorSnapshot> sensors;
+  std::span<const Track> tracks;
+  std::span<const GridCell> cells;
+};
+
+/// Checks the sizes in the header against the byte count before handing out views.
+bool decode_snapshot(std::span<const std::byte> bytes, SnapshotView& out);
+
+}  // namespace safetrack::daemon
+
+namespace safetrack::daemon {
+static_assert(sizeof(SnapshotHeader) % alignof(Track) == 0);
+static_assert(sizeof(SensorSnapshot) % alignof(Track) == 0);
+static_assert(sizeof(Track) % alignof(GridCell) == 0);
+}  // namespace safetrack::daemon

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# The README's first command: installs what safetrack needs, builds it, runs the daemon on the
+# built-in simulated robot (two corner lidars, people walking around it), shows the live tracks,
+# and leaves a picture of the scene in out/demo/scene.svg.
+#
+#   scripts/demo.sh [SECONDS]      # default 30; Ctrl-C stops earlier, cleanly
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seconds="${1:-30}"
+
+scripts/install-deps.sh
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
+cmake --build build -j "$(nproc)" --target safetrackd safetrack-view
+
+# DDS stays on this machine's loopback interface.
+export CYCLONEDDS_URI="file://$PWD/config/cyclonedds-loopback.xml"
+out=out/demo
+mkdir -p "$out"
+
+build/daemon/safetrackd/safetrackd --config config/sim.yaml > "$out/safetrackd.log" 2>&1 &
+daemon=$!
+stop_daemon() {
+  if kill -0 "$daemon" 2> /dev/null; then
+    kill -TERM "$daemon"
+    wait "$daemon" || true
+  fi
+}
+trap stop_daemon EXIT
+trap 'echo; echo "demo: stopping"' INT
+
+build/tools/view/safetrack-view --robot-id demo --duration-s "$seconds" --svg "$out/scene.svg" || true
+stop_daemon
+echo
+grep -E "final:|stopped|error|critical" "$out/safetrackd.log" || true
+echo "demo: daemon log in $out/safetrackd.log, picture in $out/scene.svg"

@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# The README's test command: installs the Debian packages safetrack needs, builds, runs ctest.
+#
+#   scripts/test.sh                       # everything, normal build (build/)
+#   scripts/test.sh --sanitize thread     # ThreadSanitizer build (build-tsan/)
+#   scripts/test.sh --sanitize address    # AddressSanitizer + UBSan build (build-asan/)
+#   scripts/test.sh -L 'ring|pipeline'    # only tests with these ctest labels
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+sanitize=""
+labels=""
+while (($#)); do
+  case "$1" in
+    --sanitize) sanitize="$2"; shift 2 ;;
+    -L) labels="$2"; shift 2 ;;
+    -h|--help) sed -n '2,8p' "$0"; exit 0 ;;
+    *) echo "test.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
+  esac
+done
+
+scripts/install-deps.sh
+
+build_dir=build
+cmake_args=(-G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSAFETRACK_WERROR=ON)
+case "$sanitize" in
+  "") ;;
+  thread) build_dir=build-tsan; cmake_args+=(-DSAFETRACK_SANITIZE_THREAD=ON -DSAFETRACK_BUILD_BENCH=OFF) ;;
+  address) build_dir=build-asan; cmake_args+=(-DSAFETRACK_SANITIZE_ADDRESS=ON -DSAFETRACK_BUILD_BENCH=OFF) ;;
+  *) echo "test.sh: --sanitize takes 'thread' or 'address', got '$sanitize'" >&2; exit 2 ;;
+esac
+
+cmake -S . -B "$build_dir" "${cmake_args[@]}"
+cmake --build "$build_dir" -j "$(nproc)"
+
+ctest_args=(--test-dir "$build_dir" --output-on-failure --timeout 300 -j "$(nproc)")
+[[ -n "$labels" ]] && ctest_args+=(-L "$labels")
+# Sanitizer reports must fail the test, not just print.
+export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 ${TSAN_OPTIONS:-}"
+export ASAN_OPTIONS="detect_leaks=1 abort_on_error=1 ${ASAN_OPTIONS:-}"
+export UBSAN_OPTIONS="print_stacktrace=1 halt_on_error=1 ${UBSAN_OPTIONS:-}"
+ctest "${ctest_args[@]}"

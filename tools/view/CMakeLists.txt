@@ -1,0 +1,9 @@
+add_library(safetrack_scene_svg scene_svg.cpp)
+target_include_directories(safetrack_scene_svg PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(safetrack_scene_svg PUBLIC safetrack_driver_sim fmt::fmt)
+safetrack_target_defaults(safetrack_scene_svg)
+
+add_executable(safetrack-view main.cpp)
+target_link_libraries(safetrack-view PRIVATE safetrack_scene_svg safetrack_ipc_dds CLI11::CLI11)
+safetrack_target_defaults(safetrack-view)
+install(TARGETS safetrack-view RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
