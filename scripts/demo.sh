@@ -28,7 +28,7 @@ stop_daemon() {
 trap stop_daemon EXIT
 trap 'echo; echo "demo: stopping"' INT
 
-build/tools/view/safetrack-view --robot-id demo --duration-s "$seconds" --svg "$out/scene.svg" || true
+build/tools/view/safetrack-view --robot-id sim_demo --duration-s "$seconds" --svg "$out/scene.svg" || true
 stop_daemon
 echo
 grep -E "final:|stopped|error|critical" "$out/safetrackd.log" || true
