@@ -125,3 +125,33 @@ TEST(SimLidar, ReportsTruncationWhenTheSlotIsFull) {
 
 }  // namespace
 }  // namespace safetrack::sim
+
+namespace safetrack::sim {
+namespace {
+
+// The raw ranges of a beam agree with the points of the same scan (noise-free).
+TEST(SimLidar, RangesAgreeWithPoints) {
+  auto world = SimWorld::from_scenario("static_only");
+  ASSERT_TRUE(world.has_value());
+  SimLidarParams params;
+  params.range_noise_m = 0.0;
+  params.beams = 181;
+  const LidarMount mount{0.4, 0.3, 0.2, std::numbers::pi / 4};
+  SimLidar a(*world, mount, params, 0, 1);
+  std::vector<float> ranges(181);
+  ASSERT_EQ(a.ranges(1.0, ranges), 181U);
+  std::vector<ObstaclePoint> pts(181);
+  bool truncated = false;
+  const std::size_t n = a.scan(1.0, pts, &truncated);
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < ranges.size(); ++i) {
+    if (!std::isfinite(ranges[i])) continue;
+    ASSERT_LT(k, n);
+    EXPECT_NEAR(std::hypot(pts[k].x_m - mount.x_m, pts[k].y_m - mount.y_m), ranges[i], 1e-4);
+    ++k;
+  }
+  EXPECT_EQ(k, n);
+}
+
+}  // namespace
+}  // namespace safetrack::sim

@@ -1,5 +1,6 @@
 #include "safetrack/drivers/sim/sim_lidar.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace safetrack::sim {
@@ -43,6 +44,27 @@ std::size_t SimLidar::scan(double t_s, std::span<ObstaclePoint> out, bool* trunc
     out[n++] = ObstaclePoint{static_cast<float>(mount_.x_m + r * std::cos(a_base)),
                              static_cast<float>(mount_.y_m + r * std::sin(a_base)),
                              static_cast<float>(mount_.z_m)};
+  }
+  return n;
+}
+
+std::size_t SimLidar::ranges(double t_s, std::span<float> out) {
+  world_.shapes_at(t_s, shapes_);
+  const Pose2D base = world_.robot_pose(t_s);
+  const double cb = std::cos(base.yaw_rad);
+  const double sb = std::sin(base.yaw_rad);
+  const double ox = base.x_m + cb * mount_.x_m - sb * mount_.y_m;
+  const double oy = base.y_m + sb * mount_.x_m + cb * mount_.y_m;
+  const int beams = params_.beams;
+  const double step = beams > 1 ? params_.fov_rad / (beams - 1) : 0.0;
+  const std::size_t n = std::min(out.size(), static_cast<std::size_t>(beams));
+  for (std::size_t i = 0; i < n; ++i) {
+    const double a_world =
+        base.yaw_rad + mount_.yaw_rad - 0.5 * params_.fov_rad + static_cast<double>(i) * step;
+    double r = raycast(shapes_, ox, oy, std::cos(a_world), std::sin(a_world), mount_.z_m,
+                       params_.max_range_m);
+    if (std::isfinite(r) && params_.range_noise_m > 0.0) r += noise_(rng_);
+    out[i] = static_cast<float>(r);
   }
   return n;
 }

@@ -34,8 +34,16 @@ class SimLidar final : public drivers::SensorDriver {
   drivers::AcquireResult acquire(MonoTimeNs now_ns, std::span<ObstaclePoint> out) override;
   drivers::DriverCounters counters() const override { return counters_; }
 
-  /// The scan at scenario time t, without noise-free shortcuts: what acquire() uses.
+  /// The scan at scenario time t as points in the base frame: what acquire() uses.
   std::size_t scan(double t_s, std::span<ObstaclePoint> out, bool* truncated);
+
+  /// The raw scan at scenario time t as a real device measures it: one range per beam [m],
+  /// beam i at angle -fov/2 + i * fov/(beams-1) in the sensor frame, +inf where nothing was hit
+  /// within max range. For the protocol emulators, which encode these as device telegrams.
+  /// @return the number of beams written (min(beams, out.size())).
+  std::size_t ranges(double t_s, std::span<float> out);
+
+  const SimLidarParams& params() const { return params_; }
 
  private:
   const SimWorld& world_;
