@@ -97,3 +97,5 @@ simulation:
 # For tests only: leave at 0 on a robot.
 fault_injection:
   fusion_stall_after_s: 0 # > 0: the fusion loop stops beating after this long (watchdog test)
+  silence_sensor: ""      # a sensor name: it stops delivering after silence_sensor_after_s (lost-sensor test)
+  silence_sensor_after_s: 0

@@ -5,16 +5,19 @@
 #   scripts/test.sh --sanitize thread     # ThreadSanitizer build (build-tsan/)
 #   scripts/test.sh --sanitize address    # AddressSanitizer + UBSan build (build-asan/)
 #   scripts/test.sh -L 'ring|pipeline'    # only tests with these ctest labels
+#   scripts/test.sh --targets 'a b'       # build only these targets (and what they need)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 sanitize=""
 labels=""
+targets=""
 while (($#)); do
   case "$1" in
     --sanitize) sanitize="$2"; shift 2 ;;
     -L) labels="$2"; shift 2 ;;
-    -h|--help) sed -n '2,8p' "$0"; exit 0 ;;
+    --targets) targets="$2"; shift 2 ;;
+    -h|--help) sed -n '2,9p' "$0"; exit 0 ;;
     *) echo "test.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -31,12 +34,15 @@ case "$sanitize" in
 esac
 
 cmake -S . -B "$build_dir" "${cmake_args[@]}"
-cmake --build "$build_dir" -j "$(nproc)"
+build_args=()
+[[ -n "$targets" ]] && build_args+=(--target $targets)
+cmake --build "$build_dir" -j "$(nproc)" "${build_args[@]}"
 
 ctest_args=(--test-dir "$build_dir" --output-on-failure --timeout 300 -j "$(nproc)")
 [[ -n "$labels" ]] && ctest_args+=(-L "$labels")
 # Sanitizer reports must fail the test, not just print.
-export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 ${TSAN_OPTIONS:-}"
+# Cyclone DDS (Debian, not instrumented) is suppressed, see tests/tsan.supp.
+export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/tests/tsan.supp ${TSAN_OPTIONS:-}"
 export ASAN_OPTIONS="detect_leaks=1 abort_on_error=1 ${ASAN_OPTIONS:-}"
 export UBSAN_OPTIONS="print_stacktrace=1 halt_on_error=1 ${UBSAN_OPTIONS:-}"
 ctest "${ctest_args[@]}"

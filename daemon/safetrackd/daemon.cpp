@@ -12,6 +12,7 @@
 #include <numbers>
 
 #include "safetrack/core/pose2d.hpp"
+#include "safetrack/daemon/logging.hpp"
 #include "safetrack/daemon/notify.hpp"
 #include "safetrack/daemon/realtime.hpp"
 #include "safetrack/drivers/sim/sim_lidar.hpp"
@@ -179,9 +180,13 @@ void Daemon::sensor_loop(Sensor& sensor) {
   PeriodicTimer timer(period);
   ipc::ShmRing& ring = *sensor.ring;
   std::uint64_t sequence = 0;
+  const bool will_go_silent = config_.fault_injection.silence_sensor == sensor.config.name;
+  const auto silent_from_ns =
+      epoch_ns_ + static_cast<MonoTimeNs>(config_.fault_injection.silence_sensor_after_s * 1e9);
   while (!stop_requested_.load(std::memory_order_relaxed)) {
     timer.wait_next();
     const MonoTimeNs now = mono_now_ns();
+    if (will_go_silent && now >= silent_from_ns) continue;  // fault injection: a lost sensor
     ring.heartbeat(now);
     const std::span<std::byte> slot = ring.try_claim();
     if (slot.empty()) continue;  // full: the ring counted the drop
@@ -341,6 +346,9 @@ void Daemon::publisher_loop() {
   ipc::dds::HealthSample health;
   std::vector<ipc::dds::FootprintCell> cells(kMaxSnapshotCells);
   std::uint64_t seen = 0;
+  // Repeated faults: the first occurrence at once, then one line per 5 s with the count.
+  RateLimitedLog faults(log_, std::chrono::seconds(5));
+  std::vector<SensorSnapshot> previous(config_.sensors.size());
   MonoTimeNs last_health_ns = 0;
   bool last_healthy = false;
   std::uint64_t write_errors = 0;
@@ -378,8 +386,35 @@ void Daemon::publisher_loop() {
         }
         if (!tracks.add_track(d, {cells.data(), t.footprint_count})) break;
       }
-      // Health: on change, and periodically.
       const SnapshotHeader& h = latest.header;
+      for (std::size_t i = 0; i < latest.sensors.size() && i < previous.size(); ++i) {
+        const SensorSnapshot& now_s = latest.sensors[i];
+        const SensorSnapshot& was = previous[i];
+        const std::string& name = config_.sensors[i].name;
+        if (now_s.ring_drops > was.ring_drops) {
+          faults.log(spdlog::level::warn, name + ".drops",
+                     fmt::format("sensor '{}': ring full, batch dropped (fusion too slow?)", name),
+                     h.stamp_ns);
+        }
+        if (now_s.malformed > was.malformed) {
+          faults.log(spdlog::level::warn, name + ".malformed",
+                     fmt::format("sensor '{}': malformed batch rejected", name), h.stamp_ns);
+        }
+        if (now_s.driver_faults > was.driver_faults) {
+          faults.log(spdlog::level::warn, name + ".fault",
+                     fmt::format("sensor '{}': driver fault", name), h.stamp_ns);
+        }
+        if (now_s.status != SensorStatus::kOk) {
+          faults.log(spdlog::level::err, name + ".stale",
+                     fmt::format("sensor '{}' stale: no batch within {} ms{}", name,
+                                 config_.sensors[i].deadline_ms,
+                                 now_s.required ? " (required: output fail-safe)" : ""),
+                     h.stamp_ns);
+        }
+        previous[i] = now_s;
+      }
+      faults.flush(h.stamp_ns);
+      // Health: on change, and periodically.
       if (h.healthy != last_healthy || h.stamp_ns - last_health_ns >= kHealthPeriodNs) {
         health.clear();
         health.set_stamp(h.stamp_ns);

@@ -12,7 +12,7 @@ set(_dds_test_properties
   TIMEOUT 60)
 if(SAFETRACK_SANITIZE_THREAD)
   list(APPEND _dds_test_properties ENVIRONMENT_MODIFICATION
-       "TSAN_OPTIONS=set:suppressions=${CMAKE_CURRENT_SOURCE_DIR}/tsan.supp")
+       "TSAN_OPTIONS=set:suppressions=${PROJECT_SOURCE_DIR}/tests/tsan.supp")
 endif()
 
 function(safetrack_dds_test target)

@@ -139,6 +139,36 @@ TEST_F(DaemonFixture, HealthNamesSensorsAndAssumptions) {
   EXPECT_NE(assumptions.find("plan disabled"), std::string::npos) << assumptions;
 }
 
+// A sensor that stops delivering is reported stale within its deadline, and health turns to
+// FAULT with a message naming it (a required sensor makes the output fail-safe).
+TEST_F(DaemonFixture, LostSensorIsReportedStaleAndHealthFaults) {
+  const int domain = unique_domain(9);
+  const std::string robot = "it_lost_" + std::to_string(getpid());
+  const auto config =
+      write_config(robot, domain,
+                   "fault_injection: {silence_sensor: rear_right, silence_sensor_after_s: 1.5}\n");
+  ChildProcess daemon(SAFETRACKD_PATH, {"--config", config.string()}, dds_env(), dir, "safetrackd");
+  // Health comes every 0.5 s and at once on a change; the sensor goes silent after 1.5 s and is
+  // stale 200 ms later (deadline_ms default).
+  ChildProcess echo(SAFETRACK_ECHO_PATH,
+                    {"--topic", "health", "--robot-id", robot, "--domain", std::to_string(domain),
+                     "--count", "12", "--timeout-s", "30"},
+                    dds_env(), dir, "echo");
+  ASSERT_TRUE(echo.wait_for_exit(40s).has_value());
+  daemon.send_signal(SIGTERM);
+  ASSERT_TRUE(daemon.wait_for_exit(10s).has_value());
+  const auto samples = json_lines(echo.stdout_text());
+  ASSERT_EQ(samples.size(), 12U) << echo.stderr_text();
+  EXPECT_EQ(samples.front().at("state"), "ok");
+  const auto& last = samples.back();
+  EXPECT_EQ(last.at("state"), "fault");
+  EXPECT_EQ(last.at("sensors")[0].at("state"), "ok");
+  EXPECT_EQ(last.at("sensors")[1].at("state"), "stale");
+  EXPECT_NE(last.at("messages").dump().find("rear_right"), std::string::npos) << last.dump();
+  const std::string log = daemon.stdout_text() + daemon.stderr_text();
+  EXPECT_NE(log.find("sensor 'rear_right' stale"), std::string::npos) << log;
+}
+
 // systemd's side: READY=1 once running, WATCHDOG=1 while the fusion loop beats, no more pings
 // once it stalls (here by fault injection), and STOPPING=1 plus exit 0 on SIGTERM.
 TEST_F(DaemonFixture, NotifiesSystemdAndStopsPingingWhenFusionStalls) {

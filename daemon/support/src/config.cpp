@@ -205,6 +205,13 @@ ConfigErrors check_consistency(const Config& config, const YamlReader* reader) {
             fmt::format("required key missing: {}", why));
     }
   }
+  const std::string& silenced = config.fault_injection.silence_sensor;
+  if (!silenced.empty() && c.usable({"fault_injection.silence_sensor"}) &&
+      std::none_of(config.sensors.begin(), config.sensors.end(),
+                   [&](const SensorConfig& s) { return s.name == silenced; })) {
+    c.add(ConfigErrorKind::kInconsistent, "fault_injection.silence_sensor",
+          fmt::format("no sensor is named '{}'", silenced));
+  }
   return errors;
 }
 
@@ -290,6 +297,11 @@ std::vector<std::string> assumptions(const Config& config) {
   if (config.simulation && config.simulation->duration_s > 0.0) {
     out.push_back(fmt::format("simulation.duration_s: the daemon stops itself after {} s",
                               format_number(config.simulation->duration_s)));
+  }
+  if (!config.fault_injection.silence_sensor.empty()) {
+    out.push_back(fmt::format("fault injection (tests only): sensor '{}' goes silent after {} s",
+                              config.fault_injection.silence_sensor,
+                              format_number(config.fault_injection.silence_sensor_after_s)));
   }
   if (config.fault_injection.fusion_stall_after_s > 0.0) {
     out.push_back(

@@ -315,11 +315,17 @@ struct SimulationConfig {
 
 struct FaultInjectionConfig {
   double fusion_stall_after_s{0.0};
+  std::string silence_sensor;  ///< name of a sensor to silence; empty = none
+  double silence_sensor_after_s{0.0};
 
   template <typename Archive>
   void serialize(Archive& a) {
     a("fusion_stall_after_s", fusion_stall_after_s, Bounds{0.0},
       "tests only: > 0 makes the fusion loop stop beating after this long [s]");
+    a("silence_sensor", silence_sensor, kAny,
+      "tests only: this sensor stops delivering batches after silence_sensor_after_s");
+    a("silence_sensor_after_s", silence_sensor_after_s, Bounds{0.0},
+      "tests only: when the named sensor goes silent [s]");
   }
 };
 
