@@ -154,8 +154,10 @@ struct Ops<TracksTopic> {
     st.c.grid_origin_x_m = src.grid_origin_x_m;
     st.c.grid_origin_y_m = src.grid_origin_y_m;
     std::copy_n(src.track_list._buffer, n_tracks, st.tracks.data());
-    std::memcpy(static_cast<void*>(st.cells.data()), src.footprint_cells._buffer,
-                std::size_t{n_cells} * sizeof(safetrack_FootprintCell));
+    if (n_cells > 0) {  // an empty sequence may have a null buffer: memcpy(_, nullptr, 0) is UB
+      std::memcpy(static_cast<void*>(st.cells.data()), src.footprint_cells._buffer,
+                  std::size_t{n_cells} * sizeof(safetrack_FootprintCell));
+    }
     st.c.track_list._length = n_tracks;
     st.c.footprint_cells._length = n_cells;
     return {};

@@ -11,7 +11,7 @@ bool RobotId::assign(std::string_view id) noexcept {
   if (id.size() > limits::kRobotIdMaxLength || id.find('\0') != std::string_view::npos) {
     return false;
   }
-  std::memcpy(chars_.data(), id.data(), id.size());
+  if (!id.empty()) std::memcpy(chars_.data(), id.data(), id.size());  // data() may be null
   chars_[id.size()] = '\0';
   size_ = id.size();
   return true;
