@@ -13,6 +13,7 @@ packages=(
   librsvg2-bin                                   # demo picture as PNG as well as SVG
   libfreenect-dev libfreenect-bin
   libgtest-dev libgmock-dev libbenchmark-dev libboost-dev
+  qemu-system-x86 busybox-static can-utils        # the CAN test boots a real kernel with vcan
 )
 
 missing=()
