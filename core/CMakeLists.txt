@@ -5,6 +5,7 @@ add_library(safetrack_core
   src/clustering.cpp
   src/cluster_tracker.cpp
   src/fusion_cycle.cpp
+  src/shape_alignment.cpp
 )
 target_include_directories(safetrack_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(safetrack_core PUBLIC Eigen3::Eigen)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace safetrack::sim {
 
@@ -32,8 +33,7 @@ std::size_t SimLidar::scan(double t_s, std::span<ObstaclePoint> out, bool* trunc
     const double a_sensor = -0.5 * params_.fov_rad + i * step;
     const double a_base = mount_.yaw_rad + a_sensor;
     const double a_world = base.yaw_rad + a_base;
-    double r = raycast(shapes_, ox, oy, std::cos(a_world), std::sin(a_world), mount_.z_m,
-                       params_.max_range_m);
+    double r = beam_range(ox, oy, a_world);
     if (!std::isfinite(r)) continue;  // no return
     if (params_.range_noise_m > 0.0) r += noise_(rng_);
     if (r <= 0.0 || r > params_.max_range_m) continue;
@@ -61,10 +61,44 @@ std::size_t SimLidar::ranges(double t_s, std::span<float> out) {
   for (std::size_t i = 0; i < n; ++i) {
     const double a_world =
         base.yaw_rad + mount_.yaw_rad - 0.5 * params_.fov_rad + static_cast<double>(i) * step;
-    double r = raycast(shapes_, ox, oy, std::cos(a_world), std::sin(a_world), mount_.z_m,
-                       params_.max_range_m);
+    double r = beam_range(ox, oy, a_world);
     if (std::isfinite(r) && params_.range_noise_m > 0.0) r += noise_(rng_);
     out[i] = static_cast<float>(r);
+  }
+  return n;
+}
+
+double SimLidar::beam_range(double ox, double oy, double a_world) const {
+  const int n = params_.sub_rays;
+  if (params_.beam_divergence_rad <= 0.0 || n < 2) {
+    return raycast(shapes_, ox, oy, std::cos(a_world), std::sin(a_world), mount_.z_m,
+                   params_.max_range_m);
+  }
+  double best = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < n; ++k) {
+    const double a =
+        a_world + params_.beam_divergence_rad * (static_cast<double>(k) / (n - 1) - 0.5);
+    best = std::min(
+        best, raycast(shapes_, ox, oy, std::cos(a), std::sin(a), mount_.z_m, params_.max_range_m));
+  }
+  return best;
+}
+
+std::size_t SimLidar::hit_objects(double t_s, std::span<std::uint32_t> out) {
+  world_.shapes_at(t_s, shapes_);
+  const Pose2D base = world_.robot_pose(t_s);
+  const double cb = std::cos(base.yaw_rad);
+  const double sb = std::sin(base.yaw_rad);
+  const double ox = base.x_m + cb * mount_.x_m - sb * mount_.y_m;
+  const double oy = base.y_m + sb * mount_.x_m + cb * mount_.y_m;
+  const int beams = params_.beams;
+  const double step = beams > 1 ? params_.fov_rad / (beams - 1) : 0.0;
+  std::size_t n = 0;
+  for (int i = 0; i < beams && n < out.size(); ++i) {
+    const double a_world = base.yaw_rad + mount_.yaw_rad - 0.5 * params_.fov_rad + i * step;
+    const RayHit hit = raycast_hit(shapes_, ox, oy, std::cos(a_world), std::sin(a_world),
+                                   mount_.z_m, params_.max_range_m);
+    if (hit.shape >= 0) out[n++] = shapes_[static_cast<std::size_t>(hit.shape)].object_id;
   }
   return n;
 }

@@ -69,14 +69,258 @@ std::vector<Waypoint> circle_path(double cx, double cy, double r, int n) {
   return path;
 }
 
-constexpr std::array<std::string_view, 3> kScenarioNames{"walk_around", "crossing", "static_only"};
-
 std::vector<StaticObject> furniture() {
   return {table(100, 2.6, -2.4, 0.6, 0.4), solid(101, "cabinet", -3.0, -2.2, 0.3, 0.2, 0.35, 1.8),
           solid(102, "wall", 0.0, -5.5, 5.0, 0.05, 0.0, 2.5),
           solid(103, "box", -2.5, 3.0, 0.25, 0.25, 0.0, 0.5)};
 }
 
+struct ScenarioInfo {
+  std::string_view name;
+  std::string_view description;
+};
+constexpr std::array<ScenarioInfo, 9> kScenarios{{
+    {"walk_around",
+     "a person walks all the way round the still robot, through every lidar's field of view and "
+     "out of it, while a second one walks by and back"},
+    {"crossing", "the robot drives forward at 0.5 m/s while a person crosses its path ahead"},
+    {"static_only", "furniture only (table, cabinet, wall, box): nothing may ever move"},
+    {"table_stop",
+     "a person walks past a table, comes back, stands next to it for 12 s, then walks away"},
+    {"walk_together",
+     "two people walk side by side 0.45 m apart, part, and come together again (merge and split)"},
+    {"carry_box",
+     "a person carries a large box low in front of them: one object of two parts, legs hidden"},
+    {"forklift",
+     "a forklift-like vehicle (1.6 m x 1.0 m body, two forks) drives and turns round the robot"},
+    {"crowd", "fifteen people walking, crossing, pausing and standing around the robot"},
+    {"hundreds",
+     "a lattice of 280 posts and boxes with 60 people walking between them: load, occlusion"},
+}};
+constexpr std::array<std::string_view, kScenarios.size()> kScenarioNames = [] {
+  std::array<std::string_view, kScenarios.size()> names{};
+  for (std::size_t i = 0; i < kScenarios.size(); ++i) names[i] = kScenarios[i].name;
+  return names;
+}();
+
+/// A small deterministic generator (splitmix64) for the scenarios built from "random" numbers:
+/// the same on every platform and standard library.
+class ScenarioRng {
+ public:
+  explicit ScenarioRng(std::uint64_t seed) : state_(seed) {}
+  double uniform(double lo, double hi) {
+    state_ += 0x9E3779B97F4A7C15ULL;
+    std::uint64_t z = state_;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    z ^= z >> 31;
+    return lo + (hi - lo) * static_cast<double>(z >> 11) * 0x1.0p-53;
+  }
+
+ private:
+  std::uint64_t state_;
+};
+
+/// A rounded rectangle centred at (cx, cy), sampled every `step_m` along its straight sides and
+/// every 5 degrees along its corners, counter-clockwise from the middle of the bottom side.
+std::vector<Waypoint> rounded_rect_path(double cx, double cy, double hx, double hy, double r,
+                                        double step_m) {
+  std::vector<Waypoint> path;
+  auto line = [&](double x0, double y0, double x1, double y1) {
+    const double len = std::hypot(x1 - x0, y1 - y0);
+    const int n = std::max(1, static_cast<int>(std::ceil(len / step_m)));
+    for (int i = 0; i < n; ++i) {
+      const double f = static_cast<double>(i) / n;
+      path.push_back({x0 + f * (x1 - x0), y0 + f * (y1 - y0), 0.0});
+    }
+  };
+  auto arc = [&](double ax, double ay, double a0) {
+    for (int k = 0; k < 18; ++k) {
+      const double a = a0 + k * (kPi / 36.0);
+      path.push_back({ax + r * std::cos(a), ay + r * std::sin(a), 0.0});
+    }
+  };
+  const double ix = hx - r;
+  const double iy = hy - r;
+  line(cx, cy - hy, cx + ix, cy - hy);
+  arc(cx + ix, cy - iy, -kPi / 2);
+  line(cx + hx, cy - iy, cx + hx, cy + iy);
+  arc(cx + ix, cy + iy, 0.0);
+  line(cx + ix, cy + hy, cx - ix, cy + hy);
+  arc(cx - ix, cy + iy, kPi / 2);
+  line(cx - hx, cy + iy, cx - hx, cy - iy);
+  arc(cx - ix, cy - iy, kPi);
+  line(cx - ix, cy - hy, cx, cy - hy);
+  return path;
+}
+
+SimWorld table_stop() {
+  // Past the table (its near edge at y = -2.0) at 0.8 m, back, standing 0.35 m from its edge
+  // for 12 s (legs 0.5 m from the nearest table leg), then away to the far left.
+  std::vector<Walker> walkers{
+      Walker{1,
+             {{-5.0, -1.2, 0.0}, {4.5, -1.2, 0.0}, {2.6, -1.65, 12.0}, {-5.0, 1.5, 0.0}},
+             1.0,
+             0.0,
+             false},
+  };
+  return SimWorld(RobotMotion{}, furniture(), std::move(walkers));
+}
+
+SimWorld walk_together() {
+  // Side by side 0.45 m apart (centre to centre) for 6.5 m, then each 5 m off at 37 degrees to
+  // either side, back to the meeting point and together back to the start: equal lengths, so
+  // they stay in step every lap.
+  auto lap = [](double y, double side) {
+    return std::vector<Waypoint>{
+        {-6.0, y, 0.0}, {0.5, y, 0.0}, {4.5, y + side * 3.0, 0.0}, {0.5, y, 0.0}};
+  };
+  std::vector<Walker> walkers{
+      Walker{1, lap(1.80, 1.0), 1.1, 0.0, true},
+      Walker{2, lap(1.35, -1.0), 1.1, 0.0, true},
+  };
+  return SimWorld(RobotMotion{}, furniture(), std::move(walkers));
+}
+
+SimWorld carry_box() {
+  // A 0.5 m deep, 0.7 m wide box carried low (0.1 m to 0.8 m) just in front of the legs: the
+  // floor lidars see the box and, from the front, little of the legs behind it.
+  Walker w{
+      1, {{-4.0, 1.5, 0.0}, {4.0, 1.5, 0.0}, {4.0, -1.2, 0.0}, {-4.0, -1.2, 0.0}}, 0.9, 0.0, true};
+  w.carried.push_back(box(0.38, 0.0, 0.25, 0.35, 0.0, 0.1, 0.8, 1));
+  w.label = "person_carrying_box";
+  std::vector<Walker> walkers;
+  walkers.push_back(std::move(w));
+  return SimWorld(RobotMotion{}, furniture(), std::move(walkers));
+}
+
+SimWorld forklift() {
+  // Body 1.6 m x 1.0 m up to the mast top, two forks 1.0 m long, 0.1 m wide, carried at
+  // 0.1-0.25 m (in the floor lidars' plane). The origin is the middle of the whole 2.6 m.
+  Vehicle v;
+  v.id = 50;
+  v.label = "forklift";
+  v.body = {box(-0.5, 0.0, 0.8, 0.5, 0.0, 0.0, 2.1, 50),
+            box(0.8, 0.3, 0.5, 0.05, 0.0, 0.1, 0.25, 50),
+            box(0.8, -0.3, 0.5, 0.05, 0.0, 0.1, 0.25, 50)};
+  // A loop round the robot, 1 m clear of its sides, with a 3 s stop (loading) at the start.
+  v.path = rounded_rect_path(0.0, 0.35, 5.0, 1.65, 1.4, 0.25);
+  v.path.front().pause_s = 3.0;
+  v.speed_mps = 1.5;
+  return SimWorld(RobotMotion{}, furniture(), {}, {std::move(v)});
+}
+
+/// True if a person walking `path` keeps 0.4 m clear of the furniture of furniture() (the table,
+/// cabinet and box by their bounding circles, the wall by its line) and 0.9 m of the robot.
+bool clear_of_furniture(const std::vector<Waypoint>& path) {
+  struct Keepout {
+    double x, y, r;
+  };
+  constexpr std::array<Keepout, 4> kKeepouts{{{2.6, -2.4, 0.72 + 0.4},
+                                              {-3.0, -2.2, 0.36 + 0.4},
+                                              {-2.5, 3.0, 0.36 + 0.4},
+                                              {0.0, 0.0, 0.9}}};
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    const Waypoint& a = path[i];
+    const Waypoint& b = path[(i + 1) % path.size()];
+    const double len = std::hypot(b.x_m - a.x_m, b.y_m - a.y_m);
+    const int n = std::max(1, static_cast<int>(len / 0.1));
+    for (int k = 0; k <= n; ++k) {
+      const double x = a.x_m + (b.x_m - a.x_m) * k / n;
+      const double y = a.y_m + (b.y_m - a.y_m) * k / n;
+      for (const Keepout& o : kKeepouts) {
+        if (std::hypot(x - o.x, y - o.y) < o.r) return false;
+      }
+      if (std::abs(x) < 5.4 && y < -5.5 + 0.45) return false;  // the wall
+    }
+  }
+  return true;
+}
+
+SimWorld crowd() {
+  ScenarioRng rng(2024);
+  std::vector<Walker> walkers;
+  for (std::uint32_t i = 0; i < 15; ++i) {
+    Walker w;
+    w.id = i + 1;
+    // Draw until the path keeps clear of the furniture and the robot (the same draws every time).
+    do {
+      w.speed_mps = rng.uniform(0.6, 1.5);
+      w.start_s = rng.uniform(0.0, 3.0);
+      const double kind = rng.uniform(0.0, 1.0);
+      if (kind < 0.55) {
+        // There and back along a line, pausing at both ends.
+        const double a = rng.uniform(-kPi, kPi);
+        const double offset = (rng.uniform(0.0, 1.0) < 0.5 ? -1.0 : 1.0) * rng.uniform(1.2, 5.5);
+        const double half = rng.uniform(3.0, 6.5);
+        const double ux = std::cos(a);
+        const double uy = std::sin(a);
+        const double ox = -uy * offset;
+        const double oy = ux * offset;
+        w.path = {{ox - ux * half, oy - uy * half, rng.uniform(0.0, 2.0)},
+                  {ox + ux * half, oy + uy * half, rng.uniform(0.0, 2.0)}};
+      } else if (kind < 0.85) {
+        // A loop round a point away from the robot.
+        const double a = rng.uniform(-kPi, kPi);
+        const double d = rng.uniform(2.5, 5.0);
+        const double r = rng.uniform(0.8, std::min(2.0, d - 1.2));
+        w.path = circle_path(d * std::cos(a), d * std::sin(a), r, 16);
+        if (rng.uniform(0.0, 1.0) < 0.5) std::reverse(w.path.begin(), w.path.end());
+      } else {
+        // Standing most of the time, stepping between two spots 1 m apart.
+        const double a = rng.uniform(-kPi, kPi);
+        const double d = rng.uniform(1.5, 4.5);
+        const double x = d * std::cos(a);
+        const double y = d * std::sin(a);
+        w.path = {{x, y, rng.uniform(6.0, 12.0)}, {x + 0.7, y + 0.7, rng.uniform(6.0, 12.0)}};
+        w.speed_mps = 0.6;
+      }
+    } while (!clear_of_furniture(w.path));
+    walkers.push_back(std::move(w));
+  }
+  return SimWorld(RobotMotion{}, furniture(), std::move(walkers));
+}
+
+SimWorld hundreds() {
+  ScenarioRng rng(77);
+  // Posts and small boxes on a 1.5 m lattice over 25 m x 25 m, none within 2.5 m of the robot;
+  // people walk there and back in the lanes between the rows, some across between the columns.
+  std::vector<StaticObject> statics;
+  std::uint32_t id = 1000;
+  for (int i = -8; i <= 8; ++i) {
+    for (int j = -8; j <= 8; ++j) {
+      const double x = 1.5 * i;
+      const double y = 1.5 * j;
+      if (std::hypot(x, y) < 2.5) continue;
+      if (((i + j) & 1) == 0) {
+        const double r = rng.uniform(0.05, 0.15);
+        statics.push_back(StaticObject{id, "post", {circle(x, y, r, 0.0, 1.2, id)}});
+      } else {
+        statics.push_back(solid(id, "box", x, y, rng.uniform(0.1, 0.3), rng.uniform(0.1, 0.3),
+                                rng.uniform(-kPi, kPi), rng.uniform(0.4, 1.5)));
+      }
+      ++id;
+    }
+  }
+  std::vector<Walker> walkers;
+  for (std::uint32_t k = 0; k < 60; ++k) {
+    Walker w;
+    w.id = k + 1;
+    w.speed_mps = rng.uniform(0.5, 1.5);
+    w.start_s = rng.uniform(0.0, 5.0);
+    const double lane = 1.5 * (static_cast<int>(rng.uniform(-8.0, 8.0))) + 0.75;
+    const double a = rng.uniform(-12.0, 0.0);
+    const double b = rng.uniform(0.0, 12.0);
+    const double pause = rng.uniform(0.0, 1.5);
+    if (k % 3 == 2) {
+      w.path = {{lane, a, pause}, {lane, b, pause}};  // across, between columns
+    } else {
+      w.path = {{a, lane, pause}, {b, lane, pause}};  // along, between rows
+    }
+    walkers.push_back(std::move(w));
+  }
+  return SimWorld(RobotMotion{}, std::move(statics), std::move(walkers));
+}
 }  // namespace
 
 std::span<const std::string_view> SimWorld::scenario_names() {
@@ -104,14 +348,30 @@ Expected<SimWorld, std::string> SimWorld::from_scenario(std::string_view name) {
   if (name == "static_only") {
     return SimWorld(RobotMotion{}, furniture(), {});
   }
+  if (name == "table_stop") return table_stop();
+  if (name == "walk_together") return walk_together();
+  if (name == "carry_box") return carry_box();
+  if (name == "forklift") return forklift();
+  if (name == "crowd") return crowd();
+  if (name == "hundreds") return hundreds();
   std::string known;
   for (const auto n : kScenarioNames) known += (known.empty() ? "" : ", ") + std::string(n);
   return Unexpected{"unknown scenario '" + std::string(name) + "' (known: " + known + ")"};
 }
 
+std::string_view SimWorld::scenario_description(std::string_view name) {
+  for (const ScenarioInfo& s : kScenarios) {
+    if (s.name == name) return s.description;
+  }
+  return {};
+}
+
 SimWorld::SimWorld(RobotMotion robot, std::vector<StaticObject> statics,
-                   std::vector<Walker> walkers)
-    : robot_(robot), statics_(std::move(statics)), walkers_(std::move(walkers)) {}
+                   std::vector<Walker> walkers, std::vector<Vehicle> vehicles)
+    : robot_(robot),
+      statics_(std::move(statics)),
+      walkers_(std::move(walkers)),
+      vehicles_(std::move(vehicles)) {}
 
 Pose2D SimWorld::robot_pose(double t_s) const {
   const Pose2D& p0 = robot_.start;
@@ -137,29 +397,34 @@ Twist2D SimWorld::robot_twist(double /*t_s*/) const {
 }
 
 SimWorld::WalkerState SimWorld::walker_state(const Walker& w, double t_s) const {
-  WalkerState st{w.path.front().x_m, w.path.front().y_m, 0.0, 0.0, t_s >= w.start_s};
-  if (!st.visible || w.path.size() < 2) return st;
-  const std::size_t n = w.path.size();
-  const std::size_t segments = w.loop ? n : n - 1;
+  return path_state(w.path, w.speed_mps, w.start_s, w.loop, t_s);
+}
+
+SimWorld::WalkerState SimWorld::path_state(const std::vector<Waypoint>& path, double speed_mps,
+                                           double start_s, bool loop, double t_s) {
+  WalkerState st{path.front().x_m, path.front().y_m, 0.0, 0.0, t_s >= start_s};
+  if (!st.visible || path.size() < 2) return st;
+  const std::size_t n = path.size();
+  const std::size_t segments = loop ? n : n - 1;
   double cycle_s = 0.0;
   for (std::size_t i = 0; i < segments; ++i) {
-    const Waypoint& a = w.path[i];
-    const Waypoint& b = w.path[(i + 1) % n];
-    cycle_s += std::hypot(b.x_m - a.x_m, b.y_m - a.y_m) / w.speed_mps + b.pause_s;
+    const Waypoint& a = path[i];
+    const Waypoint& b = path[(i + 1) % n];
+    cycle_s += std::hypot(b.x_m - a.x_m, b.y_m - a.y_m) / speed_mps + b.pause_s;
   }
-  double local = t_s - w.start_s;
-  if (w.loop) local = std::fmod(local, cycle_s);
+  double local = t_s - start_s;
+  if (loop) local = std::fmod(local, cycle_s);
   for (std::size_t i = 0; i < segments; ++i) {
-    const Waypoint& a = w.path[i];
-    const Waypoint& b = w.path[(i + 1) % n];
+    const Waypoint& a = path[i];
+    const Waypoint& b = path[(i + 1) % n];
     const double len = std::hypot(b.x_m - a.x_m, b.y_m - a.y_m);
-    const double walk_s = len / w.speed_mps;
+    const double walk_s = len / speed_mps;
     st.heading_rad = std::atan2(b.y_m - a.y_m, b.x_m - a.x_m);
     if (local < walk_s) {
       const double f = local / walk_s;
       st.x_m = a.x_m + f * (b.x_m - a.x_m);
       st.y_m = a.y_m + f * (b.y_m - a.y_m);
-      st.speed_mps = w.speed_mps;
+      st.speed_mps = speed_mps;
       return st;
     }
     local -= walk_s;
@@ -170,6 +435,22 @@ SimWorld::WalkerState SimWorld::walker_state(const Walker& w, double t_s) const 
   }
   return st;  // a non-looping walker stays at its last waypoint
 }
+
+namespace {
+
+/// A shape of a body frame (x along `heading`) placed at (x, y) in the world.
+Shape placed(const Shape& body, double x, double y, double heading, std::uint32_t id) {
+  const double c = std::cos(heading);
+  const double s = std::sin(heading);
+  Shape w = body;
+  w.cx_m = x + c * body.cx_m - s * body.cy_m;
+  w.cy_m = y + s * body.cx_m + c * body.cy_m;
+  w.yaw_rad = body.yaw_rad + heading;
+  w.object_id = id;
+  return w;
+}
+
+}  // namespace
 
 void SimWorld::shapes_at(double t_s, std::vector<Shape>& out) const {
   out.clear();
@@ -189,11 +470,22 @@ void SimWorld::shapes_at(double t_s, std::vector<Shape>& out) const {
                            kLegRadius, 0.0, 0.85, w.id));
     }
     out.push_back(circle(st.x_m, st.y_m, kTorsoRadius, 0.85, 1.75, w.id));
+    for (const Shape& carried : w.carried) {
+      out.push_back(placed(carried, st.x_m, st.y_m, st.heading_rad, w.id));
+    }
+  }
+  for (const Vehicle& v : vehicles_) {
+    const WalkerState st = path_state(v.path, v.speed_mps, v.start_s, v.loop, t_s);
+    if (!st.visible) continue;
+    for (const Shape& part : v.body)
+      out.push_back(placed(part, st.x_m, st.y_m, st.heading_rad, v.id));
   }
 }
 
 std::size_t SimWorld::max_shapes() const {
-  std::size_t n = 3 * walkers_.size();
+  std::size_t n = 0;
+  for (const Walker& w : walkers_) n += 3 + w.carried.size();
+  for (const Vehicle& v : vehicles_) n += v.body.size();
   for (const StaticObject& o : statics_) n += o.shapes.size();
   return n;
 }
@@ -208,21 +500,47 @@ std::vector<TruthObject> SimWorld::truth_at(double t_s) const {
       y += s.cy_m;
     }
     const auto n = static_cast<double>(o.shapes.size());
-    truth.push_back({o.id, o.label, x / n, y / n, 0.0, 0.0, false});
+    truth.push_back({o.id, o.label, x / n, y / n, 0.0, 0.0, false, false});
   }
   for (const Walker& w : walkers_) {
     const WalkerState st = walker_state(w, t_s);
     if (!st.visible) continue;
-    truth.push_back({w.id, "person", st.x_m, st.y_m, st.speed_mps * std::cos(st.heading_rad),
-                     st.speed_mps * std::sin(st.heading_rad), st.speed_mps > 0.0});
+    double x = st.x_m;
+    double y = st.y_m;
+    if (!w.carried.empty()) {
+      // The middle of the person and what they carry.
+      for (const Shape& carried : w.carried) {
+        const Shape p = placed(carried, st.x_m, st.y_m, st.heading_rad, w.id);
+        x += p.cx_m;
+        y += p.cy_m;
+      }
+      const auto n = static_cast<double>(w.carried.size() + 1);
+      x /= n;
+      y /= n;
+    }
+    truth.push_back({w.id, w.label, x, y, st.speed_mps * std::cos(st.heading_rad),
+                     st.speed_mps * std::sin(st.heading_rad), st.speed_mps > 0.0, true});
+  }
+  for (const Vehicle& v : vehicles_) {
+    const WalkerState st = path_state(v.path, v.speed_mps, v.start_s, v.loop, t_s);
+    if (!st.visible) continue;
+    truth.push_back({v.id, v.label, st.x_m, st.y_m, st.speed_mps * std::cos(st.heading_rad),
+                     st.speed_mps * std::sin(st.heading_rad), st.speed_mps > 0.0, true});
   }
   return truth;
 }
 
 double raycast(std::span<const Shape> shapes, double ox, double oy, double dx, double dy, double z,
                double max_range_m) {
+  return raycast_hit(shapes, ox, oy, dx, dy, z, max_range_m).range_m;
+}
+
+RayHit raycast_hit(std::span<const Shape> shapes, double ox, double oy, double dx, double dy,
+                   double z, double max_range_m) {
   double best = std::numeric_limits<double>::infinity();
-  for (const Shape& s : shapes) {
+  std::int32_t best_shape = -1;
+  for (std::size_t i = 0; i < shapes.size(); ++i) {
+    const Shape& s = shapes[i];
     if (z < s.z_min_m || z > s.z_max_m) continue;
     if (s.kind == Shape::Kind::kCircle) {
       // |o + r d - c|^2 = R^2, with |d| = 1.
@@ -235,7 +553,10 @@ double raycast(std::span<const Shape> shapes, double ox, double oy, double dx, d
       const double root = std::sqrt(disc);
       double r = -b - root;
       if (r < 0.0) r = -b + root;  // origin inside the circle
-      if (r >= 0.0 && r < best) best = r;
+      if (r >= 0.0 && r < best) {
+        best = r;
+        best_shape = static_cast<std::int32_t>(i);
+      }
     } else {
       // Slab test in the box's own frame.
       const double c = std::cos(s.yaw_rad);
@@ -259,10 +580,14 @@ double raycast(std::span<const Shape> shapes, double ox, double oy, double dx, d
         t0 = std::max(t0, ta);
         t1 = std::min(t1, tb);
       }
-      if (!miss && t0 <= t1 && t0 < best) best = t0;
+      if (!miss && t0 <= t1 && t0 < best) {
+        best = t0;
+        best_shape = static_cast<std::int32_t>(i);
+      }
     }
   }
-  return best <= max_range_m ? best : std::numeric_limits<double>::infinity();
+  if (best > max_range_m) return RayHit{std::numeric_limits<double>::infinity(), -1};
+  return RayHit{best, best_shape};
 }
 
 }  // namespace safetrack::sim

@@ -63,11 +63,24 @@ constexpr auto enum_names(OdometrySource /*unused*/) {
 }
 
 /// Scenarios of the built-in simulator. The one list: the simulator switches over this enum.
-enum class Scenario { kWalkAround, kCrossing, kStaticOnly };
+enum class Scenario {
+  kWalkAround,
+  kCrossing,
+  kStaticOnly,
+  kTableStop,
+  kWalkTogether,
+  kCarryBox,
+  kForklift,
+  kCrowd,
+  kHundreds
+};
 constexpr auto enum_names(Scenario /*unused*/) {
   using P = std::pair<Scenario, std::string_view>;
-  return std::array{P{Scenario::kWalkAround, "walk_around"}, P{Scenario::kCrossing, "crossing"},
-                    P{Scenario::kStaticOnly, "static_only"}};
+  return std::array{P{Scenario::kWalkAround, "walk_around"},     P{Scenario::kCrossing, "crossing"},
+                    P{Scenario::kStaticOnly, "static_only"},     P{Scenario::kTableStop, "table_stop"},
+                    P{Scenario::kWalkTogether, "walk_together"}, P{Scenario::kCarryBox, "carry_box"},
+                    P{Scenario::kForklift, "forklift"},          P{Scenario::kCrowd, "crowd"},
+                    P{Scenario::kHundreds, "hundreds"}};
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1,6 +1,10 @@
 #pragma once
 // A simulated planar lidar: ray-casts the SimWorld at the sensor's mounting pose and returns the
 // hits as obstacle points in the robot base frame, like a real driver after preprocessing.
+// Realism: occlusion (the nearest hit along each beam), Gaussian range noise, and optionally beam
+// divergence (a beam's footprint widens with range: it is cast as sub-rays across its divergence
+// angle and returns the nearest hit, so thin objects near a beam's edge and depth edges show up
+// as a real spot would). Noise is deterministic for a seed.
 #include <random>
 #include <vector>
 
@@ -21,6 +25,10 @@ struct SimLidarParams {
   int beams{541};
   double max_range_m{20.0};
   double range_noise_m{0.01};  ///< standard deviation of Gaussian range noise
+  /// Full divergence angle of a beam; 0 = an ideal thin ray (the default, as before) [rad].
+  /// Typical safety and navigation scanners: 0.005 to 0.015 rad (5 to 15 mm per metre).
+  double beam_divergence_rad{0.0};
+  int sub_rays{3};  ///< rays cast across a divergent beam (>= 2 when divergence > 0)
 };
 
 class SimLidar final : public drivers::SensorDriver {
@@ -43,9 +51,19 @@ class SimLidar final : public drivers::SensorDriver {
   /// @return the number of beams written (min(beams, out.size())).
   std::size_t ranges(double t_s, std::span<float> out);
 
+  /// The ground-truth object each beam hits at scenario time t (noise-free, central ray: what
+  /// the evaluation uses to decide which objects the sensor can see). Writes one object id per
+  /// beam that hits something and consumes no noise, so it leaves the scans unchanged.
+  /// @return the number of ids written (at most out.size()).
+  std::size_t hit_objects(double t_s, std::span<std::uint32_t> out);
+
   const SimLidarParams& params() const { return params_; }
+  const LidarMount& mount() const { return mount_; }
 
  private:
+  /// Range of the beam at world angle `a_world` from (ox, oy): the nearest of its sub-rays.
+  double beam_range(double ox, double oy, double a_world) const;
+
   const SimWorld& world_;
   LidarMount mount_;
   SimLidarParams params_;

@@ -1,7 +1,20 @@
 #pragma once
-// The built-in simulated world: furniture, walls and walking people around a mobile robot. A
-// world is a pure function of time: every query takes the scenario time t [s] since the start, so
-// the daemon's sensors, the tools and the tests see the same world without sharing state.
+// The built-in simulated world: furniture, walls, walking people (some carrying things) and
+// vehicles around a mobile robot. A world is a pure function of time: every query takes the
+// scenario time t [s] since the start, so the daemon's sensors, the tools and the tests see the
+// same world without sharing state. Scenarios are built deterministically (no random state: the
+// seed of a run drives only the sensors' noise).
+//
+// Scenarios (SimWorld::scenario_names(), docs/EVALUATION.md says what each tests):
+//   walk_around   a person walks all the way round the still robot, through every field of view
+//   crossing      the robot drives forward while a person crosses ahead of it
+//   static_only   furniture only: nothing may ever be reported as moving
+//   table_stop    a person walks past a table, comes back and stands next to it, then leaves
+//   walk_together two people walk side by side, part, and come together again
+//   carry_box     a person carries a large box in front of them (the box hides their legs)
+//   forklift      a forklift-like vehicle (body and forks) drives a loop around the robot, turning
+//   crowd         fifteen people walking, pausing and standing around the robot
+//   hundreds      several hundred objects, static and moving, for load
 #include <cstdint>
 #include <span>
 #include <string>
@@ -37,6 +50,8 @@ struct TruthObject {
   double vx_mps{0.0};
   double vy_mps{0.0};
   bool is_moving{false};
+  /// The object moves at some time in the scenario (people, vehicles); false for furniture.
+  bool dynamic{false};
 };
 
 struct Waypoint {
@@ -52,6 +67,21 @@ struct Walker {
   double speed_mps{1.0};
   double start_s{0.0};  ///< appears at path[0] at this time
   bool loop{true};      ///< true: closed loop; false: stops at the last waypoint
+  /// Shapes the person carries, in the walker's frame (x along the walking direction, y left);
+  /// their centres enter the ground truth position (see SimWorld::truth_at()).
+  std::vector<Shape> carried{};
+  std::string label{"person"};
+};
+
+/// A rigid vehicle following a polyline at constant speed, its body turning with the path.
+struct Vehicle {
+  std::uint32_t id{0};
+  std::string label{"vehicle"};
+  std::vector<Waypoint> path;  ///< sample curves densely: the heading is the segment's direction
+  double speed_mps{1.0};
+  double start_s{0.0};
+  bool loop{true};
+  std::vector<Shape> body;  ///< in the vehicle frame (x forward), origin = the truth position
 };
 
 struct StaticObject {
@@ -71,14 +101,20 @@ class SimWorld {
   /// Names accepted by from_scenario(), the one list the config validation uses too.
   static std::span<const std::string_view> scenario_names();
   static Expected<SimWorld, std::string> from_scenario(std::string_view name);
+  /// One line on what a scenario shows, or "" for an unknown name.
+  static std::string_view scenario_description(std::string_view name);
 
-  SimWorld(RobotMotion robot, std::vector<StaticObject> statics, std::vector<Walker> walkers);
+  SimWorld(RobotMotion robot, std::vector<StaticObject> statics, std::vector<Walker> walkers,
+           std::vector<Vehicle> vehicles = {});
 
   Pose2D robot_pose(double t_s) const;    ///< T_world_base at time t
   Twist2D robot_twist(double t_s) const;  ///< in the base frame
   /// All shapes at time t in the world frame, appended to `out` (cleared first).
   void shapes_at(double t_s, std::vector<Shape>& out) const;
-  /// Every object's ground truth at time t, in the world frame.
+  /// Every object's ground truth at time t, in the world frame: a static object at the mean of
+  /// its shapes' centres, a walker at the middle of its feet (with carried shapes: the mean of
+  /// that point and the carried shapes' centres), a vehicle at its body origin. Walkers and
+  /// vehicles appear from their start time on.
   std::vector<TruthObject> truth_at(double t_s) const;
   /// Largest number of shapes shapes_at() can return (to reserve buffers once).
   std::size_t max_shapes() const;
@@ -88,16 +124,27 @@ class SimWorld {
     double x_m, y_m, heading_rad, speed_mps;
     bool visible;
   };
+  static WalkerState path_state(const std::vector<Waypoint>& path, double speed_mps, double start_s,
+                                bool loop, double t_s);
   WalkerState walker_state(const Walker& w, double t_s) const;
 
   RobotMotion robot_;
   std::vector<StaticObject> statics_;
   std::vector<Walker> walkers_;
+  std::vector<Vehicle> vehicles_;
 };
 
 /// Distance along a ray from (ox, oy) in direction (dx, dy) (unit) at height z to the nearest
 /// shape, or +inf when nothing is hit within max_range.
 double raycast(std::span<const Shape> shapes, double ox, double oy, double dx, double dy, double z,
                double max_range_m);
+
+/// The nearest hit of a ray and which shape it hit.
+struct RayHit {
+  double range_m;      ///< +inf when nothing is hit within max range
+  std::int32_t shape;  ///< index into the shapes, -1 when nothing is hit
+};
+RayHit raycast_hit(std::span<const Shape> shapes, double ox, double oy, double dx, double dy,
+                   double z, double max_range_m);
 
 }  // namespace safetrack::sim
