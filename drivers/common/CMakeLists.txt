@@ -1,3 +1,9 @@
-add_library(safetrack_driver_common INTERFACE)
-target_include_directories(safetrack_driver_common INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(safetrack_driver_common INTERFACE safetrack_core)
+# What every sensor driver shares: the SensorDriver interface, the planar-lidar scan type and its
+# preprocessing (lidar_preprocess.cpp), and the device-clock estimator (device_clock.cpp).
+add_library(safetrack_driver_common
+  src/lidar_preprocess.cpp
+  src/device_clock.cpp
+)
+target_include_directories(safetrack_driver_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(safetrack_driver_common PUBLIC safetrack_core)
+safetrack_target_defaults(safetrack_driver_common)

@@ -6,6 +6,10 @@
 //
 // The protocol drivers (drivers/sick, drivers/hokuyo) produce LidarScan; LidarPreprocessor is
 // implemented in drivers/common/src/lidar_preprocess.cpp.
+//
+// Removal order (each ray is counted once, under the first reason that applies):
+//   invalid -> out_of_range -> masked -> self_hits -> shadows -> kept (or dropped_full)
+#include <cstddef>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -34,16 +38,32 @@ struct LidarScan {
   std::span<const float> intensities;  ///< empty when the device sends none
 };
 
-/// An angular sector of the sensor frame whose rays are always removed [deg], begin < end.
+/// An angular sector [begin, end) of the sensor frame whose rays are always removed [deg].
+/// Angles are counter-clockwise from the sensor's forward axis; a sector may extend past
+/// +-180 deg (e.g. 170..190 removes the rear): rays are compared modulo 360 deg.
 struct AngleMask {
   double begin_deg{0.0};
   double end_deg{0.0};
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("begin_deg", begin_deg, Bounds{-360.0, 360.0},
+      "start of the removed sector, sensor frame, counter-clockwise from forward [deg]");
+    a("end_deg", end_deg, Bounds{-360.0, 360.0},
+      "end of the removed sector; above begin_deg [deg]");
+  }
 };
 
 /// A point of the robot's footprint polygon in the base frame [m].
 struct FootprintPoint {
   double x_m{0.0};
   double y_m{0.0};
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("x_m", x_m, Bounds{-20.0, 20.0}, "footprint vertex in the base frame, forward [m]");
+    a("y_m", y_m, Bounds{-20.0, 20.0}, "footprint vertex in the base frame, left [m]");
+  }
 };
 
 struct LidarPreprocessParams {
@@ -65,6 +85,10 @@ struct LidarPreprocessParams {
       "veiling-point filter angle at depth edges; 0 disables it [deg]");
     a("footprint_padding_m", footprint_padding_m, Bounds{0.0, 1.0},
       "the footprint polygon is grown by this before removing self-hits [m]");
+    a.list("masks", masks, {}, "angular sectors of the sensor frame whose rays are removed");
+    a.list("footprint", footprint, {},
+           "robot footprint polygon in the base frame (3 or more vertices, or empty = none); "
+           "rays ending inside it are self-hits");
   }
 };
 
@@ -74,8 +98,9 @@ struct PreprocessCounters {
   std::uint32_t invalid{0};  ///< NaN, 0, inf: no return
   std::uint32_t out_of_range{0};
   std::uint32_t masked{0};
-  std::uint32_t self_hits{0};  ///< inside the robot's footprint
-  std::uint32_t shadows{0};    ///< veiling points at depth discontinuities
+  std::uint32_t self_hits{0};     ///< inside the robot's footprint
+  std::uint32_t shadows{0};       ///< veiling points at depth discontinuities
+  std::uint32_t dropped_full{0};  ///< kept but no room left in `out` (the batch is truncated)
 };
 
 class LidarPreprocessor {
@@ -84,13 +109,22 @@ class LidarPreprocessor {
   LidarPreprocessor(const LidarPreprocessParams& params, const SensorMount& mount);
 
   /// Writes the kept points (base frame, z = mount height) into `out`, at most out.size().
+  /// `counters` is reset first. `intensities` are not used for filtering.
   /// @return the number of points written; `counters` says what was removed and why.
   std::size_t run(const LidarScan& scan, std::span<ObstaclePoint> out,
                   PreprocessCounters& counters) const;
 
+  const LidarPreprocessParams& params() const { return params_; }
+  const SensorMount& mount() const { return mount_; }
+
  private:
+  bool in_footprint(double x, double y) const;
+
   LidarPreprocessParams params_;
   SensorMount mount_;
+  // Footprint bounding box grown by the padding: a cheap reject before the polygon test.
+  double fp_min_x_{0.0}, fp_max_x_{0.0}, fp_min_y_{0.0}, fp_max_y_{0.0};
+  double shadow_tan_{0.0};  ///< tan(shadow_angle), 0 = filter off
 };
 
 }  // namespace safetrack::drivers

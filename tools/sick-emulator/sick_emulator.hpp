@@ -1,0 +1,100 @@
+#pragma once
+// A SICK TiM/LMS device on 127.0.0.1 for tests and demos: answers the CoLa start-up sequence like
+// a real device (CoLa-B or CoLa-A) and streams LMDscandata ray-cast from the simulator's world,
+// with fault injection. The core is this library so a test can run it on a thread; the program
+// safetrack-sick-emulator (main.cpp) is a thin command line around it.
+//
+// Device clock: time since power-on [us] = clock_start_us + elapsed * (1 + clock_drift_ppm 1e-6),
+// wrapping at 2^32 like the device's u32. Each scan's beam 0 is measured at a known host
+// monotonic time, recorded in truth() so tests can measure the driver's stamp error.
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "safetrack/core/expected.hpp"
+#include "safetrack/core/types.hpp"
+#include "safetrack/drivers/lidar_scan.hpp"
+#include "safetrack/drivers/sick/cola.hpp"
+
+namespace safetrack::tools {
+
+enum class EmulatedModel : std::uint8_t {
+  kTim,     ///< DIST1 + RSSI1 (16 bit)
+  kLms1xx,  ///< DIST1 (16 bit) + RSSI1 (8 bit)
+  kLms5xx,  ///< DIST1 + DIST2 + RSSI1 (16 bit)
+};
+
+struct SickEmulatorOptions {
+  std::uint16_t port{0};  ///< 0 = ephemeral
+  drivers::sick::Encoding encoding{drivers::sick::Encoding::kColaB};
+  std::string scenario{"walk_around"};
+  drivers::SensorMount mount{0.3, 0.0, 0.2, 0.0};
+  int beams{811};
+  double fov_deg{270.0};
+  double rate_hz{15.0};
+  EmulatedModel model{EmulatedModel::kTim};
+  float scale_factor{1.0F};  ///< DIST raw = mm / scale_factor
+  double max_range_m{20.0};
+  double range_noise_m{0.01};
+  std::uint64_t seed{1};
+  std::string device_name;  ///< non-empty: the scans carry a name block (may contain spaces)
+  std::uint32_t clock_start_us{3'000'000'000U};
+  double clock_drift_ppm{0.0};
+  double latency_jitter_s{0.0};  ///< each scan is sent late by U(0, this) [s]
+
+  // Faults
+  bool split_writes{false};        ///< every telegram is written in three pieces
+  int corrupt_every{0};            ///< every Nth scan is corrupted (checksum/token + garbage)
+  double disconnect_after_s{0.0};  ///< drop the first streaming client after this long
+  double stall_after_s{0.0};       ///< the first streaming session goes silent after this long
+  bool wrong_answers{false};       ///< answer the login with sFA (access denied)
+  double duration_s{0.0};          ///< 0 = until stopped
+};
+
+struct SickEmulatorStats {
+  std::uint64_t connections{0};
+  std::uint64_t requests{0};
+  std::uint64_t scans_sent{0};
+  std::uint64_t corrupted{0};
+  std::uint64_t disconnects_injected{0};
+  std::uint64_t stalls_injected{0};
+  std::uint64_t error_answers{0};
+};
+
+/// Ground truth of one sent scan.
+struct SickTruth {
+  std::uint16_t scan_counter{0};
+  std::uint32_t time_since_power_on_us{0};
+  MonoTimeNs first_beam_ns{0};  ///< host monotonic time beam 0 was "measured"
+  bool corrupted{false};
+};
+
+class SickEmulator {
+ public:
+  /// Binds and listens on 127.0.0.1:port. @return an error text if that fails.
+  static Expected<std::unique_ptr<SickEmulator>, std::string> create(
+      const SickEmulatorOptions& options);
+  ~SickEmulator();
+  SickEmulator(const SickEmulator&) = delete;
+  SickEmulator& operator=(const SickEmulator&) = delete;
+
+  std::uint16_t port() const { return port_; }
+  /// Serves clients one at a time until `stop` is set, stop() is called or duration_s elapses.
+  void run(const std::atomic<bool>& stop);
+  void stop() { stop_.store(true); }
+
+  SickEmulatorStats stats() const;
+  std::vector<SickTruth> truth() const;  ///< the last 100000 scans sent
+
+ private:
+  struct Impl;
+  explicit SickEmulator(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+  std::uint16_t port_{0};
+  std::atomic<bool> stop_{false};
+};
+
+}  // namespace safetrack::tools
