@@ -5,6 +5,10 @@ add_library(safetrack_core
   src/clustering.cpp
   src/cluster_tracker.cpp
   src/fusion_cycle.cpp
+  src/kalman_cv.cpp
+  src/hypotheses.cpp
+  src/association.cpp
+  src/tracker.cpp
   src/shape_alignment.cpp
 )
 target_include_directories(safetrack_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -32,6 +32,8 @@ struct Track {
   std::uint32_t misses{0};           ///< consecutive cycles without
   std::uint32_t footprint_first{0};  ///< into the tracker's footprint cells, this cycle only
   std::uint32_t footprint_count{0};
+  bool velocity_converged{false};  ///< velocity standard deviation below the tracker's bound
+  std::uint8_t measured_by{0};     ///< this cycle: 0 not measured, 1 cluster, 2 composite, 3 split
 };
 
 }  // namespace safetrack
