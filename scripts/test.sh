@@ -6,18 +6,21 @@
 #   scripts/test.sh --sanitize address    # AddressSanitizer + UBSan build (build-asan/)
 #   scripts/test.sh -L 'ring|pipeline'    # only tests with these ctest labels
 #   scripts/test.sh --targets 'a b'       # build only these targets (and what they need)
+#   scripts/test.sh --exclude-labels qemu # skip tests with these ctest labels
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 sanitize=""
 labels=""
 targets=""
+exclude=""
 while (($#)); do
   case "$1" in
     --sanitize) sanitize="$2"; shift 2 ;;
     -L) labels="$2"; shift 2 ;;
     --targets) targets="$2"; shift 2 ;;
-    -h|--help) sed -n '2,9p' "$0"; exit 0 ;;
+    --exclude-labels) exclude="$2"; shift 2 ;;
+    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
     *) echo "test.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -40,6 +43,7 @@ cmake --build "$build_dir" -j "$(nproc)" "${build_args[@]}"
 
 ctest_args=(--test-dir "$build_dir" --output-on-failure --timeout 300 -j "$(nproc)")
 [[ -n "$labels" ]] && ctest_args+=(-L "$labels")
+[[ -n "$exclude" ]] && ctest_args+=(-LE "$exclude")
 # Sanitizer reports must fail the test, not just print.
 # Cyclone DDS (Debian, not instrumented) is suppressed, see tests/tsan.supp.
 export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/tests/tsan.supp ${TSAN_OPTIONS:-}"

@@ -239,8 +239,8 @@ TEST(SickDriverEmulator, PersistentGarbageReconnects) {
   EXPECT_GE(d.counters().malformed, 3U);
 }
 
-// The device drops the connection: one kFault, then the driver reconnects by itself and scans
-// resume in a second session.
+// The device drops the connection: the fault is counted, then the driver reconnects by itself and
+// scans resume in a second session.
 TEST(SickDriverEmulator, DisconnectThenAutomaticReconnect) {
   auto o = emulator_options();
   o.disconnect_after_s = 0.4;
@@ -259,7 +259,9 @@ TEST(SickDriverEmulator, DisconnectThenAutomaticReconnect) {
   const SickCounters c = d.sick_counters();
   EXPECT_GE(c.reconnects, 1U);
   EXPECT_GE(c.disconnects, 1U);
-  EXPECT_GE(run.by_status.at(Status::kFault), 1);
+  // The drop is always counted as a fault; the call that saw it may still return kBatch when it
+  // parsed a scan before the close (the newest scan is delivered), so don't require kFault.
+  EXPECT_GE(d.counters().faults, 1U);
   EXPECT_EQ(d.last_fault().fault, SickFault::kConnectionClosed);
   EXPECT_EQ(d.last_fault().state, SickState::kStreaming);
   EXPECT_EQ(emu.emu().stats().disconnects_injected, 1U);
