@@ -76,11 +76,12 @@ enum class Scenario {
 };
 constexpr auto enum_names(Scenario /*unused*/) {
   using P = std::pair<Scenario, std::string_view>;
-  return std::array{P{Scenario::kWalkAround, "walk_around"},     P{Scenario::kCrossing, "crossing"},
-                    P{Scenario::kStaticOnly, "static_only"},     P{Scenario::kTableStop, "table_stop"},
-                    P{Scenario::kWalkTogether, "walk_together"}, P{Scenario::kCarryBox, "carry_box"},
-                    P{Scenario::kForklift, "forklift"},          P{Scenario::kCrowd, "crowd"},
-                    P{Scenario::kHundreds, "hundreds"}};
+  return std::array{
+      P{Scenario::kWalkAround, "walk_around"},     P{Scenario::kCrossing, "crossing"},
+      P{Scenario::kStaticOnly, "static_only"},     P{Scenario::kTableStop, "table_stop"},
+      P{Scenario::kWalkTogether, "walk_together"}, P{Scenario::kCarryBox, "carry_box"},
+      P{Scenario::kForklift, "forklift"},          P{Scenario::kCrowd, "crowd"},
+      P{Scenario::kHundreds, "hundreds"}};
 }
 
 // ---------------------------------------------------------------------------------------------
