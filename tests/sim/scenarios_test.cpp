@@ -171,7 +171,8 @@ TEST(Scenarios, TableStopPersonStandsNextToTheTable) {
   const SimWorld w = world_of("table_stop");
   int standing = 0;
   for (double t = 12.0; t < 23.0; t += 0.1) {
-    const TruthObject* p = find(w.truth_at(t), 1);
+    const auto truth_now = w.truth_at(t);  // keep it alive: find() points into it
+    const TruthObject* p = find(truth_now, 1);
     ASSERT_NE(p, nullptr);
     EXPECT_FALSE(p->is_moving) << t;
     EXPECT_TRUE(p->dynamic);
@@ -211,7 +212,8 @@ TEST(Scenarios, CarryBoxMovesWithThePerson) {
     const Shape& box = shapes[3];
     EXPECT_EQ(box.kind, Shape::Kind::kBox);
     EXPECT_NEAR(std::hypot(box.cx_m - torso.cx_m, box.cy_m - torso.cy_m), 0.38, 1e-9);
-    const TruthObject* p = find(w.truth_at(t), 1);
+    const auto truth_now = w.truth_at(t);  // keep it alive: find() points into it
+    const TruthObject* p = find(truth_now, 1);
     // In front: the box lies along the velocity from the torso.
     if (p->is_moving) {
       EXPECT_GT((box.cx_m - torso.cx_m) * p->vx_mps + (box.cy_m - torso.cy_m) * p->vy_mps, 0.3);
@@ -233,7 +235,8 @@ TEST(Scenarios, ForkliftDrivesAndTurns) {
     ASSERT_EQ(body.size(), 3U);
     min_heading = std::min(min_heading, body[0].yaw_rad);
     max_heading = std::max(max_heading, body[0].yaw_rad);
-    const TruthObject* f = find(w.truth_at(t), 50);
+    const auto truth_now = w.truth_at(t);  // keep it alive: find() points into it
+    const TruthObject* f = find(truth_now, 50);
     ASSERT_NE(f, nullptr);
     EXPECT_EQ(f->label, "forklift");
     EXPECT_TRUE(f->dynamic);
