@@ -6,6 +6,9 @@ if(SAFETRACK_SANITIZE_ADDRESS)
                                 -fno-omit-frame-pointer)
 elseif(SAFETRACK_SANITIZE_THREAD)
   set(SAFETRACK_SANITIZER_FLAGS -fsanitize=thread -fno-omit-frame-pointer)
+  # TSan cannot model std::atomic_thread_fence (the CAN link's seqlock uses one); GCC says so
+  # with -Wtsan. Keep the warning visible, but not fatal under SAFETRACK_WERROR.
+  add_compile_options(-Wno-error=tsan)
 endif()
 # Sanitizers must cover every object of a process, third-party code included.
 add_compile_options(${SAFETRACK_SANITIZER_FLAGS})
