@@ -4,10 +4,12 @@
 //     "batch" (consume_all on both queues) and "pop" (one item per call, as rigtorp's benchmark).
 //   * Round trip: ping-pong of one item through two queues between the two threads.
 // Items: 8 bytes (rigtorp's int benchmark) and 1 KiB (a sensor-batch slot).
-// Run (not sanitized):  bench_ring --benchmark_repetitions=5   (repetitions are also the default)
+// Run from a non-sanitized build:  bench_ring   (defaults: 5 repetitions, random interleaving;
+// bench/ring/summarize.py turns --benchmark_out JSON into the table of ipc/README.md)
 #include <benchmark/benchmark.h>
 #include <pthread.h>
 #include <sched.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -18,6 +20,7 @@
 #include <cstring>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -38,6 +41,19 @@ inline void cpu_relax() {
 #elif defined(__aarch64__)
   asm volatile("yield");
 #endif
+}
+
+/// CPU time of the calling thread [s].
+double thread_cpu_s() {
+  timespec now{};
+  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &now);
+  return static_cast<double>(now.tv_sec) + static_cast<double>(now.tv_nsec) * 1e-9;
+}
+/// CLOCK_MONOTONIC [s].
+double wall_s() {
+  timespec now{};
+  ::clock_gettime(CLOCK_MONOTONIC, &now);
+  return static_cast<double>(now.tv_sec) + static_cast<double>(now.tv_nsec) * 1e-9;
 }
 
 bool pin_to_cpu(int cpu) {
@@ -109,41 +125,65 @@ enum class ConsumerStyle { kBatch, kPop };
 
 // ---- throughput ---------------------------------------------------------------------------------
 
+/// State shared by the two benchmark threads, each field on its own line pair so that the harness
+/// itself adds no false sharing; the threads copy everything else they need into locals.
+struct alignas(128) Control {
+  std::atomic<std::uint64_t> consumed{0};  ///< progress, published by the consumer now and then
+  alignas(128) std::atomic<bool> stop{false};
+  alignas(128) std::atomic<bool> bad{false};
+  double peer_cpu_share{0.0};  ///< written by the peer thread before it exits
+};
+
+/// Both threads spin, so each should own a CPU for the whole run. A share well below 1 means
+/// that other processes took the CPU away and the repetition measured the scheduler, not the
+/// queue: the counters make such repetitions visible in the output.
+void report_cpu_shares(benchmark::State& state, double own_cpu_s, double wall_start_s,
+                       const Control& control) {
+  const double wall = wall_s() - wall_start_s;
+  state.counters["producer_cpu"] = own_cpu_s / wall;
+  state.counters["consumer_cpu"] = control.peer_cpu_share;
+}
+
 template <class Queue, std::size_t N, ConsumerStyle kStyle>
 void BM_Throughput(benchmark::State& state) {
-  auto queue = std::make_unique<Queue>();
-  std::atomic<std::uint64_t> consumed{0};  // progress, published by the consumer now and then
-  std::atomic<bool> stop{false};
-  std::atomic<bool> consumer_bad{false};
+  auto queue_owner = std::make_unique<Queue>();
+  auto control_owner = std::make_unique<Control>();
+  Queue* queue = queue_owner.get();
+  Control* control = control_owner.get();
 
-  std::thread consumer([&] {
+  const double wall_start = wall_s();
+  const double cpu_start = thread_cpu_s();
+  std::thread consumer([queue, control] {
     pin_to_cpu(1);
+    const double peer_wall_start = wall_s();
+    const double peer_cpu_start = thread_cpu_s();
     alignas(64) std::array<std::byte, N> sink{};
     std::uint64_t expected = 0;
     std::uint64_t published = 0;
+    bool bad = false;
     auto take = [&](const std::byte* data) {
       std::memcpy(sink.data(), data, N);  // the consumer copies every item out
       std::uint64_t seq;
       std::memcpy(&seq, sink.data(), sizeof(seq));
-      if (seq != expected) {
-        consumer_bad.store(true, std::memory_order_relaxed);
-      }
+      bad |= seq != expected;
       ++expected;
     };
-    while (!stop.load(std::memory_order_relaxed)) {
+    while (!control->stop.load(std::memory_order_relaxed)) {
       const std::size_t got =
           kStyle == ConsumerStyle::kBatch ? queue->consume_all(take) : queue->pop_one(take);
-      // Publish progress rarely (every 4096 items) or when idle, so the counter itself does not
-      // add a shared-line write per item.
+      // Publish progress rarely (every 4096 items) or when idle, so that the counter itself does
+      // not add a shared-line write per item.
       if ((got == 0 && published != expected) || expected - published >= 4096) {
         published = expected;
-        consumed.store(expected, std::memory_order_release);
+        control->consumed.store(expected, std::memory_order_release);
       }
       if (got == 0) {
         cpu_relax();
       }
     }
     benchmark::DoNotOptimize(sink);
+    control->bad.store(bad);
+    control->peer_cpu_share = (thread_cpu_s() - peer_cpu_start) / (wall_s() - peer_wall_start);
   });
 
   Item<N> item{};
@@ -156,13 +196,15 @@ void BM_Throughput(benchmark::State& state) {
         cpu_relax();
       }
     }
-    while (consumed.load(std::memory_order_acquire) < seq) {
+    while (control->consumed.load(std::memory_order_acquire) < seq) {
       cpu_relax();
     }
   }
-  stop.store(true);
+  const double own_cpu = thread_cpu_s() - cpu_start;
+  control->stop.store(true);
   consumer.join();
-  if (consumer_bad.load()) {
+  report_cpu_shares(state, own_cpu, wall_start, *control);
+  if (control->bad.load()) {
     state.SkipWithError("consumer saw items out of order");
   }
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * kItemsPerIteration));
@@ -173,15 +215,22 @@ void BM_Throughput(benchmark::State& state) {
 
 template <class Queue, std::size_t N>
 void BM_RoundTrip(benchmark::State& state) {
-  auto ping = std::make_unique<Queue>();
-  auto pong = std::make_unique<Queue>();
-  std::atomic<bool> stop{false};
+  auto ping_owner = std::make_unique<Queue>();
+  auto pong_owner = std::make_unique<Queue>();
+  auto control_owner = std::make_unique<Control>();
+  Queue* ping = ping_owner.get();
+  Queue* pong = pong_owner.get();
+  Control* control = control_owner.get();
 
-  std::thread echo([&] {
+  const double wall_start = wall_s();
+  const double cpu_start = thread_cpu_s();
+  std::thread echo([ping, pong, control] {
     pin_to_cpu(1);
+    const double peer_wall_start = wall_s();
+    const double peer_cpu_start = thread_cpu_s();
     Item<N> item{};
     auto take = [&](const std::byte* data) { std::memcpy(item.bytes.data(), data, N); };
-    while (!stop.load(std::memory_order_relaxed)) {
+    while (!control->stop.load(std::memory_order_relaxed)) {
       if (ping->pop_one(take)) {
         while (!pong->push(item)) {
           cpu_relax();
@@ -190,6 +239,7 @@ void BM_RoundTrip(benchmark::State& state) {
         cpu_relax();
       }
     }
+    control->peer_cpu_share = (thread_cpu_s() - peer_cpu_start) / (wall_s() - peer_wall_start);
   });
 
   Item<N> item{};
@@ -206,8 +256,10 @@ void BM_RoundTrip(benchmark::State& state) {
     }
     ++seq;
   }
-  stop.store(true);
+  const double own_cpu = thread_cpu_s() - cpu_start;
+  control->stop.store(true);
   echo.join();
+  report_cpu_shares(state, own_cpu, wall_start, *control);
   std::uint64_t last;
   std::memcpy(&last, back.bytes.data(), sizeof(last));
   if (seq > 0 && last != seq - 1) {
@@ -217,22 +269,25 @@ void BM_RoundTrip(benchmark::State& state) {
 
 // ---- registration -------------------------------------------------------------------------------
 
-double stat_min(const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); }
-double stat_max(const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); }
+double stat_min(const std::vector<double>& v) {
+  return *std::min_element(v.begin(), v.end());
+}
+double stat_max(const std::vector<double>& v) {
+  return *std::max_element(v.begin(), v.end());
+}
 
 template <class B>
 B* configure(B* bench) {
   return bench->UseRealTime()
-      ->Repetitions(5)
       ->ReportAggregatesOnly(true)
       ->ComputeStatistics("min", stat_min)
       ->ComputeStatistics("max", stat_max);
 }
 
-#define SAFETRACK_THROUGHPUT(QUEUE, N, STYLE, LABEL)                                  \
-  configure(benchmark::RegisterBenchmark("Throughput/" LABEL,                          \
+#define SAFETRACK_THROUGHPUT(QUEUE, N, STYLE, LABEL)                                        \
+  configure(benchmark::RegisterBenchmark("Throughput/" LABEL,                               \
                                          BM_Throughput<QUEUE<N>, N, ConsumerStyle::STYLE>)) \
-      ->MinTime(1.0)
+      ->MinTime(0.5)
 
 #define SAFETRACK_ROUNDTRIP(QUEUE, N, LABEL) \
   configure(benchmark::RegisterBenchmark("RoundTrip/" LABEL, BM_RoundTrip<QUEUE<N>, N>))
@@ -256,12 +311,31 @@ const bool registered = [] {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Defaults for this program (a flag on the command line wins): 5 repetitions, run in random
+  // order so that a burst of load from other processes spreads over both queues instead of
+  // hitting all repetitions of one.
+  std::vector<char*> args(argv, argv + argc);
+  std::string repetitions = "--benchmark_repetitions=5";
+  std::string interleave = "--benchmark_enable_random_interleaving=true";
+  const auto given = [&](std::string_view flag) {
+    return std::any_of(args.begin() + 1, args.end(),
+                       [&](const char* a) { return std::string_view(a).starts_with(flag); });
+  };
+  if (!given("--benchmark_repetitions")) {
+    args.insert(args.begin() + 1, repetitions.data());
+  }
+  if (!given("--benchmark_enable_random_interleaving")) {
+    args.insert(args.begin() + 1, interleave.data());
+  }
+  int count = static_cast<int>(args.size());
+  args.push_back(nullptr);
+
   const bool pinned = pin_to_cpu(0);
-  benchmark::AddCustomContext("cpu_pinning", pinned ? "producer cpu0, consumer cpu1"
-                                                    : "unavailable (threads float)");
+  benchmark::AddCustomContext(
+      "cpu_pinning", pinned ? "producer cpu0, consumer cpu1" : "unavailable (threads float)");
   benchmark::AddCustomContext("queue_capacity", std::to_string(kCapacity));
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) {
+  benchmark::Initialize(&count, args.data());
+  if (benchmark::ReportUnrecognizedArguments(count, args.data())) {
     return 1;
   }
   benchmark::RunSpecifiedBenchmarks();

@@ -63,7 +63,8 @@ inline constexpr std::size_t kMinPayloadBytes = 16;
 
 /// Length of item `sequence`, in [kMinPayloadBytes, max_bytes].
 constexpr std::size_t payload_bytes_for(std::uint64_t sequence, std::size_t max_bytes) {
-  return kMinPayloadBytes + static_cast<std::size_t>(mix(sequence) % (max_bytes - kMinPayloadBytes + 1));
+  return kMinPayloadBytes +
+         static_cast<std::size_t>(mix(sequence) % (max_bytes - kMinPayloadBytes + 1));
 }
 
 inline std::uint64_t checksum(const std::byte* data, std::size_t bytes) {

@@ -48,9 +48,9 @@ struct Tally {
   /// `strict`: sequences must be consecutive; otherwise only strictly increasing (drops allowed).
   void see(std::span<const std::byte> payload, MonoTimeNs stamp, bool strict) {
     const test::Checked c = test::check_payload(payload, kSlotBytes);
-    const bool in_order = received == 0 ? (!strict || c.sequence == 0)
-                                        : (strict ? c.sequence == last_sequence + 1
-                                                  : c.sequence > last_sequence);
+    const bool in_order =
+        received == 0 ? (!strict || c.sequence == 0)
+                      : (strict ? c.sequence == last_sequence + 1 : c.sequence > last_sequence);
     bad_order += in_order ? 0 : 1;
     bad_length += c.length_ok ? 0 : 1;
     bad_checksum += c.checksum_ok ? 0 : 1;

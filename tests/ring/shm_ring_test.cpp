@@ -38,8 +38,12 @@ void* operator new(std::size_t bytes) {
   }
   throw std::bad_alloc();
 }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
 #pragma GCC diagnostic pop
 
 namespace safetrack::ipc {
@@ -81,8 +85,8 @@ class RawHeader {
   explicit RawHeader(const ShmName& name) {
     fd_ = ::shm_open(name.c_str(), O_RDWR, 0);
     EXPECT_GE(fd_, 0);
-    void* base = ::mmap(nullptr, sizeof(detail::SegmentHeader), PROT_READ | PROT_WRITE, MAP_SHARED,
-                        fd_, 0);
+    void* base =
+        ::mmap(nullptr, sizeof(detail::SegmentHeader), PROT_READ | PROT_WRITE, MAP_SHARED, fd_, 0);
     EXPECT_NE(base, MAP_FAILED);
     header_ = static_cast<detail::SegmentHeader*>(base);
   }
@@ -448,9 +452,7 @@ TEST(ShmRingTest, SecondLiveProducerIsRefused) {
   EXPECT_EQ(second.error().code, RingErrc::kRoleTaken);
   EXPECT_NE(second.error().message.find("producer"), std::string::npos);
   EXPECT_NE(second.error().message.find(std::to_string(::getpid())), std::string::npos);
-  {
-    ShmRing gone = std::move(first).value();
-  }
+  { ShmRing gone = std::move(first).value(); }
   auto third = ShmRing::attach(name.str(), Role::kProducer, 16, 4);
   EXPECT_TRUE(third) << third.error().message;
 }
@@ -484,7 +486,9 @@ struct BadName {
   const char* label;
   std::string name;
 };
-void PrintTo(const BadName& bad, std::ostream* out) { *out << bad.label; }
+void PrintTo(const BadName& bad, std::ostream* out) {
+  *out << bad.label;
+}
 
 class BadNameTest : public ::testing::TestWithParam<BadName> {};
 
@@ -561,7 +565,9 @@ struct HeaderDamage {
   const char* words;  ///< must appear in the message
 };
 
-void PrintTo(const HeaderDamage& damage, std::ostream* out) { *out << damage.label; }
+void PrintTo(const HeaderDamage& damage, std::ostream* out) {
+  *out << damage.label;
+}
 
 class BadHeaderTest : public ::testing::TestWithParam<HeaderDamage> {};
 
@@ -588,26 +594,26 @@ TEST_P(BadHeaderTest, IsRefusedByAttachAndView) {
 
 INSTANTIATE_TEST_SUITE_P(
     Damage, BadHeaderTest,
-    ::testing::Values(
-        HeaderDamage{"WrongMagic", [](RawHeader& h) { h->magic.store(0xDEADBEEF); },
-                     RingErrc::kBadMagic, "magic"},
-        HeaderDamage{"WrongVersion", [](RawHeader& h) { h->layout_version = 99; },
-                     RingErrc::kBadVersion, "version"},
-        HeaderDamage{"NonPowerOfTwoCapacity", [](RawHeader& h) { h->capacity = 60; },
-                     RingErrc::kInvalidCapacity, "power of two"},
-        HeaderDamage{"ZeroSlotSize", [](RawHeader& h) { h->slot_bytes = 0; },
-                     RingErrc::kInvalidSlotSize, "slot size"},
-        HeaderDamage{"InconsistentStride", [](RawHeader& h) { h->slot_stride = 8; },
-                     RingErrc::kCorruptHeader, "stride"},
-        HeaderDamage{"TruncatedBody",
-                     [](RawHeader& h) {
-                       ASSERT_EQ(::ftruncate(h.fd(), static_cast<off_t>(h->segment_bytes - 64)),
-                                 0);
-                     },
-                     RingErrc::kTruncated, "truncated"},
-        HeaderDamage{"TruncatedBelowHeader",
-                     [](RawHeader& h) { ASSERT_EQ(::ftruncate(h.fd(), 100), 0); },
-                     RingErrc::kTruncated, "truncated"}),
+    ::testing::Values(HeaderDamage{"WrongMagic", [](RawHeader& h) { h->magic.store(0xDEADBEEF); },
+                                   RingErrc::kBadMagic, "magic"},
+                      HeaderDamage{"WrongVersion", [](RawHeader& h) { h->layout_version = 99; },
+                                   RingErrc::kBadVersion, "version"},
+                      HeaderDamage{"NonPowerOfTwoCapacity", [](RawHeader& h) { h->capacity = 60; },
+                                   RingErrc::kInvalidCapacity, "power of two"},
+                      HeaderDamage{"ZeroSlotSize", [](RawHeader& h) { h->slot_bytes = 0; },
+                                   RingErrc::kInvalidSlotSize, "slot size"},
+                      HeaderDamage{"InconsistentStride", [](RawHeader& h) { h->slot_stride = 8; },
+                                   RingErrc::kCorruptHeader, "stride"},
+                      HeaderDamage{
+                          "TruncatedBody",
+                          [](RawHeader& h) {
+                            ASSERT_EQ(
+                                ::ftruncate(h.fd(), static_cast<off_t>(h->segment_bytes - 64)), 0);
+                          },
+                          RingErrc::kTruncated, "truncated"},
+                      HeaderDamage{"TruncatedBelowHeader",
+                                   [](RawHeader& h) { ASSERT_EQ(::ftruncate(h.fd(), 100), 0); },
+                                   RingErrc::kTruncated, "truncated"}),
     [](const ::testing::TestParamInfo<HeaderDamage>& info) { return info.param.label; });
 
 // A sound segment whose geometry differs from the caller's expectation is refused, naming both
@@ -792,7 +798,8 @@ TEST(ShmRingStaleTest, LiveOwnerIsRefused) {
   }
 }
 
-// ---- across processes ----------------------------------------------------------------------------
+// ---- across processes
+// ----------------------------------------------------------------------------
 
 // A forked child attaches by name as producer and pushes N checksummed variable-length items; the
 // parent consumes and checks order and integrity; a third process reads the counters through the

@@ -83,8 +83,8 @@ Unexpected<RingError> fail(RingErrc code, std::string message, int sys_errno = 0
 Unexpected<RingError> fail_errno(std::string_view name, std::string_view what, int err) {
   const RingErrc code =
       (err == EACCES || err == EPERM) ? RingErrc::kPermissionDenied : RingErrc::kSystemError;
-  std::string message = label(name) + ": " + std::string(what) +
-                        " failed: " + std::generic_category().message(err);
+  std::string message =
+      label(name) + ": " + std::string(what) + " failed: " + std::generic_category().message(err);
   return fail(code, std::move(message), err);
 }
 
@@ -96,8 +96,8 @@ MonoTimeNs monotonic_now() {
 
 Status<RingError> validate_name(std::string_view name) {
   const auto bad = [&](std::string_view why) {
-    return fail(RingErrc::kInvalidName, "shm ring name '" + std::string(name) + "' is invalid: " +
-                                            std::string(why));
+    return fail(RingErrc::kInvalidName,
+                "shm ring name '" + std::string(name) + "' is invalid: " + std::string(why));
   };
   if (name.size() < 2 || name.front() != '/') {
     return bad("it must be '/' followed by at least one character");
@@ -168,16 +168,14 @@ Status<RingError> validate_header(std::string_view name, const SegmentHeader& he
                                          "): not a safetrack ring, or not initialised yet");
   }
   if (header.layout_version != detail::kLayoutVersion) {
-    return fail(RingErrc::kBadVersion, label(name) + ": layout version " +
-                                           std::to_string(header.layout_version) +
-                                           ", this build speaks version " +
-                                           std::to_string(detail::kLayoutVersion));
+    return fail(RingErrc::kBadVersion,
+                label(name) + ": layout version " + std::to_string(header.layout_version) +
+                    ", this build speaks version " + std::to_string(detail::kLayoutVersion));
   }
   if (header.header_bytes != sizeof(SegmentHeader)) {
-    return fail(RingErrc::kCorruptHeader,
-                label(name) + ": corrupt header: header size field is " +
-                    std::to_string(header.header_bytes) + ", expected " +
-                    std::to_string(sizeof(SegmentHeader)));
+    return fail(RingErrc::kCorruptHeader, label(name) + ": corrupt header: header size field is " +
+                                              std::to_string(header.header_bytes) + ", expected " +
+                                              std::to_string(sizeof(SegmentHeader)));
   }
   if (auto ok = validate_geometry(name, header.slot_bytes, header.capacity, "segment header");
       !ok) {
@@ -194,8 +192,7 @@ Status<RingError> validate_header(std::string_view name, const SegmentHeader& he
   }
   if (file_bytes < header.segment_bytes) {
     return fail(RingErrc::kTruncated, label(name) + ": truncated segment: it is " +
-                                          std::to_string(file_bytes) +
-                                          " bytes, its header says " +
+                                          std::to_string(file_bytes) + " bytes, its header says " +
                                           std::to_string(header.segment_bytes));
   }
   return {};
@@ -226,8 +223,8 @@ Expected<ValidatedSegment, RingError> open_validated(std::string_view name, bool
   if (segment.fd < 0) {
     const int err = errno;
     if (err == ENOENT) {
-      return fail(RingErrc::kNotFound,
-                  label(name) + ": no such segment (is its owner running?)", err);
+      return fail(RingErrc::kNotFound, label(name) + ": no such segment (is its owner running?)",
+                  err);
     }
     return fail_errno(name, writable ? "shm_open(O_RDWR)" : "shm_open(O_RDONLY)", err);
   }
@@ -240,10 +237,8 @@ Expected<ValidatedSegment, RingError> open_validated(std::string_view name, bool
   if (file_bytes < sizeof(SegmentHeader)) {
     close_segment(segment);
     return fail(RingErrc::kTruncated, label(name) + ": truncated segment: it is " +
-                                          std::to_string(file_bytes) +
-                                          " bytes, shorter than the " +
-                                          std::to_string(sizeof(SegmentHeader)) +
-                                          "-byte header");
+                                          std::to_string(file_bytes) + " bytes, shorter than the " +
+                                          std::to_string(sizeof(SegmentHeader)) + "-byte header");
   }
   void* base = ::mmap(nullptr, sizeof(SegmentHeader), PROT_READ, MAP_SHARED, segment.fd, 0);
   if (base == MAP_FAILED) {
@@ -295,8 +290,12 @@ void release_side(std::atomic<std::uint64_t>& side, std::uint64_t mine) noexcept
   side.compare_exchange_strong(expected, 0, std::memory_order_acq_rel);
 }
 
-bool has_producer(Role role) { return role == Role::kProducer || role == Role::kProducerConsumer; }
-bool has_consumer(Role role) { return role == Role::kConsumer || role == Role::kProducerConsumer; }
+bool has_producer(Role role) {
+  return role == Role::kProducer || role == Role::kProducerConsumer;
+}
+bool has_consumer(Role role) {
+  return role == Role::kConsumer || role == Role::kProducerConsumer;
+}
 
 /// Looks at an existing segment that blocks create(). Returns why it is stale, an empty string if
 /// it vanished meanwhile, or kOwnerAlive / a system error.
@@ -436,8 +435,9 @@ Expected<ShmRing, RingError> ShmRing::create(std::string_view name, std::size_t 
     }
     if (attempt + 1 >= kCreateAttempts) {
       return fail(RingErrc::kSystemError,
-                  label(name) + ": keeps reappearing while being replaced (another process is "
-                                "creating it at the same time)");
+                  label(name) +
+                      ": keeps reappearing while being replaced (another process is "
+                      "creating it at the same time)");
     }
     auto verdict = judge_existing(name);
     if (!verdict) {
@@ -475,8 +475,8 @@ Expected<ShmRing, RingError> ShmRing::create(std::string_view name, std::size_t 
     return abandon("fstat", err);
   }
   // MAP_POPULATE pre-faults the page tables, so the first pushes do not page-fault.
-  void* base = ::mmap(nullptr, segment_bytes, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_POPULATE,
-                      fd, 0);
+  void* base =
+      ::mmap(nullptr, segment_bytes, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_POPULATE, fd, 0);
   if (base == MAP_FAILED) {
     const int err = errno;
     return abandon("mmap of " + std::to_string(segment_bytes) + " bytes", err);
@@ -565,8 +565,9 @@ Expected<ShmRing, RingError> ShmRing::attach(std::string_view name, Role role,
       static_cast<std::uint32_t>(SegmentState::kReady)) {
     close_segment(segment);
     return fail(RingErrc::kRetired,
-                label(name) + ": the segment was retired by its owner; attach again once the "
-                              "owner has created a new one");
+                label(name) +
+                    ": the segment was retired by its owner; attach again once the "
+                    "owner has created a new one");
   }
   const std::uint64_t segment_bytes = seen.segment_bytes;
   void* base = ::mmap(nullptr, segment_bytes, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_POPULATE,
@@ -625,7 +626,9 @@ Expected<ShmRing, RingError> ShmRing::attach(std::string_view name, Role role,
   return ring;
 }
 
-ShmRing::ShmRing(ShmRing&& other) noexcept { steal(other); }
+ShmRing::ShmRing(ShmRing&& other) noexcept {
+  steal(other);
+}
 
 ShmRing& ShmRing::operator=(ShmRing&& other) noexcept {
   if (this != &other) {
@@ -635,7 +638,9 @@ ShmRing& ShmRing::operator=(ShmRing&& other) noexcept {
   return *this;
 }
 
-ShmRing::~ShmRing() { reset(); }
+ShmRing::~ShmRing() {
+  reset();
+}
 
 void ShmRing::steal(ShmRing& other) noexcept {
   header_ = std::exchange(other.header_, nullptr);
@@ -712,7 +717,9 @@ bool ShmRing::retired() const noexcept {
                                    static_cast<std::uint32_t>(SegmentState::kRetired);
 }
 
-bool ShmRing::owner_alive() const { return header_ != nullptr && owner_alive_of(*header_); }
+bool ShmRing::owner_alive() const {
+  return header_ != nullptr && owner_alive_of(*header_);
+}
 
 // ---- RingStatusView ------------------------------------------------------------------------
 

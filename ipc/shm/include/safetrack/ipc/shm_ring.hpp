@@ -67,14 +67,14 @@ struct AttachOptions {
 /// Counters and stamps of a ring, as a monitor sees them. Read field by field without a lock:
 /// each value is exact, their combination approximate (the ring moves while it is read).
 struct RingStatus {
-  std::uint64_t pushed{0};            ///< items committed (the producer index)
-  std::uint64_t popped{0};            ///< items released by the consumer (the consumer index)
-  std::uint64_t depth{0};             ///< pushed - popped: items waiting
-  std::uint64_t dropped_full{0};      ///< pushes/claims refused because the ring was full
-  std::uint64_t dropped_oversize{0};  ///< pushes/commits refused: payload > slot_bytes
-  std::uint64_t corrupt_slots{0};     ///< slots whose size field exceeded slot_bytes (clamped)
-  MonoTimeNs last_pushed_ns{0};       ///< stamp of the newest committed item, 0 if none
-  MonoTimeNs last_popped_ns{0};       ///< stamp of the newest released item, 0 if none
+  std::uint64_t pushed{0};              ///< items committed (the producer index)
+  std::uint64_t popped{0};              ///< items released by the consumer (the consumer index)
+  std::uint64_t depth{0};               ///< pushed - popped: items waiting
+  std::uint64_t dropped_full{0};        ///< pushes/claims refused because the ring was full
+  std::uint64_t dropped_oversize{0};    ///< pushes/commits refused: payload > slot_bytes
+  std::uint64_t corrupt_slots{0};       ///< slots whose size field exceeded slot_bytes (clamped)
+  MonoTimeNs last_pushed_ns{0};         ///< stamp of the newest committed item, 0 if none
+  MonoTimeNs last_popped_ns{0};         ///< stamp of the newest released item, 0 if none
   MonoTimeNs producer_heartbeat_ns{0};  ///< last ShmRing::heartbeat() stamp, 0 if never
   MonoTimeNs created_ns{0};             ///< CLOCK_MONOTONIC when the segment was created
   std::uint64_t slot_bytes{0};
@@ -234,9 +234,9 @@ class ShmRing {
   bool unlink_on_destroy_{false};
   bool memory_locked_{false};
   std::size_t mapped_bytes_{0};
-  pid_t handle_pid_{0};        ///< process that made this handle (fork children do not clean up)
-  std::uint64_t claim_{0};     ///< our claim word in producer_claim / consumer_claim
-  dev_t device_{0};            ///< identity of our segment file, to unlink only our own
+  pid_t handle_pid_{0};     ///< process that made this handle (fork children do not clean up)
+  std::uint64_t claim_{0};  ///< our claim word in producer_claim / consumer_claim
+  dev_t device_{0};         ///< identity of our segment file, to unlink only our own
   ino_t inode_{0};
   std::string name_;
   std::string stale_reason_;

@@ -14,7 +14,6 @@
 #include <utility>
 
 namespace safetrack::ipc {
-
 inline void ShmRing::bump(std::atomic<std::uint64_t>& counter) noexcept {
   // Each counter has a single writer, so a relaxed load + store is exact and avoids a locked
   // read-modify-write on the hot path. Relaxed: monitors want the value, not an ordering.
@@ -36,17 +35,6 @@ inline std::byte* ShmRing::claim_slot() noexcept {
     if (head - producer_.tail_cache >= capacity_) {
       bump(header_->dropped_full);
       return nullptr;
-    }
-  }
-#ifndef SAFETRACK_RING_PREFETCH
-#define SAFETRACK_RING_PREFETCH 4
-#endif
-  if constexpr (SAFETRACK_RING_PREFETCH > 0) {
-    // Ask for ownership of a slot a few ahead while this one is written, so that the transfer of
-    // its line from the consumer's cache overlaps with our work. Only slots the consumer has
-    // released (per our cache) are touched: prefetching an unread slot would steal its line.
-    if (head + SAFETRACK_RING_PREFETCH - producer_.tail_cache < capacity_) {
-      __builtin_prefetch(slot_at(head + SAFETRACK_RING_PREFETCH), 1, 3);
     }
   }
   return slot_at(head);
@@ -138,12 +126,6 @@ std::size_t ShmRing::consume_all(F&& f, std::size_t max_items) {
   }
   MonoTimeNs last_stamp = 0;
   for (std::uint64_t i = 0; i < count; ++i) {
-    if constexpr (SAFETRACK_RING_PREFETCH > 0) {
-      // Published slots only (below the cached head): their lines are final.
-      if (tail + i + SAFETRACK_RING_PREFETCH < consumer_.head_cache) {
-        __builtin_prefetch(slot_at(tail + i + SAFETRACK_RING_PREFETCH), 0, 3);
-      }
-    }
     const std::byte* slot = slot_at(tail + i);
     detail::SlotHeader slot_header;
     std::memcpy(&slot_header, slot, sizeof(slot_header));

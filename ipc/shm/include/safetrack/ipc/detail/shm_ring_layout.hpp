@@ -142,6 +142,8 @@ constexpr std::uint64_t claim_word(std::int32_t pid, std::uint64_t start_time) {
 constexpr std::int32_t claim_pid(std::uint64_t word) {
   return static_cast<std::int32_t>(word >> 32);
 }
-constexpr std::uint64_t claim_start_low(std::uint64_t word) { return word & 0xFFFFFFFFULL; }
+constexpr std::uint64_t claim_start_low(std::uint64_t word) {
+  return word & 0xFFFFFFFFULL;
+}
 
 }  // namespace safetrack::ipc::detail
