@@ -12,4 +12,6 @@ add_executable(fusion_cycle_tests fusion_cycle_test.cpp)
 target_link_libraries(fusion_cycle_tests PRIVATE safetrack_core safetrack_driver_sim
                                                  safetrack_test_alloc_counter GTest::gtest_main)
 safetrack_target_defaults(fusion_cycle_tests)
-gtest_discover_tests(fusion_cycle_tests PROPERTIES LABELS "core;pipeline")
+# One label word: gtest_discover_tests drops all but the first entry of a LABELS list, and
+# ctest -L is a regex, so 'core_pipeline' is selected by both -L core and -L pipeline.
+gtest_discover_tests(fusion_cycle_tests PROPERTIES LABELS core_pipeline)

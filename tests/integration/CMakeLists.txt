@@ -10,4 +10,6 @@ target_compile_definitions(daemon_process_tests PRIVATE
   CYCLONEDDS_LOOPBACK_CONFIG="${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml")
 add_dependencies(daemon_process_tests safetrackd safetrack-echo)
 safetrack_target_defaults(daemon_process_tests)
-gtest_discover_tests(daemon_process_tests PROPERTIES LABELS "integration;pipeline" TIMEOUT 120)
+# One label word: gtest_discover_tests drops all but the first entry of a LABELS list, and
+# ctest -L is a regex, so 'core_pipeline' is selected by both -L core and -L pipeline.
+gtest_discover_tests(daemon_process_tests PROPERTIES LABELS integration_pipeline TIMEOUT 120)
