@@ -10,6 +10,8 @@ add_library(safetrack_core
   src/association.cpp
   src/tracker.cpp
   src/shape_alignment.cpp
+  src/prediction.cpp
+  src/safety_decision.cpp
 )
 target_include_directories(safetrack_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(safetrack_core PUBLIC Eigen3::Eigen)

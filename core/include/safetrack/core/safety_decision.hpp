@@ -1,0 +1,308 @@
+#pragma once
+// The safety decision: from predicted tracks (prediction.hpp), the robot's plan and velocity and
+// the caller's fail-safe causes, one command per cycle for the robot's safety controller: RUN,
+// SLOW with a speed scale, or PROTECTIVE_STOP, with its reason.
+//
+// Speed and separation monitoring, ISO/TS 15066 5.5.4 (/work/shared/reference/safety-can-dds.md):
+//   S_p(v_r) = S_h + S_r + S_s + C + Z_d + Z_r
+//     S_h = v_h (T_r + T_s),  S_r = v_r T_r,  S_s = v_r^2 / (2 a),  T_s = v_r / a
+//   the constant-deceleration variant: T_r = reaction_time_s (safetrack's worst-case sensing to
+//   stop-command latency) + robot_reaction_time_s (controller, until braking starts), a =
+//   braking_decel_mps2; C = intrusion_distance_m, Z_d = sensing_uncertainty_m, Z_r =
+//   robot_uncertainty_m, C_tot = C + Z_d + Z_r. Solved for the largest robot speed at separation d:
+//   v_r,max(d) = sqrt((a T_r + v_h)^2 + 2 a (d - C_tot - v_h T_r)) - (a T_r + v_h)  (< 0: none).
+//   v_h = max(tracked speed, human_speed_floor_mps) for a moving track; the floor for a stationary
+//   one (it may be a person about to walk), for the close-range distance, and for every obstacle
+//   under assume_stationary. v_r = |(vx, vy)| + |yaw rate| * (the footprint's circumradius): the
+//   fastest point of the footprint, from the current velocity.
+//
+// Separation. The robot footprint is swept along the plan, sampled at the prediction's step
+// times t_k (k = 0 is now). D(t_k) is the distance between the footprint at its planned pose and
+// the obstacle's predicted, enlarged shape (cell discs) at t_k, less a sampling margin for k > 0
+// (half the largest relative motion between two samples, so a contact between samples is not
+// missed). The separation that enters the formula is the equivalent current separation
+//   d_eq = min_k ( D(t_k) + (v_r + v_h) t_k )
+// i.e. the current separation that, closing at ISO's worst-case speed v_r + v_h, would shrink to
+// the predicted D(t_k) at t_k. k = 0 gives the plain ISO current separation, so the prediction can
+// only make the decision more restrictive than plain speed and separation monitoring, never less;
+// it adds what closes faster than the worst case (a runner above the floor, a plan that
+// accelerates or turns toward an obstacle, the growing uncertainty).
+//   assume_stationary: obstacles held at their current position and enlargement (no prediction),
+//   v_h = the floor: the classical comparison.
+//
+// Command per obstacle: d_eq >= S_p(v_r): scale 1. Otherwise the largest scale s with
+// S_p(s v_r) <= d_eq, s = v_r,max(d_eq) / v_r; s >= min_speed_scale: SLOW(s); else (also for a
+// standing robot with d_eq < S_p(0)) PROTECTIVE_STOP. The cycle's command is the most restrictive
+// over all obstacles, its reason the obstacle that set it.
+//
+// Plan. A plan is rejected (PlanStatus) when empty, longer than max_plan_poses, not finite, its
+// times not strictly increasing, two consecutive poses farther apart than plan_max_speed_mps /
+// plan_max_yaw_rate_radps allow, its pose at t = 0 farther from the robot than the start
+// tolerance, or when it ended before now. An absent or rejected plan is never used: the robot is
+// swept with its current velocity held, the output says so, and with plan_required the cause
+// kMissingPlan is added. After its last pose the robot is held at that pose.
+//
+// Fail-safe. Any set cause (input bits, plus kMissingPlan above, plus kOdometryStale for a
+// non-finite current velocity, then taken as zero) makes the command at least as restrictive as
+// fail_safe_command; the output names the causes.
+//
+// Hysteresis, on the caller's stamps (no clocks here): a more restrictive command (or a lower
+// scale) is output at once; a less restrictive one only after release_hold_s of stamps in which
+// every command was less restrictive than the output, and then the most restrictive of those.
+// A stamp that goes back restarts the hold.
+//
+// Pure and deterministic; allocates only in the constructor.
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <span>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "safetrack/core/param_archive.hpp"
+#include "safetrack/core/prediction.hpp"
+#include "safetrack/core/types.hpp"
+
+namespace safetrack {
+
+enum class SafetyCommand : std::uint8_t {
+  kRun = 0,
+  kSlow = 1,            ///< with a speed scale in [min_speed_scale, 1)
+  kProtectiveStop = 2,  ///< scale 0
+};
+
+constexpr std::array<std::pair<SafetyCommand, std::string_view>, 3> enum_names(SafetyCommand) {
+  return {{{SafetyCommand::kRun, "run"},
+           {SafetyCommand::kSlow, "slow"},
+           {SafetyCommand::kProtectiveStop, "protective_stop"}}};
+}
+
+/// Bits of the fail-safe cause mask. Unknown bits are causes too (named "unknown").
+enum FailSafeCause : std::uint32_t {
+  kCauseRequiredSensorStale = 1U << 0,
+  kCauseRequiredSensorFaulted = 1U << 1,
+  kCauseOdometryStale = 1U << 2,
+  kCauseJointStateStale = 1U << 3,
+  kCauseFusionOverrun = 1U << 4,
+  kCauseMissingPlan = 1U << 5,  ///< also set by the decision for an absent or rejected plan
+  kCauseInvalidCalibration = 1U << 6,
+};
+inline constexpr std::uint32_t kKnownFailSafeCauses = (1U << 7) - 1U;
+
+/// Name of one cause bit, e.g. "odometry_stale"; "unknown" for other bits.
+std::string_view fail_safe_cause_name(std::uint32_t cause_bit);
+
+enum class PlanStatus : std::uint8_t {
+  kValid = 0,            ///< used
+  kAbsent,               ///< no plan given
+  kEmpty,                ///< given, without poses
+  kTooManyPoses,         ///< more than max_plan_poses
+  kNotFinite,            ///< a time or pose is NaN or infinite
+  kTimesNotIncreasing,   ///< times not strictly increasing
+  kJump,                 ///< two consecutive poses imply a speed or yaw rate beyond the bounds
+  kStartsAwayFromRobot,  ///< its pose at t = 0 is not where the robot is
+  kEndsBeforeNow,        ///< its last pose is in the past
+};
+std::string_view plan_status_name(PlanStatus status);
+
+struct RobotFootprintParams {
+  double front_m{0.4};  ///< base origin to the front edge [m]
+  double rear_m{0.4};   ///< base origin to the rear edge [m]
+  double left_m{0.3};   ///< base origin to the left edge [m]
+  double right_m{0.3};  ///< base origin to the right edge [m]
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("front_m", front_m, Bounds{-10.0, 10.0}, "robot base origin to the footprint's front [m]");
+    a("rear_m", rear_m, Bounds{-10.0, 10.0}, "robot base origin to the footprint's rear [m]");
+    a("left_m", left_m, Bounds{-10.0, 10.0}, "robot base origin to the footprint's left [m]");
+    a("right_m", right_m, Bounds{-10.0, 10.0}, "robot base origin to the footprint's right [m]");
+  }
+};
+
+struct SafetyDecisionParams {
+  double human_speed_floor_mps{1.6};   ///< v_h at least this (ISO/TS 15066 default) [m/s]
+  double reaction_time_s{0.1};         ///< safetrack's worst-case latency, part of T_r [s]
+  double robot_reaction_time_s{0.05};  ///< controller: stop command to braking, part of T_r [s]
+  double braking_decel_mps2{1.0};      ///< guaranteed deceleration a of the robot [m/s^2]
+  double intrusion_distance_m{0.1};    ///< C [m]
+  double sensing_uncertainty_m{0.05};  ///< Z_d [m]
+  double robot_uncertainty_m{0.05};    ///< Z_r [m]
+  double min_speed_scale{0.1};         ///< a lower scale becomes PROTECTIVE_STOP [1]
+  double release_hold_s{0.5};          ///< a less restrictive command waits this long [s]
+  SafetyCommand fail_safe_command{SafetyCommand::kProtectiveStop};
+  double fail_safe_speed_scale{0.2};     ///< scale of a SLOW fail_safe_command [1]
+  bool plan_required{true};              ///< absent or rejected plan: cause kMissingPlan
+  bool assume_stationary{false};         ///< all obstacles stationary, no prediction (comparison)
+  int max_plan_poses{512};               ///< longest plan accepted [1]
+  double plan_max_speed_mps{3.0};        ///< fastest plausible motion between two poses [m/s]
+  double plan_max_yaw_rate_radps{3.0};   ///< fastest plausible rotation between poses [rad/s]
+  double plan_start_tolerance_m{0.3};    ///< plan at t = 0 at most this far from the robot [m]
+  double plan_start_tolerance_rad{0.3};  ///< and turned at most this much [rad]
+  int max_obstacles{256};                ///< assessments kept per cycle (all are decided on) [1]
+  RobotFootprintParams footprint;        ///< rectangle, unless a polygon is given
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("human_speed_floor_mps", human_speed_floor_mps, Bounds{0.0, 10.0},
+      "human speed v_h is at least this; stationary obstacles move at it (ISO/TS 15066: 1.6) "
+      "[m/s]");
+    a("reaction_time_s", reaction_time_s, Bounds{0.0, 5.0},
+      "safetrack's worst-case latency from a measurement to the stop command, part of T_r [s]");
+    a("robot_reaction_time_s", robot_reaction_time_s, Bounds{0.0, 5.0},
+      "safety controller's time from the stop command to the start of braking, part of T_r [s]");
+    a("braking_decel_mps2", braking_decel_mps2, Bounds{0.0, 50.0, Bounds::kOpenMin},
+      "deceleration the robot's brakes guarantee [m/s^2]");
+    a("intrusion_distance_m", intrusion_distance_m, Bounds{0.0, 5.0},
+      "intrusion distance C: how far a body part reaches before it is detected [m]");
+    a("sensing_uncertainty_m", sensing_uncertainty_m, Bounds{0.0, 5.0},
+      "position uncertainty of the sensing Z_d [m]");
+    a("robot_uncertainty_m", robot_uncertainty_m, Bounds{0.0, 5.0},
+      "position uncertainty of the robot Z_r [m]");
+    a("min_speed_scale", min_speed_scale, Bounds{0.0, 1.0},
+      "a speed scale below this is a protective stop instead [1]");
+    a("release_hold_s", release_hold_s, Bounds{0.0, 60.0},
+      "a less restrictive command is output only after this long of less restrictive "
+      "decisions [s]");
+    a("fail_safe_command", fail_safe_command, kAny,
+      "command forced by any fail-safe cause: run, slow or protective_stop");
+    a("fail_safe_speed_scale", fail_safe_speed_scale, Bounds{0.0, 1.0},
+      "speed scale when fail_safe_command is slow [1]");
+    a("plan_required", plan_required, kAny,
+      "an absent or rejected plan is the fail-safe cause missing_plan");
+    a("assume_stationary", assume_stationary, kAny,
+      "treat every obstacle as stationary, without prediction (for comparison)");
+    a("max_plan_poses", max_plan_poses, Bounds{1, 100000}, "longest plan accepted [poses]");
+    a("plan_max_speed_mps", plan_max_speed_mps, Bounds{0.0, 50.0, Bounds::kOpenMin},
+      "two consecutive plan poses implying a faster motion reject the plan [m/s]");
+    a("plan_max_yaw_rate_radps", plan_max_yaw_rate_radps, Bounds{0.0, 50.0, Bounds::kOpenMin},
+      "two consecutive plan poses implying a faster rotation reject the plan [rad/s]");
+    a("plan_start_tolerance_m", plan_start_tolerance_m, Bounds{0.0, 10.0},
+      "the plan's pose at the cycle stamp may be this far from the robot [m]");
+    a("plan_start_tolerance_rad", plan_start_tolerance_rad, Bounds{0.0, 3.2},
+      "the plan's heading at the cycle stamp may differ this much from the robot's [rad]");
+    a("max_obstacles", max_obstacles, Bounds{1, 65535},
+      "per-obstacle assessments reported per cycle; all obstacles are decided on [1]");
+    a.nested("footprint", footprint);
+  }
+};
+
+/// One pose of the robot's plan: the base pose in the current base frame (the robot is at the
+/// identity now) at t_s after the cycle stamp.
+struct PlannedPose {
+  double t_s{0.0};
+  Pose2D pose;
+};
+
+struct SafetyInput {
+  MonoTimeNs stamp_ns{0};
+  std::span<const PredictedTrack> tracks;  ///< Predictor::tracks() of this cycle
+  bool plan_available{false};              ///< false: no plan, current velocity held
+  std::span<const PlannedPose> plan;
+  Twist2D velocity;                   ///< the robot's current velocity, base frame
+  std::uint32_t fail_safe_causes{0};  ///< FailSafeCause bits from the caller
+  /// Smallest 3D distance from the robot (arm included) to any obstacle at close range, from the
+  /// depth cameras; NaN: none. Decided on like a stationary obstacle at that separation [m].
+  double close_range_min_distance_m{std::numeric_limits<double>::quiet_NaN()};
+};
+
+/// What the decision found for one obstacle.
+struct ObstacleAssessment {
+  std::uint64_t track_id{0};  ///< 0 for the close-range distance
+  bool close_range{false};
+  bool moving{false};              ///< decided on with its prediction
+  double current_distance_m{0.0};  ///< D(0) [m]
+  double min_distance_m{0.0};      ///< min_k D(t_k) over the horizon [m]
+  double time_to_collision_s{std::numeric_limits<double>::infinity()};  ///< first D <= 0 [s]
+  double equivalent_separation_m{0.0};                                  ///< d_eq [m]
+  double human_speed_mps{0.0};                                          ///< v_h used [m/s]
+  double required_separation_m{0.0};  ///< S_p at the current speed [m]
+  double speed_scale{1.0};            ///< 1 RUN, 0 STOP
+  SafetyCommand command{SafetyCommand::kRun};
+};
+
+struct SafetyOutput {
+  SafetyCommand command{SafetyCommand::kProtectiveStop};  ///< after fail-safe and hysteresis
+  double speed_scale{0.0};                                ///< 1 RUN, 0 PROTECTIVE_STOP
+  SafetyCommand decided_command{SafetyCommand::kProtectiveStop};  ///< this cycle, before them
+  double decided_speed_scale{0.0};
+  bool has_reason{false};     ///< an obstacle set decided_command (false: RUN, or no obstacle)
+  ObstacleAssessment reason;  ///< the obstacle that set decided_command
+  std::uint32_t fail_safe_causes{0};  ///< effective causes (input plus kMissingPlan)
+  bool fail_safe_active{false};
+  bool release_pending{false};  ///< a less restrictive command is waiting for its hold time
+  PlanStatus plan_status{PlanStatus::kAbsent};
+  bool velocity_held{true};     ///< the sweep used the current velocity, not the plan
+  double robot_speed_mps{0.0};  ///< v_r [m/s]
+  double min_stationary_distance_m{std::numeric_limits<double>::infinity()};        ///< now [m]
+  double min_stationary_swept_distance_m{std::numeric_limits<double>::infinity()};  ///< plan [m]
+  std::uint64_t obstacles_not_reported{0};        ///< beyond max_obstacles (still decided on)
+  std::span<const ObstacleAssessment> obstacles;  ///< valid until the next decide()
+};
+
+/// S_p at robot speed v_r and human speed v_h (formula above) [m].
+double protective_separation_m(const SafetyDecisionParams& p, double robot_speed_mps,
+                               double human_speed_mps);
+/// Largest robot speed whose S_p does not exceed `separation_m`; negative when even a standing
+/// robot is too close (d < v_h T_r + C_tot) [m/s].
+double max_robot_speed_mps(const SafetyDecisionParams& p, double separation_m,
+                           double human_speed_mps);
+/// Checks a plan (see above); never reads beyond the span.
+PlanStatus validate_plan(const SafetyDecisionParams& p, std::span<const PlannedPose> plan);
+
+class SafetyDecision {
+ public:
+  /// `prediction` gives the step times the robot is swept at: the Predictor's params (tracks
+  /// with fewer steps are compared over those; a track without steps is decided as in contact).
+  /// `polygon`: footprint vertices in the base frame, in order (fewer than 3: the rectangle of
+  /// params.footprint).
+  /// @note Allocates everything here; decide() never allocates.
+  SafetyDecision(const SafetyDecisionParams& params, const PredictionParams& prediction,
+                 std::span<const Eigen::Vector2d> polygon = {});
+
+  /// One cycle. The output's spans are valid until the next call.
+  const SafetyOutput& decide(const SafetyInput& input);
+
+  /// Forgets the hysteresis state (the next command is output at once).
+  void reset();
+
+  std::span<const Eigen::Vector2d> footprint() const { return polygon_; }
+  /// Robot poses of the last sweep, at the prediction's step times.
+  std::span<const Pose2D> swept_poses() const { return poses_; }
+  const SafetyDecisionParams& params() const { return params_; }
+
+ private:
+  struct Decided {
+    SafetyCommand command{SafetyCommand::kRun};
+    double scale{1.0};
+  };
+
+  void sweep(const SafetyInput& input, bool use_plan);
+  ObstacleAssessment assess(const PredictedTrack& track, double robot_speed) const;
+  void decide_command(ObstacleAssessment& a, double robot_speed) const;
+  /// Distance of a base-frame point to the footprint at sweep pose k (0 inside).
+  double distance_to_footprint(std::size_t k, const Eigen::Vector2d& point) const;
+  Decided apply_hysteresis(const Decided& candidate, MonoTimeNs stamp_ns);
+
+  SafetyDecisionParams params_;
+  double step_s_{0.1};
+  std::vector<Eigen::Vector2d> polygon_;
+  double circumradius_m_{0.0};
+  bool rectangle_{true};       ///< footprint from params.footprint: closed-form distance
+  std::vector<Pose2D> poses_;  ///< robot at t_k
+  std::vector<Eigen::Matrix2d> to_footprint_;  ///< R(yaw_k)^T
+  std::vector<Eigen::Vector2d> origin_;        ///< (x_k, y_k)
+  std::vector<double> sample_margin_;          ///< robot part of the sampling margin at t_k [m]
+  std::vector<ObstacleAssessment> assessments_;
+  SafetyOutput output_;
+
+  bool have_output_{false};
+  Decided current_;
+  bool pending_{false};
+  MonoTimeNs pending_since_ns_{0};
+  Decided pending_worst_;
+};
+
+}  // namespace safetrack

@@ -1,0 +1,439 @@
+#include "safetrack/core/safety_decision.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+
+#include "safetrack/core/pose2d.hpp"
+
+namespace safetrack {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+double total_margin(const SafetyDecisionParams& p) {
+  return p.intrusion_distance_m + p.sensing_uncertainty_m + p.robot_uncertainty_m;
+}
+
+double total_reaction_time(const SafetyDecisionParams& p) {
+  return p.reaction_time_s + p.robot_reaction_time_s;
+}
+
+// Ordering of commands by how much motion they allow: STOP < SLOW(s) < RUN.
+double permissiveness(SafetyCommand command, double scale) {
+  switch (command) {
+    case SafetyCommand::kProtectiveStop:
+      return -1.0;
+    case SafetyCommand::kSlow:
+      return scale;
+    case SafetyCommand::kRun:
+      break;
+  }
+  return 2.0;
+}
+
+bool finite_pose(const PlannedPose& p) {
+  return std::isfinite(p.t_s) && std::isfinite(p.pose.x_m) && std::isfinite(p.pose.y_m) &&
+         std::isfinite(p.pose.yaw_rad);
+}
+
+Pose2D interpolate(const PlannedPose& a, const PlannedPose& b, double t_s) {
+  const double u = std::clamp((t_s - a.t_s) / (b.t_s - a.t_s), 0.0, 1.0);
+  return {a.pose.x_m + u * (b.pose.x_m - a.pose.x_m), a.pose.y_m + u * (b.pose.y_m - a.pose.y_m),
+          wrap_angle(a.pose.yaw_rad + u * wrap_angle(b.pose.yaw_rad - a.pose.yaw_rad))};
+}
+
+// Pose after t_s of a constant body twist, from the identity (exact arc).
+Pose2D integrate_twist(const Twist2D& v, double t_s) {
+  const double yaw = v.wz_radps * t_s;
+  if (std::abs(yaw) < 1e-9) return {v.vx_mps * t_s, v.vy_mps * t_s, yaw};
+  const double s = std::sin(yaw) / v.wz_radps;
+  const double c = (1.0 - std::cos(yaw)) / v.wz_radps;
+  return {s * v.vx_mps - c * v.vy_mps, c * v.vx_mps + s * v.vy_mps, wrap_angle(yaw)};
+}
+
+double point_segment_distance(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
+                              const Eigen::Vector2d& b) {
+  const Eigen::Vector2d ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double u = len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (p - (a + u * ab)).norm();
+}
+
+}  // namespace
+
+std::string_view fail_safe_cause_name(std::uint32_t cause_bit) {
+  switch (cause_bit) {
+    case kCauseRequiredSensorStale:
+      return "required_sensor_stale";
+    case kCauseRequiredSensorFaulted:
+      return "required_sensor_faulted";
+    case kCauseOdometryStale:
+      return "odometry_stale";
+    case kCauseJointStateStale:
+      return "joint_state_stale";
+    case kCauseFusionOverrun:
+      return "fusion_overrun";
+    case kCauseMissingPlan:
+      return "missing_plan";
+    case kCauseInvalidCalibration:
+      return "invalid_calibration";
+    default:
+      return "unknown";
+  }
+}
+
+std::string_view plan_status_name(PlanStatus status) {
+  switch (status) {
+    case PlanStatus::kValid:
+      return "valid";
+    case PlanStatus::kAbsent:
+      return "absent";
+    case PlanStatus::kEmpty:
+      return "empty";
+    case PlanStatus::kTooManyPoses:
+      return "too_many_poses";
+    case PlanStatus::kNotFinite:
+      return "not_finite";
+    case PlanStatus::kTimesNotIncreasing:
+      return "times_not_increasing";
+    case PlanStatus::kJump:
+      return "jump";
+    case PlanStatus::kStartsAwayFromRobot:
+      return "starts_away_from_robot";
+    case PlanStatus::kEndsBeforeNow:
+      return "ends_before_now";
+  }
+  return "unknown";
+}
+
+double protective_separation_m(const SafetyDecisionParams& p, double robot_speed_mps,
+                               double human_speed_mps) {
+  const double tr = total_reaction_time(p);
+  const double a = p.braking_decel_mps2;
+  const double ts = robot_speed_mps / a;
+  const double s_h = human_speed_mps * (tr + ts);
+  const double s_r = robot_speed_mps * tr;
+  const double s_s = robot_speed_mps * robot_speed_mps / (2.0 * a);
+  return s_h + s_r + s_s + total_margin(p);
+}
+
+double max_robot_speed_mps(const SafetyDecisionParams& p, double separation_m,
+                           double human_speed_mps) {
+  const double tr = total_reaction_time(p);
+  const double a = p.braking_decel_mps2;
+  const double b = a * tr + human_speed_mps;
+  const double disc = b * b + 2.0 * a * (separation_m - total_margin(p) - human_speed_mps * tr);
+  if (!(disc >= 0.0)) return -1.0;  // NaN separations land here too
+  return std::sqrt(disc) - b;
+}
+
+PlanStatus validate_plan(const SafetyDecisionParams& p, std::span<const PlannedPose> plan) {
+  if (plan.empty()) return PlanStatus::kEmpty;
+  if (plan.size() > static_cast<std::size_t>(p.max_plan_poses)) return PlanStatus::kTooManyPoses;
+  for (const PlannedPose& pose : plan) {
+    if (!finite_pose(pose)) return PlanStatus::kNotFinite;
+  }
+  for (std::size_t i = 1; i < plan.size(); ++i) {
+    const double dt = plan[i].t_s - plan[i - 1].t_s;
+    if (!(dt > 0.0)) return PlanStatus::kTimesNotIncreasing;
+    const double dist = std::hypot(plan[i].pose.x_m - plan[i - 1].pose.x_m,
+                                   plan[i].pose.y_m - plan[i - 1].pose.y_m);
+    const double turn = std::abs(wrap_angle(plan[i].pose.yaw_rad - plan[i - 1].pose.yaw_rad));
+    if (dist > p.plan_max_speed_mps * dt || turn > p.plan_max_yaw_rate_radps * dt) {
+      return PlanStatus::kJump;
+    }
+  }
+  if (plan.back().t_s < 0.0) return PlanStatus::kEndsBeforeNow;
+  // Where the plan puts the robot now; a plan that starts later may move there at the bounds.
+  Pose2D now;
+  double allowed_m = p.plan_start_tolerance_m;
+  double allowed_rad = p.plan_start_tolerance_rad;
+  if (plan.front().t_s >= 0.0) {
+    now = plan.front().pose;
+    allowed_m += p.plan_max_speed_mps * plan.front().t_s;
+    allowed_rad += p.plan_max_yaw_rate_radps * plan.front().t_s;
+  } else {
+    std::size_t i = 1;
+    while (plan[i].t_s < 0.0) ++i;  // ends at or after now, so i stays in range
+    now = interpolate(plan[i - 1], plan[i], 0.0);
+  }
+  if (std::hypot(now.x_m, now.y_m) > allowed_m || std::abs(wrap_angle(now.yaw_rad)) > allowed_rad) {
+    return PlanStatus::kStartsAwayFromRobot;
+  }
+  return PlanStatus::kValid;
+}
+
+SafetyDecision::SafetyDecision(const SafetyDecisionParams& params,
+                               const PredictionParams& prediction,
+                               std::span<const Eigen::Vector2d> polygon)
+    : params_(params), step_s_(prediction.step_s) {
+  rectangle_ = polygon.size() < 3;
+  if (!rectangle_) {
+    polygon_.assign(polygon.begin(), polygon.end());
+  } else {
+    const RobotFootprintParams& f = params_.footprint;
+    polygon_ = {{f.front_m, f.left_m},
+                {-f.rear_m, f.left_m},
+                {-f.rear_m, -f.right_m},
+                {f.front_m, -f.right_m}};
+  }
+  for (const Eigen::Vector2d& v : polygon_) circumradius_m_ = std::max(circumradius_m_, v.norm());
+  const auto steps =
+      static_cast<std::size_t>(std::lround(prediction.horizon_s / prediction.step_s)) + 1;
+  poses_.resize(steps);
+  to_footprint_.resize(steps);
+  origin_.resize(steps);
+  sample_margin_.resize(steps);
+  assessments_.reserve(static_cast<std::size_t>(params_.max_obstacles));
+}
+
+void SafetyDecision::reset() {
+  have_output_ = false;
+  pending_ = false;
+}
+
+void SafetyDecision::sweep(const SafetyInput& input, bool use_plan) {
+  std::size_t segment = 0;  // plan[segment] is the last pose at or before t
+  for (std::size_t k = 0; k < poses_.size(); ++k) {
+    const double t = static_cast<double>(k) * step_s_;
+    if (!use_plan) {
+      poses_[k] = integrate_twist(input.velocity, t);
+      continue;
+    }
+    const std::span<const PlannedPose> plan = input.plan;
+    if (t <= plan.front().t_s) {
+      // Before the plan starts: from the robot (identity) towards the first pose.
+      const PlannedPose here{0.0, Pose2D{}};
+      poses_[k] = plan.front().t_s > 0.0 ? interpolate(here, plan.front(), t) : plan.front().pose;
+      continue;
+    }
+    while (segment + 1 < plan.size() && plan[segment + 1].t_s <= t) ++segment;
+    poses_[k] = segment + 1 < plan.size() ? interpolate(plan[segment], plan[segment + 1], t)
+                                          : plan.back().pose;  // held at its end
+  }
+  for (std::size_t k = 0; k < poses_.size(); ++k) {
+    to_footprint_[k] = Eigen::Rotation2Dd(poses_[k].yaw_rad).inverse().toRotationMatrix();
+    origin_[k] = Eigen::Vector2d(poses_[k].x_m, poses_[k].y_m);
+  }
+  // Half the largest motion of any footprint point between two neighbouring samples.
+  for (std::size_t k = 0; k < poses_.size(); ++k) {
+    double motion = 0.0;
+    for (std::size_t j : {k, k + 1}) {
+      if (j == 0 || j >= poses_.size()) continue;
+      const Pose2D& a = poses_[j - 1];
+      const Pose2D& b = poses_[j];
+      motion = std::max(motion, std::hypot(b.x_m - a.x_m, b.y_m - a.y_m) +
+                                    circumradius_m_ * std::abs(wrap_angle(b.yaw_rad - a.yaw_rad)));
+    }
+    sample_margin_[k] = k == 0 ? 0.0 : 0.5 * motion;
+  }
+}
+
+double SafetyDecision::distance_to_footprint(std::size_t k, const Eigen::Vector2d& point) const {
+  // Into the footprint's frame at pose k.
+  const Eigen::Vector2d q = to_footprint_[k] * (point - origin_[k]);
+  if (rectangle_) {
+    const RobotFootprintParams& f = params_.footprint;
+    const double dx = std::max({-f.rear_m - q.x(), 0.0, q.x() - f.front_m});
+    const double dy = std::max({-f.right_m - q.y(), 0.0, q.y() - f.left_m});
+    return std::hypot(dx, dy);
+  }
+  bool inside = false;
+  double d = kInf;
+  const std::size_t n = polygon_.size();
+  for (std::size_t i = 0, j = n - 1; i < n; j = i++) {
+    const Eigen::Vector2d& a = polygon_[i];
+    const Eigen::Vector2d& b = polygon_[j];
+    if ((a.y() > q.y()) != (b.y() > q.y()) &&
+        q.x() < (b.x() - a.x()) * (q.y() - a.y()) / (b.y() - a.y()) + a.x()) {
+      inside = !inside;
+    }
+    d = std::min(d, point_segment_distance(q, a, b));
+  }
+  return inside ? 0.0 : d;
+}
+
+ObstacleAssessment SafetyDecision::assess(const PredictedTrack& track, double robot_speed) const {
+  ObstacleAssessment a;
+  a.track_id = track.track_id;
+  a.moving = track.moving && !params_.assume_stationary;
+  a.human_speed_mps = a.moving ? std::max(track.velocity.norm(), params_.human_speed_floor_mps)
+                               : params_.human_speed_floor_mps;
+  const double closing = robot_speed + a.human_speed_mps;
+  const double obstacle_margin = a.moving ? 0.5 * track.velocity.norm() * step_s_ : 0.0;
+  if (track.steps.empty()) {
+    // Nothing known of where it is: never silently ignored, decided as in contact.
+    a.current_distance_m = a.min_distance_m = a.equivalent_separation_m = 0.0;
+    a.time_to_collision_s = 0.0;
+    decide_command(a, robot_speed);
+    return a;
+  }
+  const std::size_t steps = std::min(poses_.size(), track.steps.size());
+  a.min_distance_m = kInf;
+  a.equivalent_separation_m = kInf;
+  a.current_distance_m = kInf;
+  for (std::size_t k = 0; k < steps; ++k) {
+    // Held in place under assume_stationary: the shape of now, at every step.
+    const PredictedStep& s = a.moving ? track.steps[k] : track.steps[0];
+    const double t = static_cast<double>(k) * step_s_;
+    const double margin = k == 0 ? 0.0 : sample_margin_[k] + obstacle_margin;
+    // Cheap lower bound from the centres; skip the cells when this step cannot matter.
+    const double centre = (s.position - origin_[k]).norm();
+    const double lower = centre - track.shape_extent_m - s.radius_m - circumradius_m_ - margin;
+    if (k > 0 && lower > 0.0 && lower >= a.min_distance_m &&
+        lower + closing * t >= a.equivalent_separation_m) {
+      continue;
+    }
+    double cells = kInf;
+    for (const Eigen::Vector2d& offset : track.shape_offsets) {
+      cells = std::min(cells, distance_to_footprint(k, s.position + offset));
+    }
+    const double d = std::max(0.0, cells - s.radius_m - margin);
+    if (k == 0) a.current_distance_m = d;
+    a.min_distance_m = std::min(a.min_distance_m, d);
+    a.equivalent_separation_m = std::min(a.equivalent_separation_m, d + closing * t);
+    if (d <= 0.0 && !std::isfinite(a.time_to_collision_s)) a.time_to_collision_s = t;
+  }
+  decide_command(a, robot_speed);
+  return a;
+}
+
+void SafetyDecision::decide_command(ObstacleAssessment& a, double robot_speed) const {
+  a.required_separation_m = protective_separation_m(params_, robot_speed, a.human_speed_mps);
+  if (a.equivalent_separation_m >= a.required_separation_m) {
+    a.command = SafetyCommand::kRun;
+    a.speed_scale = 1.0;
+    return;
+  }
+  const double allowed = max_robot_speed_mps(params_, a.equivalent_separation_m, a.human_speed_mps);
+  const double scale = robot_speed > 0.0 ? std::clamp(allowed / robot_speed, 0.0, 1.0) : 0.0;
+  if (scale >= params_.min_speed_scale && scale > 0.0) {
+    a.command = SafetyCommand::kSlow;
+    a.speed_scale = scale;
+  } else {
+    a.command = SafetyCommand::kProtectiveStop;
+    a.speed_scale = 0.0;
+  }
+}
+
+SafetyDecision::Decided SafetyDecision::apply_hysteresis(const Decided& candidate,
+                                                         MonoTimeNs stamp_ns) {
+  const auto more_restrictive = [](const Decided& x, const Decided& y) {
+    return permissiveness(x.command, x.scale) < permissiveness(y.command, y.scale) ? x : y;
+  };
+  if (!have_output_) {
+    have_output_ = true;
+    current_ = candidate;
+    pending_ = false;
+    return current_;
+  }
+  if (permissiveness(candidate.command, candidate.scale) <=
+      permissiveness(current_.command, current_.scale)) {
+    current_ = candidate;  // escalation (or the same): at once
+    pending_ = false;
+    return current_;
+  }
+  if (!pending_ || stamp_ns < pending_since_ns_) {  // a stamp going back restarts the hold
+    pending_ = true;
+    pending_since_ns_ = stamp_ns;
+    pending_worst_ = candidate;
+  } else {
+    pending_worst_ = more_restrictive(pending_worst_, candidate);
+  }
+  const auto hold_ns = static_cast<MonoTimeNs>(std::llround(params_.release_hold_s * 1e9));
+  if (stamp_ns - pending_since_ns_ >= hold_ns) {
+    current_ = pending_worst_;
+    pending_ = false;
+    if (permissiveness(candidate.command, candidate.scale) >
+        permissiveness(current_.command, current_.scale)) {
+      pending_ = true;  // still wants to go further: the next hold starts now
+      pending_since_ns_ = stamp_ns;
+      pending_worst_ = candidate;
+    }
+  }
+  return current_;
+}
+
+const SafetyOutput& SafetyDecision::decide(const SafetyInput& input) {
+  SafetyOutput& out = output_;
+  out = SafetyOutput{};
+  assessments_.clear();
+
+  out.plan_status = input.plan_available ? validate_plan(params_, input.plan) : PlanStatus::kAbsent;
+  out.velocity_held = out.plan_status != PlanStatus::kValid;
+  out.fail_safe_causes = input.fail_safe_causes;
+  if (out.velocity_held && params_.plan_required) out.fail_safe_causes |= kCauseMissingPlan;
+
+  Twist2D velocity = input.velocity;
+  const bool velocity_finite = std::isfinite(velocity.vx_mps) && std::isfinite(velocity.vy_mps) &&
+                               std::isfinite(velocity.wz_radps);
+  if (!velocity_finite) {
+    // Nothing to sweep with: stand still for the geometry, and fail safe as for stale odometry.
+    velocity = Twist2D{};
+    out.fail_safe_causes |= kCauseOdometryStale;
+  }
+  SafetyInput swept = input;
+  swept.velocity = velocity;
+  sweep(swept, !out.velocity_held);
+  out.robot_speed_mps =
+      std::hypot(velocity.vx_mps, velocity.vy_mps) + std::abs(velocity.wz_radps) * circumradius_m_;
+
+  Decided decided;
+  const auto consider = [&](const ObstacleAssessment& a) {
+    if (!a.moving) {
+      out.min_stationary_distance_m = std::min(out.min_stationary_distance_m, a.current_distance_m);
+      out.min_stationary_swept_distance_m =
+          std::min(out.min_stationary_swept_distance_m, a.min_distance_m);
+    }
+    const bool worse =
+        permissiveness(a.command, a.speed_scale) < permissiveness(decided.command, decided.scale) ||
+        (out.has_reason && a.command == out.reason.command &&
+         a.speed_scale == out.reason.speed_scale &&
+         a.equivalent_separation_m < out.reason.equivalent_separation_m);
+    if (worse && a.command != SafetyCommand::kRun) {
+      decided = {a.command, a.speed_scale};
+      out.reason = a;
+      out.has_reason = true;
+    }
+    if (assessments_.size() < assessments_.capacity()) {
+      assessments_.push_back(a);
+    } else {
+      ++out.obstacles_not_reported;
+    }
+  };
+  for (const PredictedTrack& track : input.tracks) consider(assess(track, out.robot_speed_mps));
+  if (!std::isnan(input.close_range_min_distance_m)) {
+    ObstacleAssessment a;
+    a.close_range = true;
+    const double d = std::max(0.0, input.close_range_min_distance_m);
+    a.current_distance_m = a.min_distance_m = a.equivalent_separation_m = d;
+    a.time_to_collision_s = d <= 0.0 ? 0.0 : kInf;
+    a.human_speed_mps = params_.human_speed_floor_mps;
+    decide_command(a, out.robot_speed_mps);
+    consider(a);
+  }
+  out.decided_command = decided.command;
+  out.decided_speed_scale = decided.scale;
+
+  Decided candidate = decided;
+  out.fail_safe_active = out.fail_safe_causes != 0;
+  if (out.fail_safe_active) {
+    Decided safe{params_.fail_safe_command, 1.0};
+    if (safe.command == SafetyCommand::kSlow) safe.scale = params_.fail_safe_speed_scale;
+    if (safe.command == SafetyCommand::kProtectiveStop) safe.scale = 0.0;
+    if (permissiveness(safe.command, safe.scale) <
+        permissiveness(candidate.command, candidate.scale)) {
+      candidate = safe;
+    }
+  }
+  const Decided result = apply_hysteresis(candidate, input.stamp_ns);
+  out.command = result.command;
+  out.speed_scale = result.scale;
+  out.release_pending = pending_;
+  out.obstacles = assessments_;
+  return out;
+}
+
+}  // namespace safetrack
