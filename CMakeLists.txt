@@ -30,6 +30,9 @@ find_package(spdlog REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(urdfdom REQUIRED)
+find_package(assimp REQUIRED)
+find_package(PCL 1.13 REQUIRED COMPONENTS common octree)
 find_package(CycloneDDS REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
@@ -53,4 +56,4 @@ endif()
 
 # Debian expects /etc/safetrack even for the /usr prefix, hence the FULL variant.
 install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/safetrack
-        FILES_MATCHING PATTERN "*.yaml" PATTERN "*.urdf" PATTERN "*.xml")
+        FILES_MATCHING PATTERN "*.yaml" PATTERN "*.urdf" PATTERN "*.xml" PATTERN "*.stl")

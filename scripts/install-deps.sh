@@ -7,7 +7,7 @@ export DEBIAN_FRONTEND=noninteractive
 packages=(
   build-essential cmake ninja-build pkg-config git
   clang clang-format libclang-rt-14-dev          # fuzzers (libFuzzer), formatting
-  libeigen3-dev libpcl-dev liburdfdom-dev libnanoflann-dev
+  libeigen3-dev libpcl-dev liburdfdom-dev libnanoflann-dev libassimp-dev
   cyclonedds-dev cyclonedds-tools
   libspdlog-dev libfmt-dev libyaml-cpp-dev libcli11-dev libsystemd-dev systemd nlohmann-json3-dev
   librsvg2-bin                                   # demo picture as PNG as well as SVG
