@@ -1,4 +1,4 @@
-# bench_tracking: one cycle of clustering + Tracker::update for 10 .. 3000 moving objects on the
+# bench_tracking: one whole fusion cycle (FusionCycle + Predictor) for 10 .. 3000 moving objects on the
 # default 16 m grid; prints the time per cycle and the fitted growth exponent. Run it from a
 # Release/RelWithDebInfo build (command and figures: bench/tracking/tracking_bench.cpp).
 add_executable(bench_tracking tracking_bench.cpp)

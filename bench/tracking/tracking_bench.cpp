@@ -1,11 +1,13 @@
-// One tracking cycle (Clustering::run + Tracker::update, the full method) for 10, 100, 1000 and
-// 3000 small moving objects spread over the default 16 m grid (0.1 m cells). Each object is a
-// 0.15 m square of points circling its own lattice point (radius 0.2 x the lattice spacing, at
-// most 0.3 m; two turns per 64 frames), so objects move, touch now and then, and tracks, composite
-// and split hypotheses all occur. Filling the grid is not timed (manual time around clustering +
-// tracker only); every object is tracked before the timed cycles start. The time reported is the
-// fusion thread's CPU time for the cycle (CLOCK_THREAD_CPUTIME_ID), so that other work on a shared
-// machine does not inflate it; the wall-clock time of the same cycles is the wall_ms counter.
+// One fusion cycle as the daemon runs it (FusionCycle::add_batch + finish: ego-motion of the held
+// batches, grid, clustering, hypotheses, association, Kalman filter, shape alignment, management;
+// then Predictor::predict over the default 2 s horizon) for 10, 100, 1000 and 3000 small moving
+// objects spread over the default 16 m grid (0.1 m cells). Each object is a 0.15 m square of
+// points circling its own lattice point (radius 0.2 x the lattice spacing, at most 0.3 m; two
+// turns per 64 frames), so objects move, touch now and then, and tracks, composite and split
+// hypotheses all occur. Every object is tracked before the timed cycles start. The time reported is
+// the fusion thread's CPU time for the cycle (CLOCK_THREAD_CPUTIME_ID), so that other work on a
+// shared machine does not inflate it; the wall-clock time of the same cycles is the wall_ms
+// counter.
 //
 // Goal: 1000 objects within 5 ms per cycle. After the runs the program prints the median time per
 // cycle, its spread over the repetitions, and the growth exponent b of t = a N^b fitted to the
@@ -25,9 +27,8 @@
 #include <utility>
 #include <vector>
 
-#include "safetrack/core/clustering.hpp"
-#include "safetrack/core/fusion_grid.hpp"
-#include "safetrack/core/tracker.hpp"
+#include "safetrack/core/fusion_cycle.hpp"
+#include "safetrack/core/prediction.hpp"
 
 namespace {
 
@@ -67,10 +68,9 @@ void BM_TrackingCycle(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
   const bool one_track_per_object = state.range(1) != 0;
   const auto frames = make_frames(n);
-  GridParams grid_params;  // the default 16 m grid at 0.1 m
-  ClusteringParams clustering_params;
-  clustering_params.max_clusters = 4096;
-  TrackerParams params;
+  FusionParams fusion;  // the default 16 m grid at 0.1 m, every step of the method on
+  fusion.clustering.max_clusters = 4096;
+  TrackerParams& params = fusion.tracking;
   params.max_tracks = 4096;
   params.hypotheses.max_extra_hypotheses = 4096;
   if (one_track_per_object) {
@@ -80,32 +80,45 @@ void BM_TrackingCycle(benchmark::State& state) {
     params.birth_group_radius_m = 0.0;
     params.duplicate_merge_cycles = 0;
   }
-  FusionGrid grid(grid_params);
-  Clustering clustering(clustering_params, grid.cells_per_side());
-  Tracker tracker(params, clustering_params.max_clusters,
-                  grid.cells_per_side() * grid.cells_per_side(), grid_params);
+  const std::size_t max_points = frames.front().size() + 64;
+  FusionCycle cycle(fusion, std::span<const std::size_t>(&max_points, 1));
+  PredictionParams prediction_params;
+  prediction_params.max_tracks = 4096;
+  prediction_params.max_shape_cells = 1 << 17;
+  Predictor predictor(prediction_params, GridGeometry::of(fusion.grid));
+  const Tracker& tracker = cycle.tracker();
   MonoTimeNs now = kCycleNs;
   std::size_t frame = 0;
   double wall_s = 0.0;
+  double predict_s = 0.0;
   auto step = [&] {
-    grid.clear();
-    grid.insert(0, frames[frame]);
-    frame = (frame + 1) % frames.size();
     now += kCycleNs;
+    BatchHeader header;
+    header.sequence = static_cast<std::uint64_t>(now / kCycleNs);
+    header.stamp_ns = now;
+    header.point_count = static_cast<std::uint32_t>(frames[frame].size());
     timespec c0{};
     timespec c1{};
     const auto w0 = std::chrono::steady_clock::now();
     ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
-    clustering.run(grid);
-    tracker.update(clustering, now, Pose2D{}, &grid);
+    cycle.begin();
+    cycle.add_batch(header, frames[frame]);
+    cycle.finish(now, Pose2D{});
+    timespec cp{};
+    ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cp);
+    predictor.predict(tracker);
     ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
+    predict_s += static_cast<double>(c1.tv_sec - cp.tv_sec) +
+                 1e-9 * static_cast<double>(c1.tv_nsec - cp.tv_nsec);
     wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    frame = (frame + 1) % frames.size();
     return static_cast<double>(c1.tv_sec - c0.tv_sec) +
            1e-9 * static_cast<double>(c1.tv_nsec - c0.tv_nsec);
   };
   for (int k = 0; k < kFrames; ++k) step();  // warm-up: all objects tracked
   const TrackerCounters before = tracker.counters();
   wall_s = 0.0;
+  predict_s = 0.0;
   std::int64_t cycles = 0;
   for (auto _ : state) {
     state.SetIterationTime(step());
@@ -117,8 +130,10 @@ void BM_TrackingCycle(benchmark::State& state) {
   };
   state.counters["objects"] = n;
   state.counters["per_object"] = one_track_per_object ? 1 : 0;
+  state.counters["predict_ms"] = cycles > 0 ? 1e3 * predict_s / static_cast<double>(cycles) : 0.0;
   state.counters["wall_ms"] = cycles > 0 ? 1e3 * wall_s / static_cast<double>(cycles) : 0.0;
-  state.counters["clusters"] = static_cast<double>(clustering.clusters().size());
+  state.counters["clusters"] = static_cast<double>(cycle.clustering().clusters().size());
+  state.counters["predicted"] = static_cast<double>(predictor.tracks().size());
   state.counters["tracks"] = static_cast<double>(tracker.tracks().size());
   state.counters["composites"] = per_cycle(after.composites, before.composites);
   state.counters["splits"] = per_cycle(after.split_parts, before.split_parts);

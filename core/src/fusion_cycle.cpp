@@ -11,14 +11,20 @@ FusionCycle::FusionCycle(const FusionParams& params,
       grid_(params.grid),
       clustering_(params.clustering, grid_.cells_per_side()),
       tracker_(params.tracking, params.clustering.max_clusters,
-               grid_.cells_per_side() * grid_.cells_per_side()) {
+               grid_.cells_per_side() * grid_.cells_per_side(), params.grid),
+      aligner_(params.alignment) {
+  params_.aggregate_scans = std::max(params_.aggregate_scans, 1);
+  const auto k = static_cast<std::size_t>(params_.aggregate_scans);
+  const std::size_t sensors = std::min(max_points_per_sensor.size(), kMaxSensors);
   std::size_t largest = 0;
-  held_.resize(std::min(max_points_per_sensor.size(), kMaxSensors));
-  for (std::size_t i = 0; i < held_.size(); ++i) {
-    held_[i].points.reserve(max_points_per_sensor[i]);
+  held_.resize(sensors * k);
+  next_slot_.assign(sensors, 0);
+  for (std::size_t i = 0; i < sensors; ++i) {
+    for (std::size_t j = 0; j < k; ++j) held_[i * k + j].points.reserve(max_points_per_sensor[i]);
     largest = std::max(largest, max_points_per_sensor[i]);
   }
   scratch_.reserve(largest);
+  if (params_.alignment.enabled) tracker_.set_shape_aligner(&aligner_);
 }
 
 void FusionCycle::begin() {
@@ -28,11 +34,14 @@ void FusionCycle::begin() {
 
 void FusionCycle::add_batch(const BatchHeader& header, std::span<const ObstaclePoint> points) {
   ++stats_.batches;
-  if (header.sensor_index >= held_.size()) {
+  if (header.sensor_index >= next_slot_.size()) {
     ++stats_.unknown_sensor;
     return;
   }
-  HeldBatch& held = held_[header.sensor_index];
+  const auto k = static_cast<std::uint32_t>(params_.aggregate_scans);
+  std::uint32_t& slot = next_slot_[header.sensor_index];
+  HeldBatch& held = held_[header.sensor_index * k + slot];
+  slot = (slot + 1) % k;
   const std::size_t n = std::min(points.size(), held.points.capacity());
   stats_.truncated_points += points.size() - n;
   held.points.assign(points.begin(), points.begin() + static_cast<std::ptrdiff_t>(n));
@@ -48,8 +57,10 @@ void FusionCycle::finish(MonoTimeNs stamp_ns, const Pose2D& T_prev_curr) {
   const auto max_age_ns = static_cast<MonoTimeNs>(params_.max_batch_age_s * 1e9);
   grid_.clear();
   fused_mask_ = 0;
-  for (std::size_t i = 0; i < held_.size(); ++i) {
-    HeldBatch& held = held_[i];
+  const auto k = static_cast<std::size_t>(params_.aggregate_scans);
+  for (std::size_t b = 0; b < held_.size(); ++b) {
+    HeldBatch& held = held_[b];
+    const std::size_t i = b / k;  // sensor
     if (!held.valid) continue;
     if (stamp_ns - held.stamp_ns > max_age_ns) {
       held.valid = false;  // too old to describe the present
@@ -73,7 +84,7 @@ void FusionCycle::finish(MonoTimeNs stamp_ns, const Pose2D& T_prev_curr) {
     stats_.points += static_cast<std::uint32_t>(points.size());
   }
   clustering_.run(grid_);
-  tracker_.update(clustering_, stamp_ns, T_prev_curr);
+  tracker_.update(clustering_, stamp_ns, T_prev_curr, &grid_);
   ++stats_.cycle;
   stats_.clusters = static_cast<std::uint32_t>(clustering_.clusters().size());
   stats_.tracks = static_cast<std::uint32_t>(tracker_.tracks().size());

@@ -116,6 +116,9 @@ void Tracker::update(const Clustering& clustering, MonoTimeNs stamp_ns, const Po
     motion = Pose2D{};
   }
 
+  T_odom_curr_ = compose(T_odom_curr_, motion);
+  ++cycles_;
+
   // 3. Prediction into the current frame.
   predict_tracks(dt, motion, odometry_reset, ego_bound_m);
 
@@ -200,6 +203,9 @@ void Tracker::update(const Clustering& clustering, MonoTimeNs stamp_ns, const Po
       q.innovation_covariance = cv_innovation_covariance(in.kf, R);
       q.geometry = geometry_;
       q.dt_s = dt;
+      q.cycle = cycles_;
+      q.T_odom_curr = T_odom_curr_;
+      q.odometry_resets = counters_.odometry_resets;
       const ShapeAlignmentResult r = aligner_->align(q);
       if (r.valid && r.position.allFinite()) {
         z = r.position;

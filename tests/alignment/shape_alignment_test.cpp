@@ -1,6 +1,7 @@
 // Shape alignment (core/shape_alignment.hpp): branch and bound against brute force and a plain
 // set-based reference, the tie order, the half-occluded static box, capacities and allocations.
 #include "safetrack/core/shape_alignment.hpp"
+#include "safetrack/core/track_alignment.hpp"
 
 #include <gtest/gtest.h>
 
@@ -384,6 +385,169 @@ TEST(PredictShape, AppliesShiftAndEgoMotion) {
   EXPECT_EQ(out[0].iy, 39);  // y = -4.05
   // Leaving the grid drops the cell.
   n = predict_shape(ahead, geo, Pose2D{-5.0, 0.0, 0.0}, 0.0, 0.0, out);
+  EXPECT_EQ(n, 0U);
+}
+
+// ---- BranchAndBoundAligner with its per-track reference (track_alignment.hpp) -------------------
+
+/// Drives the aligner like the tracker does for one track: each cycle the object's visible cells
+/// (robot frame), the last shape moved by the robot's motion, the last position; returns the
+/// positions measured, in the odometry frame.
+class AlignerDriver {
+ public:
+  explicit AlignerDriver(const TrackAlignmentParams& p) : aligner_(p) {}
+
+  /// `visible(k, robot_x)`: the object's cells in the robot frame at cycle k; the robot is at
+  /// (robot_x, 0) in the odometry frame, driving along x.
+  template <typename Visible>
+  std::vector<double> run(int cycles, double robot_step_m, Visible visible, double* max_dev) {
+    std::vector<double> xs;
+    std::vector<GridCell> last;
+    Eigen::Vector2d last_pos = Eigen::Vector2d::Zero();  // odometry frame
+    *max_dev = 0.0;
+    Eigen::Vector2d first = Eigen::Vector2d::Zero();
+    for (int k = 0; k < cycles; ++k) {
+      const double rx = robot_step_m * k;
+      const std::vector<GridCell> cells = visible(k, rx);
+      Eigen::Vector2d c = Eigen::Vector2d::Zero();
+      for (const GridCell& g : cells)
+        c += Eigen::Vector2d(geo_.center_x(g.ix), geo_.center_y(g.iy));
+      c /= static_cast<double>(cells.size());
+      Eigen::Vector2d z = c + Eigen::Vector2d(rx, 0.0);  // odometry frame
+      if (k > 0) {
+        std::vector<GridCell> previous;
+        for (const GridCell& g : last) {
+          GridCell m;
+          if (geo_.cell_at(geo_.center_x(g.ix) - robot_step_m, geo_.center_y(g.iy), m)) {
+            previous.push_back(m);
+          }
+        }
+        ShapeAlignmentQuery q;
+        q.track_id = 7;
+        q.previous_cells = previous;
+        q.predicted_cells = previous;
+        q.measured_cells = cells;
+        q.previous_position = last_pos - Eigen::Vector2d(rx, 0.0);
+        q.predicted_position = q.previous_position;
+        q.centroid = c;
+        q.geometry = geo_;
+        q.dt_s = 0.05;
+        q.cycle = static_cast<std::uint64_t>(k);
+        q.T_odom_curr = Pose2D{rx, 0.0, 0.0};
+        const ShapeAlignmentResult r = aligner_.align(q);
+        if (r.valid) z = r.position + Eigen::Vector2d(rx, 0.0);
+      } else {
+        first = z;
+      }
+      last = cells;
+      last_pos = z;
+      xs.push_back(z.x());
+      *max_dev = std::max(*max_dev, (z - first).norm());
+    }
+    return xs;
+  }
+  const GridGeometry& geometry() const { return geo_; }
+  BranchAndBoundAligner& aligner() { return aligner_; }
+
+ private:
+  GridGeometry geo_{};
+  BranchAndBoundAligner aligner_;
+};
+
+TrackAlignmentParams without_reference() {
+  TrackAlignmentParams p;
+  p.reference.enabled = false;
+  return p;
+}
+
+/// A wall along x at y = -5.45 m from x = -30 m to x = 3 m (odometry frame), seen while the robot
+/// drives along it at 2.5 cm per cycle: its near part is cut by the grid edge (fixed in the robot
+/// frame), so the visible part slides; its far end is the wall's end.
+std::vector<GridCell> sliding_wall(const GridGeometry& g, double robot_x) {
+  std::vector<GridCell> cells;
+  GridCell c;
+  for (double x = -30.0; x <= 3.0; x += 0.1) {
+    if (g.cell_at(x - robot_x + 0.0001, -5.45, c)) cells.push_back(c);
+  }
+  return cells;
+}
+
+TEST(ReferenceAlignment, WallSeenWhileDrivingAlongItStaysPut) {
+  double dev_ref = 0.0;
+  double dev_last = 0.0;
+  AlignerDriver with(TrackAlignmentParams{});
+  with.run(
+      200, 0.025, [&](int, double rx) { return sliding_wall(with.geometry(), rx); }, &dev_ref);
+  AlignerDriver without(without_reference());
+  without.run(
+      200, 0.025, [&](int, double rx) { return sliding_wall(without.geometry(), rx); }, &dev_last);
+  EXPECT_LE(dev_ref, 0.15) << "bounded by reference.jump_m plus a cell";
+  EXPECT_GT(dev_last, 1.0) << "the per-cycle check alone lets the track drift with the centroid";
+  EXPECT_GT(with.aligner().reference_corrections(), 100U);
+}
+
+/// A static 0.6 m x 0.6 m box (36 cells) whose visible part shrinks by one column every 4 cycles
+/// (an occluder moving in front of it) down to half, then grows back: the centroid walks 0.3 m in
+/// steps below the per-cycle threshold.
+TEST(ReferenceAlignment, HalfOccludedStaticBoxKeepsItsPosition) {
+  auto box = [](int k, double) {
+    const int hidden = std::min(3, (k % 48) / 4 < 6 ? (k % 48) / 4 : 12 - (k % 48) / 4);
+    std::vector<GridCell> cells;
+    for (int ix = 100 + hidden; ix < 106; ++ix) {
+      for (int iy = 60; iy < 66; ++iy) {
+        cells.push_back({static_cast<std::int16_t>(ix), static_cast<std::int16_t>(iy)});
+      }
+    }
+    return cells;
+  };
+  double dev_ref = 0.0;
+  double dev_last = 0.0;
+  AlignerDriver(TrackAlignmentParams{}).run(96, 0.0, box, &dev_ref);
+  AlignerDriver(without_reference()).run(96, 0.0, box, &dev_last);
+  EXPECT_LE(dev_ref, 0.11);
+  EXPECT_GE(dev_last, 0.14) << "without the reference the track follows the centroid";
+}
+
+/// A rigid 20-cell object moving 5 cm per cycle (1 m/s) is measured moving: the reference is
+/// re-taken as it moves and never holds it back.
+TEST(ReferenceAlignment, MovingObjectIsStillMeasuredMoving) {
+  auto mover = [](int k, double) {
+    std::vector<GridCell> cells;
+    const int x0 = 60 + static_cast<int>(std::floor(0.5 * k));
+    for (int ix = x0; ix < x0 + 5; ++ix) {
+      for (int iy = 70; iy < 74; ++iy) {
+        cells.push_back({static_cast<std::int16_t>(ix), static_cast<std::int16_t>(iy)});
+      }
+    }
+    return cells;
+  };
+  double dev = 0.0;
+  AlignerDriver d(TrackAlignmentParams{});
+  const std::vector<double> xs = d.run(40, 0.0, mover, &dev);
+  EXPECT_NEAR(xs.back() - xs.front(), 0.1 * std::floor(0.5 * 39), 0.11);
+  for (std::size_t k = 8; k < xs.size(); k += 4) EXPECT_GT(xs[k], xs[k - 4] + 0.1) << k;
+}
+
+TEST(ReferenceAlignment, AllocatesNothingPerCallAfterConstruction) {
+  AlignerDriver d(TrackAlignmentParams{});
+  const GridGeometry g = d.geometry();
+  const std::vector<GridCell> a = sliding_wall(g, 0.0);
+  const std::vector<GridCell> b = sliding_wall(g, 0.025);
+  ShapeAlignmentQuery q;
+  q.previous_cells = a;
+  q.measured_cells = b;
+  q.geometry = g;
+  std::size_t n = 0;
+  {
+    test::AllocationCounter counter;
+    for (std::uint64_t k = 1; k < 600; ++k) {
+      q.track_id = k;  // more ids than slots: eviction
+      q.cycle = k / 3;
+      q.T_odom_curr = Pose2D{0.025 * static_cast<double>(k), 0.0, 0.0};
+      (void)d.aligner().align(q);
+    }
+    n = counter.allocations();
+  }
   EXPECT_EQ(n, 0U);
 }
 

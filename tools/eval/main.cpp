@@ -1,10 +1,11 @@
 // safetrack-eval: CLEAR-MOT metrics (MOTA, MOTP, ID switches, fragmentation, false positives,
 // misses) of tracks against the simulator's ground truth (docs/EVALUATION.md).
 //
-// In process (no daemon, no DDS): runs scenarios through the baseline pipeline (FusionCycle with
-// ClusterTracker) and prints one table:
+// In process (no daemon, no DDS): runs scenarios through the full method and the baseline (the
+// same pipeline without composite/split hypotheses and shape alignment) and prints one table:
 //
-//   safetrack-eval --in-process [--scenario NAME ...] [--duration-s 40] [--seed 1]
+//   safetrack-eval --in-process [--scenario NAME ...] [--method full|baseline|both]
+//                  [--duration-s 40] [--seed 1] [--aggregate-scans K]
 //
 // From a recording of a daemon on the simulated robot:
 //
@@ -61,9 +62,23 @@ int main(int argc, char** argv) {
   eval::EvalParams params;
   std::string gate = "footprint";
   std::string matching = "hungarian";
+  std::string method = "both";
+  int aggregate_scans = safetrack::FusionParams{}.aggregate_scans;
+  bool no_alignment = false;
+  bool no_composites = false;
+  bool no_splits = false;
 
   app.add_flag("--in-process", in_process,
-               "run the scenarios through the baseline pipeline in this process");
+               "run the scenarios through the pipeline(s) in this process");
+  app.add_option("--method", method, "in process: which pipeline(s) to run")
+      ->check(CLI::IsMember({"full", "baseline", "both"}));
+  app.add_option("--aggregate-scans", aggregate_scans,
+                 "in process: batches per sensor fused together (fusion.aggregate_scans)")
+      ->check(CLI::Range(1, 16));
+  app.add_flag("--no-alignment", no_alignment, "in process: full method without shape alignment");
+  app.add_flag("--no-composites", no_composites,
+               "in process: full method without composite hypotheses");
+  app.add_flag("--no-splits", no_splits, "in process: full method without split hypotheses");
   app.add_option("--scenario", scenarios,
                  "scenario(s); in process default: all. With --tracks: overrides the recording's");
   app.add_option("--tracks", tracks_file, "JSON lines of safetrack-echo (tracks, and health)");
@@ -117,12 +132,23 @@ int main(int argc, char** argv) {
     run.eval = params;
     run.rig.odometry_noise = !no_odometry_noise;
     for (auto& l : run.rig.lidars) l.spec.params.beam_divergence_rad = beam_divergence_rad;
-    const eval::PipelineFactory baseline = eval::baseline_pipeline();
+    safetrack::FusionParams full = {};
+    safetrack::FusionParams baseline = safetrack::FusionParams::baseline();
+    full.aggregate_scans = baseline.aggregate_scans = aggregate_scans;
+    full.alignment.enabled = !no_alignment;
+    full.tracking.hypotheses.composite_enabled = !no_composites;
+    full.tracking.hypotheses.split_enabled = !no_splits;
+    std::vector<std::pair<std::string, eval::PipelineFactory>> methods;
+    if (method != "baseline") methods.emplace_back("full", eval::full_pipeline(full));
+    if (method != "full") methods.emplace_back("baseline", eval::baseline_pipeline(baseline));
     for (const std::string& name : scenarios) {
-      auto report = eval::run_scenario(name, baseline, run);
-      if (!report) return fail(report.error());
-      reports.push_back(std::move(*report));
-      if (!json) std::fprintf(stderr, "%s: done\n", name.c_str());
+      for (const auto& [label, factory] : methods) {
+        auto report = eval::run_scenario(name, factory, run);
+        if (!report) return fail(report.error());
+        report->method = label;
+        reports.push_back(std::move(*report));
+        if (!json) std::fprintf(stderr, "%s (%s): done\n", name.c_str(), label.c_str());
+      }
     }
   } else {
     std::ifstream in(tracks_file);

@@ -21,6 +21,10 @@ MonoTimeNs to_stamp(double t_s) {
 
 }  // namespace
 
+PipelineFactory full_pipeline(const FusionParams& params) {
+  return make_pipeline_factory<FusionCycle>(params);
+}
+
 PipelineFactory baseline_pipeline(const FusionParams& params) {
   return make_pipeline_factory<FusionCycle>(params);
 }
@@ -176,9 +180,9 @@ Expected<ScenarioReport, std::string> evaluate_log(std::string_view scenario, Mo
 
 std::string format_table(std::span<const ScenarioReport> reports) {
   std::string out = fmt::format(
-      "{:<14} {:<8} {:>4} {:>7} {:>7} {:>7} {:>5} {:>5} {:>6} {:>6} {:>6} {:>3} {:>3}  {}\n",
-      "scenario", "class", "obj", "GT", "MOTA", "MOTP_m", "IDSW", "FRAG", "FP", "FP_on", "FN", "MT",
-      "ML", "static moving: frames / longest run");
+      "{:<14} {:<8} {:<8} {:>4} {:>7} {:>7} {:>7} {:>5} {:>5} {:>6} {:>6} {:>6} {:>3} {:>3}  {}\n",
+      "scenario", "method", "class", "obj", "GT", "MOTA", "MOTP_m", "IDSW", "FRAG", "FP", "FP_on",
+      "FN", "MT", "ML", "static moving: frames / longest run");
   for (const ScenarioReport& r : reports) {
     const MotSummary& m = r.mot;
     for (const auto& [name, row] : {std::pair{"dynamic", &m.dynamic},
@@ -191,11 +195,12 @@ std::string format_table(std::span<const ScenarioReport> reports) {
         }
       }
       out += fmt::format(
-          "{:<14} {:<8} {:>4} {:>7} {:>7.3f} {:>7.3f} {:>5} {:>5} {:>6} {:>6} {:>6} {:>3} {:>3}  "
-          "{}\n",
-          r.scenario, name, row->objects, row->gt, row->mota(), row->motp_m(), row->id_switches,
-          row->fragmentations, row->false_positives, row->false_positives_on_objects, row->misses,
-          row->mostly_tracked, row->mostly_lost, extra);
+          "{:<14} {:<8} {:<8} {:>4} {:>7} {:>7.3f} {:>7.3f} {:>5} {:>5} {:>6} {:>6} {:>6} {:>3} "
+          "{:>3}  {}\n",
+          r.scenario, r.method.empty() ? "-" : r.method, name, row->objects, row->gt, row->mota(),
+          row->motp_m(), row->id_switches, row->fragmentations, row->false_positives,
+          row->false_positives_on_objects, row->misses, row->mostly_tracked, row->mostly_lost,
+          extra);
     }
   }
   return out;
@@ -220,6 +225,7 @@ std::string format_json(std::span<const ScenarioReport> reports, const EvalParam
   json scenarios = json::array();
   for (const ScenarioReport& r : reports) {
     scenarios.push_back({{"scenario", r.scenario},
+                         {"method", r.method},
                          {"frames", r.mot.frames},
                          {"duration_s", r.duration_s},
                          {"mean_tracks", r.mean_tracks},

@@ -6,18 +6,34 @@
 #include <span>
 #include <vector>
 
-#include "safetrack/core/cluster_tracker.hpp"
 #include "safetrack/core/clustering.hpp"
 #include "safetrack/core/fusion_grid.hpp"
 #include "safetrack/core/pose2d.hpp"
+#include "safetrack/core/track_alignment.hpp"
+#include "safetrack/core/tracker.hpp"
 
 namespace safetrack {
 
 struct FusionParams {
   GridParams grid;
   ClusteringParams clustering;
-  ClusterTrackerParams tracking;
-  double max_batch_age_s{0.25};  ///< a sensor's latest batch is fused until it is this old [s]
+  TrackerParams tracking;
+  TrackAlignmentParams alignment;
+  /// Each sensor's last K batches are fused together, each moved into the current frame by the
+  /// odometry since it was taken: the feet of a walking person are seen intermittently, and the
+  /// aggregate holds them steady (step 2 of the method).
+  int aggregate_scans{2};
+  double max_batch_age_s{0.25};  ///< a held batch is fused until it is this old [s]
+
+  /// The baseline of the evaluation: the same pipeline without composite/split hypotheses and
+  /// shape alignment.
+  static FusionParams baseline() {
+    FusionParams p;
+    p.tracking.hypotheses.composite_enabled = false;
+    p.tracking.hypotheses.split_enabled = false;
+    p.alignment.enabled = false;
+    return p;
+  }
 };
 
 struct FusionCycleStats {
@@ -39,13 +55,13 @@ class FusionCycle {
   /// Starts a cycle.
   void begin();
   /// Offers one sensor batch (points in the base frame at the batch's stamp). It replaces the
-  /// sensor's previous batch: each cycle fuses the latest batch of every sensor, so sensors
-  /// slower than the fusion rate still contribute every cycle. Points beyond the sensor's
-  /// capacity, and batches of unknown sensors, are counted and dropped.
+  /// sensor's oldest held batch: each cycle fuses the last aggregate_scans batches of every
+  /// sensor, so sensors slower than the fusion rate still contribute every cycle. Points beyond
+  /// the sensor's capacity, and batches of unknown sensors, are counted and dropped.
   void add_batch(const BatchHeader& header, std::span<const ObstaclePoint> points);
   /// Moves every held batch into the current base frame (`T_prev_curr`: base motion since the
-  /// last cycle), fuses those younger than max_batch_age_s into the grid, clusters, associates
-  /// and updates tracks.
+  /// last cycle), fuses those younger than max_batch_age_s into the grid, clusters, and updates
+  /// the tracks (hypotheses, association, Kalman filter, shape alignment, management).
   void finish(MonoTimeNs stamp_ns, const Pose2D& T_prev_curr);
   /// Sensors whose batch was fused in the last cycle (bit i = sensor i).
   std::uint32_t fused_sensor_mask() const { return fused_mask_; }
@@ -54,11 +70,11 @@ class FusionCycle {
   std::span<const GridCell> footprint(const Track& t) const { return tracker_.footprint(t); }
   const FusionGrid& grid() const { return grid_; }
   const Clustering& clustering() const { return clustering_; }
-  const ClusterTracker& tracker() const { return tracker_; }
+  const Tracker& tracker() const { return tracker_; }
   const FusionCycleStats& stats() const { return stats_; }
 
  private:
-  /// The latest batch of one sensor, and the base motion since its stamp.
+  /// One of the last batches of a sensor, and the base motion since its stamp.
   struct HeldBatch {
     std::vector<ObstaclePoint> points;  ///< capacity fixed at construction
     MonoTimeNs stamp_ns{0};
@@ -67,12 +83,14 @@ class FusionCycle {
   };
 
   FusionParams params_;
-  std::vector<HeldBatch> held_;
+  std::vector<HeldBatch> held_;  ///< aggregate_scans per sensor: sensor i at [i * K, (i + 1) * K)
+  std::vector<std::uint32_t> next_slot_;  ///< per sensor: the held batch the next one replaces
   std::vector<ObstaclePoint> scratch_;
   std::uint32_t fused_mask_{0};
   FusionGrid grid_;
   Clustering clustering_;
-  ClusterTracker tracker_;
+  Tracker tracker_;
+  BranchAndBoundAligner aligner_;
   FusionCycleStats stats_;
 };
 

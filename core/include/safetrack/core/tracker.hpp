@@ -53,6 +53,7 @@
 #include "safetrack/core/hypotheses.hpp"
 #include "safetrack/core/kalman_cv.hpp"
 #include "safetrack/core/param_archive.hpp"
+#include "safetrack/core/pose2d.hpp"
 #include "safetrack/core/track.hpp"
 
 namespace safetrack {
@@ -174,6 +175,15 @@ struct ShapeAlignmentQuery {
   Eigen::Matrix2d innovation_covariance{Eigen::Matrix2d::Identity()};  ///< of the centroid [m^2]
   GridGeometry geometry;
   double dt_s{0.0};
+  /// Tracker updates so far (this one included): tells an aligner which calls share a cycle.
+  std::uint64_t cycle{0};
+  /// The current base frame in the tracker's odometry frame: the composition of every robot
+  /// motion the tracker applied (an implausible motion is applied as none). An aligner that keeps
+  /// shapes over several cycles moves them into the current frame with it.
+  Pose2D T_odom_curr;
+  /// TrackerCounters::odometry_resets: when it changes, the robot moved by an unknown amount and
+  /// shapes kept from earlier cycles no longer lie where T_odom_curr puts them.
+  std::uint64_t odometry_resets{0};
 };
 
 struct ShapeAlignmentResult {
@@ -293,6 +303,8 @@ class Tracker {
   MonoTimeNs last_stamp_ns_{0};
   std::uint32_t consecutive_skips_{0};
   Pose2D pending_motion_;
+  Pose2D T_odom_curr_;  ///< every applied motion composed (ShapeAlignmentQuery::T_odom_curr)
+  std::uint64_t cycles_{0};
   std::uint64_t next_id_{1};
   TrackerCounters counters_;
 };

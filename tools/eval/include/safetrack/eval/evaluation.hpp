@@ -4,7 +4,7 @@
 //  - in process: run_scenario() drives a scenario's simulated lidars (at their own rates, like the
 //    daemon's sensor threads) and odometry through a fusion pipeline at the fusion rate and scores
 //    every cycle's tracks; no daemon, no DDS. The pipeline is anything with FusionCycle's
-//    interface, so the baseline (FusionCycle with ClusterTracker) and a new tracker compare on the
+//    interface, so the full method and the baseline (FusionParams::baseline()) compare on the
 //    same runs.
 //  - from a recording: evaluate_log() scores the JSON lines of `safetrack-echo --topic tracks`
 //    recorded from a daemon running the simulated robot, given the scenario and its time zero.
@@ -75,8 +75,10 @@ PipelineFactory make_pipeline_factory(const Params& params) {
   };
 }
 
-/// The baseline: FusionCycle (grid, clustering, ClusterTracker) with `params`.
-PipelineFactory baseline_pipeline(const FusionParams& params = {});
+/// The full method: FusionCycle with `params` (default: every step on).
+PipelineFactory full_pipeline(const FusionParams& params = {});
+/// The baseline: the same FusionCycle without composite/split hypotheses and shape alignment.
+PipelineFactory baseline_pipeline(const FusionParams& params = FusionParams::baseline());
 
 /// The simulated robot's sensors and rates.
 struct SimRig {
@@ -111,6 +113,7 @@ struct RunParams {
 
 struct ScenarioReport {
   std::string scenario;
+  std::string method;  ///< which pipeline ("full", "baseline", or empty for a recording)
   MotSummary mot;
   std::uint64_t hidden_object_frames{0};  ///< in the region but seen by no lidar (don't care)
   double duration_s{0.0};                 ///< scenario time scored [s]
