@@ -408,5 +408,106 @@ TEST(SimOdometryTest, NoisyOdometryIsDeterministicAndPlausible) {
   EXPECT_EQ(p.yaw_rad, 0.0);
 }
 
+// The robot of the new safety scenarios: a 0.8 m x 0.6 m platform, base origin at its centre.
+constexpr double kPlatformHalfY = 0.3;
+
+/// How far a shape reaches towards the line y = 0 (the robot's path in the scenarios below, where
+/// the robot drives along +x at heading 0): |y| of its nearest point. Boxes must be axis-aligned.
+double lateral_extent(const Shape& s) {
+  if (s.kind == Shape::Kind::kCircle) return std::abs(s.cy_m) - s.radius_m;
+  EXPECT_EQ(s.yaw_rad, 0.0);
+  return std::abs(s.cy_m) - s.half_y_m;
+}
+
+// handover: the robot stands; the person walks up to its left side level with the arm (x = 0.15),
+// stands 5 s with the body 0.5-0.6 m from the platform edge, then leaves; never closer.
+TEST(Scenarios, HandoverPersonStandsBesideTheArm) {
+  const SimWorld w = world_of("handover");
+  int standing = 0;
+  for (double t = 0.0; t < 40.0; t += 0.05) {
+    const Pose2D robot = w.robot_pose(t);
+    EXPECT_EQ(robot.x_m, 0.0);
+    EXPECT_EQ(robot.yaw_rad, 0.0);
+    const auto by = shapes_by_object(w, t);
+    if (by.count(1) == 0) continue;
+    double gap = 1e9;
+    for (const Shape& s : by.at(1)) gap = std::min(gap, lateral_extent(s) - kPlatformHalfY);
+    EXPECT_GE(gap, 0.5 - 1e-9) << t;       // closest while standing
+    const auto truth_now = w.truth_at(t);  // keep it alive: find() points into it
+    const TruthObject* p = find(truth_now, 1);
+    ASSERT_NE(p, nullptr);
+    if (t > 5.0 && t < 9.5) {
+      EXPECT_FALSE(p->is_moving) << t;
+      EXPECT_NEAR(p->x_m, 0.15, 1e-9);
+      EXPECT_GT(p->y_m, 0.0);  // the left side
+      EXPECT_LE(gap, 0.6) << t;
+      ++standing;
+    }
+  }
+  EXPECT_GT(standing, 80);
+  EXPECT_TRUE(find(w.truth_at(2.0), 1)->is_moving);   // walking up
+  EXPECT_TRUE(find(w.truth_at(11.0), 1)->is_moving);  // leaving
+  const auto later = w.truth_at(20.0);
+  EXPECT_GT(std::hypot(find(later, 1)->x_m, find(later, 1)->y_m), 4.0);  // gone away
+}
+
+// walk_past: the robot drives straight at 0.5 m/s; the person walks the other way on y = 2.5 m,
+// never towards the robot's path, and is level with the robot at about 6.5 s.
+TEST(Scenarios, WalkPastStaysOnAParallelLine) {
+  const SimWorld w = world_of("walk_past");
+  EXPECT_EQ(w.robot_twist(0.0).vx_mps, 0.5);
+  EXPECT_EQ(w.robot_twist(0.0).wz_radps, 0.0);
+  double min_dx = 1e9;
+  double t_level = -1.0;
+  for (double t = 0.0; t < 15.5; t += 0.05) {
+    const Pose2D robot = w.robot_pose(t);
+    EXPECT_EQ(robot.y_m, 0.0);
+    const auto truth_now = w.truth_at(t);  // keep it alive: find() points into it
+    const TruthObject* p = find(truth_now, 1);
+    ASSERT_NE(p, nullptr);
+    EXPECT_NEAR(p->y_m, 2.5, 1e-9) << t;
+    EXPECT_NEAR(p->vy_mps, 0.0, 1e-12);
+    EXPECT_LT(p->vx_mps, 0.0);  // the other way
+    const auto by = shapes_by_object(w, t);
+    for (const Shape& s : by.at(1)) EXPECT_GT(lateral_extent(s) - kPlatformHalfY, 2.0);
+    if (std::abs(p->x_m - robot.x_m) < min_dx) {
+      min_dx = std::abs(p->x_m - robot.x_m);
+      t_level = t;
+    }
+  }
+  EXPECT_LT(min_dx, 0.1);  // it does pass the robot
+  EXPECT_NEAR(t_level, 6.5, 0.1);
+}
+
+// clutter: nothing moves; the robot drives 6 m at 0.2 m/s inside an aisle whose objects on both
+// sides come exactly to 1 m from its sides, and nothing stands in its way.
+TEST(Scenarios, ClutterAisleIsOneMetreClearOnBothSides) {
+  const SimWorld w = world_of("clutter");
+  EXPECT_NEAR(w.robot_twist(0.0).vx_mps, 0.2, 1e-12);
+  std::vector<Shape> shapes;
+  w.shapes_at(0.0, shapes);
+  ASSERT_GE(shapes.size(), 22U);
+  double nearest_left = 1e9;
+  double nearest_right = 1e9;
+  double aisle_min_x = 1e9;
+  double aisle_max_x = -1e9;
+  for (const Shape& s : shapes) {
+    const double clearance = lateral_extent(s) - kPlatformHalfY;
+    EXPECT_GE(clearance, 1.0 - 1e-9) << s.object_id;
+    double& nearest = s.cy_m > 0.0 ? nearest_left : nearest_right;
+    nearest = std::min(nearest, clearance);
+    aisle_min_x = std::min(aisle_min_x, s.cx_m);
+    aisle_max_x = std::max(aisle_max_x, s.cx_m);
+  }
+  EXPECT_NEAR(nearest_left, 1.0, 1e-9);
+  EXPECT_NEAR(nearest_right, 1.0, 1e-9);
+  for (double t = 0.0; t <= 30.0; t += 0.5) {
+    for (const TruthObject& o : w.truth_at(t)) EXPECT_FALSE(o.dynamic) << o.id;
+    const Pose2D robot = w.robot_pose(t);
+    EXPECT_GT(robot.x_m - 0.4, aisle_min_x) << t;  // inside the aisle all the time
+    EXPECT_LT(robot.x_m + 0.4, aisle_max_x) << t;
+  }
+}
+
 }  // namespace
 }  // namespace safetrack::sim

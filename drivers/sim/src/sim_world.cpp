@@ -79,7 +79,7 @@ struct ScenarioInfo {
   std::string_view name;
   std::string_view description;
 };
-constexpr std::array<ScenarioInfo, 9> kScenarios{{
+constexpr std::array<ScenarioInfo, 12> kScenarios{{
     {"walk_around",
      "a person walks all the way round the still robot, through every lidar's field of view and "
      "out of it, while a second one walks by and back"},
@@ -96,6 +96,15 @@ constexpr std::array<ScenarioInfo, 9> kScenarios{{
     {"crowd", "fifteen people walking, crossing, pausing and standing around the robot"},
     {"hundreds",
      "a lattice of 280 posts and boxes with 60 people walking between them: load, occlusion"},
+    {"handover",
+     "the still robot; a person walks up to its left side, level with the arm, stands 0.55 m from "
+     "the platform edge for 5 s, then leaves"},
+    {"walk_past",
+     "the robot drives straight at 0.5 m/s; a person walks past the other way on a parallel line "
+     "2.5 m to its side, never crossing"},
+    {"clutter",
+     "the robot drives at 0.2 m/s down an aisle of 22 boxes, tables and cabinets, 1 m clear on "
+     "both sides; nothing moves"},
 }};
 constexpr std::array<std::string_view, kScenarios.size()> kScenarioNames = [] {
   std::array<std::string_view, kScenarios.size()> names{};
@@ -321,6 +330,62 @@ SimWorld hundreds() {
   }
   return SimWorld(RobotMotion{}, std::move(statics), std::move(walkers));
 }
+
+SimWorld handover() {
+  // The arm stands on the platform at x = 0.15 m. The person comes from behind-left, stops level
+  // with the arm, the torso (radius 0.17 m) 0.55 m from the left platform edge (y = 0.3 m), feet
+  // about 0.56 m from it, stands 5 s (the handover), and walks off ahead-left.
+  constexpr double kStandY = 0.3 + 0.55 + kTorsoRadius;
+  std::vector<Walker> walkers{
+      Walker{1, {{-4.0, 1.8, 0.0}, {0.15, kStandY, 5.0}, {5.5, 3.0, 0.0}}, 1.0, 0.5, false},
+  };
+  return SimWorld(RobotMotion{}, furniture(), std::move(walkers));
+}
+
+SimWorld walk_past() {
+  // The robot drives along y = 0 from x = -4 at 0.5 m/s; the person walks the other way at
+  // 1.2 m/s along y = 2.5 m (torso 2.03 m clear of the robot's left side), level with the robot
+  // after 11 m / 1.7 m/s = 6.5 s. Only a wall far to the right: nothing in the person's way.
+  RobotMotion robot{Pose2D{-4.0, 0.0, 0.0}, Twist2D{0.5, 0.0, 0.0}};
+  std::vector<StaticObject> statics{solid(102, "wall", 0.0, -5.5, 9.0, 0.05, 0.0, 2.5)};
+  std::vector<Walker> walkers{
+      Walker{1, {{7.0, 2.5, 0.0}, {-12.0, 2.5, 0.0}}, 1.2, 0.0, false},
+  };
+  return SimWorld(robot, std::move(statics), std::move(walkers));
+}
+
+SimWorld clutter() {
+  // An aisle along y = 0 from x = -6.5 to 5.5: eleven objects each side, their near faces at
+  // |y| = 1.3 m (1 m clear of the robot's sides, y = +-0.3 m); the robot drives from x = -5 at
+  // 0.2 m/s (6 m in 30 s), inside the aisle all the time. Nobody moves.
+  RobotMotion robot{Pose2D{-5.0, 0.0, 0.0}, Twist2D{0.2, 0.0, 0.0}};
+  constexpr double kFace = 1.3;
+  struct Kind {
+    std::string_view label;
+    double hx, hy, height;
+  };
+  constexpr std::array<Kind, 4> kKinds{{{"box", 0.25, 0.25, 0.6},
+                                        {"cabinet", 0.4, 0.25, 1.8},
+                                        {"table", 0.5, 0.35, 0.75},
+                                        {"crate", 0.2, 0.2, 0.4}}};
+  std::vector<StaticObject> statics;
+  std::uint32_t id = 200;
+  for (const double side : {1.0, -1.0}) {
+    for (int i = 0; i < 11; ++i) {
+      const Kind& k = kKinds[static_cast<std::size_t>(i + (side < 0.0 ? 2 : 0)) % kKinds.size()];
+      const double x = -6.0 + 1.1 * i + (side < 0.0 ? 0.45 : 0.0);
+      const double y = side * (kFace + k.hy);
+      if (k.label == "table") {
+        // Legs inset 0.05 m, the top flush with the face: the top is 1 m clear, the legs more.
+        statics.push_back(table(id, x, y, k.hx, k.hy));
+      } else {
+        statics.push_back(solid(id, std::string(k.label), x, y, k.hx, k.hy, 0.0, k.height));
+      }
+      ++id;
+    }
+  }
+  return SimWorld(robot, std::move(statics), {});
+}
 }  // namespace
 
 std::span<const std::string_view> SimWorld::scenario_names() {
@@ -354,6 +419,9 @@ Expected<SimWorld, std::string> SimWorld::from_scenario(std::string_view name) {
   if (name == "forklift") return forklift();
   if (name == "crowd") return crowd();
   if (name == "hundreds") return hundreds();
+  if (name == "handover") return handover();
+  if (name == "walk_past") return walk_past();
+  if (name == "clutter") return clutter();
   std::string known;
   for (const auto n : kScenarioNames) known += (known.empty() ? "" : ", ") + std::string(n);
   return Unexpected{"unknown scenario '" + std::string(name) + "' (known: " + known + ")"};

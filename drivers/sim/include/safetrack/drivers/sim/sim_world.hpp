@@ -15,6 +15,9 @@
 //   forklift      a forklift-like vehicle (body and forks) drives a loop around the robot, turning
 //   crowd         fifteen people walking, pausing and standing around the robot
 //   hundreds      several hundred objects, static and moving, for load
+//   handover      a person walks up beside the still robot, stands 0.55 m from it, and leaves
+//   walk_past     the robot drives; a person walks past on a parallel line 2.5 m to the side
+//   clutter       the robot drives slowly down an aisle of furniture 1 m clear on both sides
 #include <cstdint>
 #include <span>
 #include <string>

@@ -1,0 +1,88 @@
+// safetrack-safety-eval: the safety scenarios through the whole pipeline in process (FusionCycle,
+// Predictor, SafetyDecision) against the simulator's ground truth (docs/SAFETY.md). Each scenario
+// runs twice: with prediction and with assume_stationary (the classical comparison).
+//
+//   safetrack-safety-eval [--scenario NAME ...] [--method both|prediction|stationary]
+//                         [--duration-s 0 (scenario default)] [--seed 1] [--no-odometry-noise]
+//                         [--human-speed-floor-mps 1.6] [--json] [--trace]
+//
+// Open loop: the command is applied to nothing, the simulated robot keeps its scripted motion.
+// Exit codes: 0 = evaluated; 2 = usage or input error.
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "safetrack/safety_eval/safety_eval.hpp"
+
+namespace {
+
+namespace se = safetrack::safety_eval;
+
+constexpr int kExitOk = 0;
+constexpr int kExitError = 2;
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "safetrack-safety-eval: safety commands of the in-process pipeline on the simulated "
+      "scenarios, scored against ground truth (open loop)"};
+  std::vector<std::string> scenarios;
+  std::string method = "both";
+  double duration_s = 0.0;
+  std::uint64_t seed = 1;
+  bool no_odometry_noise = false;
+  bool json = false;
+  bool trace = false;
+  double human_speed_floor_mps = safetrack::SafetyDecisionParams{}.human_speed_floor_mps;
+  app.add_option("--scenario", scenarios,
+                 "scenario(s) to run (default: crossing handover walk_past clutter static_only)");
+  app.add_option("--method", method, "with prediction, assume_stationary, or both")
+      ->check(CLI::IsMember({"both", "prediction", "stationary"}));
+  app.add_option("--duration-s", duration_s,
+                 "scenario time simulated; 0: each scenario's default [s]")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--seed", seed, "sensor and odometry noise seed");
+  app.add_option("--human-speed-floor-mps", human_speed_floor_mps,
+                 "decision's human speed floor (ISO/TS 15066: 1.6; lower is a sensitivity study, "
+                 "not ISO) [m/s]")
+      ->check(CLI::Range(0.0, 10.0));
+  app.add_flag("--no-odometry-noise", no_odometry_noise, "odometry is the true pose");
+  app.add_flag("--json", json, "print JSON instead of the table");
+  app.add_flag("--trace", trace, "print every cycle of every run (to stderr), then the table");
+  CLI11_PARSE(app, argc, argv);
+
+  if (scenarios.empty()) {
+    for (const auto name : se::safety_scenarios()) scenarios.emplace_back(name);
+  }
+  se::SafetyRunParams params;
+  params.duration_s = duration_s;
+  params.seed = seed;
+  params.rig.odometry_noise = !no_odometry_noise;
+  params.keep_trace = trace;
+  params.decision.human_speed_floor_mps = human_speed_floor_mps;
+  std::vector<bool> runs;
+  if (method != "stationary") runs.push_back(false);
+  if (method != "prediction") runs.push_back(true);
+
+  std::vector<se::SafetyReport> reports;
+  for (const std::string& name : scenarios) {
+    for (const bool stationary : runs) {
+      se::SafetyRunParams p = params;
+      p.decision.assume_stationary = stationary;
+      auto r = se::run_safety_scenario(name, p);
+      if (!r) {
+        std::fprintf(stderr, "safetrack-safety-eval: %s\n", r.error().c_str());
+        return kExitError;
+      }
+      if (trace) std::cerr << se::format_trace(*r);
+      r->trace.clear();
+      reports.push_back(std::move(*r));
+    }
+  }
+  std::cout << (json ? se::format_json(reports, params) + "\n" : se::format_table(reports));
+  return kExitOk;
+}
