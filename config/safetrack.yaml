@@ -40,20 +40,78 @@ fusion:
   clustering:
     min_cells: 1          # connected components with fewer cells are noise, [1, 1000]
     max_clusters: 512     # clusters kept per cycle; more are counted as overflow, [1, 65535]
+  # Lidar feet are seen intermittently: fuse each sensor's last batches, odometry-corrected.
+  aggregate_scans: 2      # batches per sensor fused together, [1, 16]
+  max_batch_age_s: 0.25   # older held batches are not fused, (0, 10] s
+  # The full method (docs/ARCHITECTURE.md); the baseline of docs/EVALUATION.md is
+  # tracking.hypotheses.{composite,split}_enabled and alignment.enabled set to false.
   tracking:
-    max_tracks: 256       # tracks kept; more are counted as overflow, [1, 65535]
-    gate_m: 0.8           # largest centroid distance for an association, (0, 10] m
-    confirm_hits: 3       # consecutive hits to confirm a track, [1, 100]
-    delete_after_misses: 5  # consecutive misses to delete a track, [1, 1000]
-    alpha: 0.6            # position gain of the alpha-beta filter, (0, 1]
-    beta: 0.08            # velocity gain of the alpha-beta filter, [0, 1]
-    moving_enter_mps: 0.3   # speed above which a track counts as moving, [0, 10] m/s
-    moving_leave_mps: 0.15  # speed below which it counts as stationary again; <= enter
+    max_tracks: 256  # most tracks kept, [1, 65535]
+    confirm_hits: 3  # consecutive hits to confirm a track, [1, 100]
+    tentative_max_misses: 1  # consecutive misses after which a tentative track is deleted, [1, 100]
+    coast_max_s: 1  # a confirmed track not measured for this long is deleted, (0, 60] s
+    max_position_sigma_m: 1.5  # a coasting track whose position standard deviation ..., (0, 100] m
+    moving_enter_mps: 0.3  # speed above which a track is classified as moving, [0, 10] m/s
+    moving_leave_mps: 0.15  # speed below which a moving track is classified as stationary, [0, 10] m/s
+    moving_sigma_factor: 2  # to become moving, the speed must also exceed this many ..., [0, 100] 1
+    velocity_converged_sigma_mps: 0.5  # velocity standard deviation (largest axis) below which ..., (0, 10] m/s
+    max_skipped_stamps: 10  # updates whose stamp does not advance are skipped, [1, 100000]
+    max_ego_speed_mps: 3  # fastest plausible robot translation, (0, 50] m/s
+    max_ego_yaw_rate_radps: 3  # fastest plausible robot rotation, (0, 50] rad/s
+    ego_margin_m: 0.05  # odometry translation per cycle that is always plausible, ..., [0, 10] m
+    ego_margin_rad: 0.05  # odometry rotation per cycle that is always plausible, on ..., [0, 3.2] rad
+    fragment_max_cells: 16  # clusters with at most this many cells may be fragments ..., [1, 10000] cells
+    fragment_gap_m: 0.4  # an unexplained fragment whose cells come this close to ..., [0, 5] m
+    birth_group_radius_m: 0.45  # unexplained fragments whose centroids are closer than ..., [0, 5] m
+    duplicate_merge_cycles: 10  # two small tracks measured within duplicate_radius_m of ..., [0, 1000]
+    duplicate_radius_m: 0.45  # largest distance between the positions of two tracks ..., [0, 5] m
+    duplicate_max_speed_difference_mps: 1.5  # largest velocity difference of two tracks that may be ..., [0, 20] m/s
+    filter:
+      accel_psd_m2ps3: 0.5  # spectral density of the white-noise acceleration of the ..., (0, 100] m^2/s^3
+      init_velocity_sigma_mps: 1.5  # velocity standard deviation of a new track, (0, 20] m/s
+      measurement_sigma_m: 0.1  # position noise of a measured shape centroid, on top of ..., (0, 2] m
+      spread_gain: 0.05  # share of a shape's spatial covariance added to its ..., [0, 1] 1
+    hypotheses:
+      composite_enabled: true  # add composite hypotheses
+      split_enabled: true  # add split hypotheses
+      min_overlap_cells: 1  # fewer overlapping cells between a cluster and a ..., [1, 10000] cells
+      composite_dilation_cells: 2  # for composite hypotheses, overlap is counted with the ..., [0, 10] cells
+      composite_majority: 0.5  # a cluster belongs to a track's composite when more than ..., [0, 1) 1
+      composite_max_clusters: 4  # most clusters joined into one composite hypothesis ..., [2, 8]
+      split_min_track_share: 0.4  # a cluster overlaps a track largely when it covers at ..., (0, 1] 1
+      split_max_parts: 4  # most tracks one cluster is split between (largest ..., [2, 16]
+      max_extra_hypotheses: 1024  # most composite and split hypotheses per cycle, [0, 65535]
+    association:
+      neighbourhood_m: 0.5  # k-d tree search radius around a track's predicted ..., [0, 10] m
+      max_neighbourhood_m: 3  # largest k-d tree search radius around a track, (0, 50] m
+      gate_mahalanobis_sq: 16  # largest squared Mahalanobis distance of a hypothesis to ..., (0, 1000] 1
+      cell_count_weight: 2  # weight of the relative difference in occupied cells in d_G, [0, 100] 1
+      point_count_weight: 1  # weight of the relative difference in points of one ..., [0, 100] 1
+      height_weight_per_m: 1  # weight of the difference in lowest and highest point, ..., [0, 100] 1/m
+      no_common_sensor_penalty: 1  # d_S when no sensor saw both the hypothesis and the track ..., [0, 100] 1
+      max_candidates: 65536  # most candidate pairs per cycle, [1, 10000000]
+  alignment:
+    enabled: true  # correct measured positions by aligning the track's shape ...
+    min_overlap_share: 0.5  # the aligned shapes must share at least this share of the ..., [0, 1] 1
+    min_cells: 3  # shapes with fewer distinct cells are not aligned (the ..., [1, 10000] cells
+    max_centroid_jump_m: 0.15  # when the measured centroid moved by more than this ..., [0, 10] m
+    search:
+      search_radius_cells: 5  # largest displacement per axis the shape alignment searches, [0, 64] cells
+      max_shape_cells: 8192  # largest shape the alignment workspace holds, [1, 1048576] cells
+      max_extent_cells: 256  # the alignment rasterises regions of up to (this + 1)^2 cells, [1, 4096] cells
+    reference:
+      enabled: true  # keep per track a reference shape and position and align ...
+      min_cells: 17  # shapes with fewer distinct cells take no reference (people, [1, 100000] cells
+      max_cells: 1024  # cells one reference holds (allocated per slot at start), [1, 1048576] cells
+      max_tracks: 256  # references kept, one per track, the least recently used ..., [1, 65535] tracks
+      jump_m: 0.1  # when the measured centroid has drifted by more than this ..., [0, 10] m
+      max_offset_cells: 2  # an aligned displacement beyond this (either axis) from ..., [0, 64] cells
 
-# The sensors to fuse: 1 to 8 entries. name and type are required.
+# The sensors to fuse: 1 to 8 entries. name and type are required. One sensor of each type is
+# shown (the first with every common key); keep the ones your robot has.
 sensors:
   - name: front           # unique, [a-z0-9_]{1,31}
-    type: sim_lidar       # sim_lidar (the built-in simulated 2D lidar)
+    type: sim_lidar       # sim_lidar (the built-in simulated 2D lidar) | sick | hokuyo
     rate_hz: 15           # expected batch rate, (0, 100] Hz
     deadline_ms: 200      # no valid batch for this long = stale; must exceed 1000/rate_hz
     required: true        # a stale required sensor makes the safety output fail-safe
@@ -74,6 +132,76 @@ sensors:
       beams: 541          # beams per scan, [2, 4000]
       max_range_m: 20     # (0, 100] m
       range_noise_m: 0.01 # standard deviation of the range noise, [0, 1] m
+  # A SICK TiM/LMS lidar on TCP (docs/drivers/sick.md): every key of its block, at the default.
+  # Keep the entries of the sensors your robot has, with the devices' addresses.
+  - name: sick_example
+    type: sick
+    mount: {x_m: 0, y_m: 0, z_m: 0.2, yaw_deg: 0}   # rate_hz, deadline_ms, ring, ... as above
+    sick:                 # settings of type sick
+      host: "192.168.0.1" # IPv4 address or host name (resolved once, at start-up)
+      port: 2112          # 2112 CoLa-B (most TiM), 2111 CoLa-A, [1, 65535]
+      protocol: cola_b    # cola_b (binary) | cola_a (ASCII)
+      family: tim         # angle convention: tim | lms1xx | lms5xx (90 deg = forward) | custom
+      custom_zero_offset_deg: -90  # family custom: sensor-frame angle of the device's 0 deg
+      custom_clockwise: false      # family custom: device angles grow clockwise
+      echo: 1             # which DIST channel (echo) is used, [1, 5]
+      query_output_range: true  # read LMPoutputRange during the start-up
+      connect_timeout_s: 2      # TCP connect deadline
+      answer_timeout_s: 1       # deadline of each start-up answer
+      first_scan_timeout_s: 3   # subscription to first scan
+      scan_timeout_s: 0.5       # no scan for this long while streaming = stall, reconnect
+      reconnect_min_s: 0.1      # first backoff after a fault; doubles up to reconnect_max_s
+      reconnect_max_s: 5
+      max_beams: 2000           # beams per scan the buffers hold (sizes the batch)
+      max_read_bytes_per_call: 262144  # bytes read at most per sensor period
+      max_bad_telegrams: 10     # malformed telegrams in a row before a reconnect
+      clock:                    # device-clock estimator (scan time stamps)
+        window_s: 20            # sliding window of the minimum filter
+        warp_threshold_s: 0.05  # a stamp this far ahead of its reception = clock jump
+        max_latency_s: 1        # samples this late count as late
+        max_drift_ppm: 1000     # drift estimate clamp
+      preprocess:               # what is removed before the points reach the ring
+        min_range_m: 0.05       # shorter returns are invalid
+        max_range_m: 30         # longer returns are invalid; > min_range_m
+        shadow_angle_deg: 8     # veiling-point filter at depth edges; 0 = off
+        footprint_padding_m: 0.02  # the footprint polygon grown by this
+        # Examples, not defaults (default: none): a sector hidden by a mast, sensor frame, and
+        # the robot's footprint (3 or more vertices, base frame) whose self-hits are removed.
+        masks: [{begin_deg: -135, end_deg: -120}]
+        footprint: [{x_m: 0.4, y_m: 0.3}, {x_m: -0.4, y_m: 0.3}, {x_m: -0.4, y_m: -0.3},
+                    {x_m: 0.4, y_m: -0.3}]
+  # A Hokuyo UST/UTM lidar on TCP, SCIP 2.0 (docs/drivers/hokuyo.md): every key, at the default.
+  - name: hokuyo_example
+    type: hokuyo
+    mount: {x_m: 0, y_m: 0, z_m: 0.2, yaw_deg: 0}
+    hokuyo:               # settings of type hokuyo
+      host: "192.168.0.10"  # numeric IPv4 address only (no name lookup in the sensor thread)
+      port: 10940         # [1, 65535]
+      intensities: false  # stream ME (range + intensity) instead of MD
+      cluster: 1          # steps merged into one value by the device (their minimum), [1, 99]
+      skip: 0             # scans skipped between sent scans: rate / (skip + 1), [0, 9]
+      connect_timeout_s: 1  # TCP connect deadline
+      reply_timeout_s: 1    # deadline of each start-up command
+      stall_timeout_s: 0.2  # streaming without a valid scan this long = stall, reconnect
+      backoff_initial_s: 0.1  # first reconnect delay; doubles up to backoff_max_s
+      backoff_max_s: 5
+      time_adjust: true     # TM0/TM1/TM2 at connect to measure the clock offset
+      time_adjust_samples: 10  # TM1 requests per connect, [1, 50]
+      latency_floor_s: 0    # without a TM seed: latency after the sweep
+      max_read_bytes: 65536 # bytes read per sensor period at most
+      preprocess:           # as sick.preprocess
+        min_range_m: 0.05
+        max_range_m: 30
+        shadow_angle_deg: 8
+        footprint_padding_m: 0.02
+        masks: [{begin_deg: 120, end_deg: 135}]  # example, not a default
+        footprint: [{x_m: 0.4, y_m: 0.3}, {x_m: -0.4, y_m: 0.3}, {x_m: -0.4, y_m: -0.3},
+                    {x_m: 0.4, y_m: -0.3}]      # example, not a default
+      clock:                # as sick.clock
+        window_s: 20
+        warp_threshold_s: 0.05
+        max_latency_s: 1
+        max_drift_ppm: 1000
 
 inputs:
   odometry:               # robot motion, for ego-motion compensation
@@ -86,6 +214,56 @@ inputs:
   plan:
     enabled: false        # false: the current velocity is assumed held
     deadline_ms: 500
+
+# The safety output (docs/SAFETY.md): ISO/TS 15066 speed and separation monitoring on the
+# predicted tracks, published on DDS (safetrack/safety_command) and, when enabled, on CAN
+# (docs/CAN.md).
+safety:
+  prediction:
+    horizon_s: 2  # how far ahead tracks are predicted, (0, 10] s
+    step_s: 0.1  # time between two predicted positions, [0.001, 1] s
+    accel_sigma_mps2: 1  # standard deviation of an object's unknown acceleration, ..., [0, 20] m/s^2
+    enlargement_sigmas: 2  # a predicted shape is enlarged by this many standard ..., [0, 10] 1
+    max_tracks: 256  # most tracks predicted per cycle, [1, 65535] 1
+    max_shape_cells: 16384  # footprint cells kept per cycle over all tracks, [1, 1000000] 1
+  decision:
+    human_speed_floor_mps: 1.6  # human speed v_h is at least this, [0, 10] m/s
+    reaction_time_s: 0.1  # safetrack's worst-case latency from a measurement to the ..., [0, 5] s
+    robot_reaction_time_s: 0.05  # safety controller's time from the stop command to the ..., [0, 5] s
+    braking_decel_mps2: 1  # deceleration the robot's brakes guarantee, (0, 50] m/s^2
+    intrusion_distance_m: 0.1  # intrusion distance C, [0, 5] m
+    sensing_uncertainty_m: 0.05  # position uncertainty of the sensing Z_d, [0, 5] m
+    robot_uncertainty_m: 0.05  # position uncertainty of the robot Z_r, [0, 5] m
+    min_speed_scale: 0.1  # a speed scale below this is a protective stop instead, [0, 1] 1
+    release_hold_s: 0.5  # a less restrictive command is output only after this ..., [0, 60] s
+    fail_safe_command: protective_stop  # command forced by any fail-safe cause, run, slow, protective_stop
+    fail_safe_speed_scale: 0.2  # speed scale when fail_safe_command is slow, [0, 1] 1
+    plan_required: false  # an absent or rejected plan is the fail-safe cause ...
+    assume_stationary: false  # treat every obstacle as stationary, without prediction ...
+    max_plan_poses: 512  # longest plan accepted, [1, 100000] poses
+    plan_max_speed_mps: 3  # two consecutive plan poses implying a faster motion ..., (0, 50] m/s
+    plan_max_yaw_rate_radps: 3  # two consecutive plan poses implying a faster rotation ..., (0, 50] rad/s
+    plan_start_tolerance_m: 0.3  # the plan's pose at the cycle stamp may be this far from ..., [0, 10] m
+    plan_start_tolerance_rad: 0.3  # the plan's heading at the cycle stamp may differ this ..., [0, 3.2] rad
+    max_obstacles: 256  # per-obstacle assessments reported per cycle, [1, 65535] 1
+    footprint:
+      front_m: 0.4  # robot base origin to the footprint's front, [-10, 10] m
+      rear_m: 0.4  # robot base origin to the footprint's rear, [-10, 10] m
+      left_m: 0.3  # robot base origin to the footprint's left, [-10, 10] m
+      right_m: 0.3  # robot base origin to the footprint's right, [-10, 10] m
+  can:
+    enabled: false  # send the cyclic safety frame on CAN
+    interface: "can0"  # SocketCAN interface name (e.g. can0)
+    safety_can_id: 160  # 11-bit CAN id of the safety frame (docs/CAN.md), [0, 2047]
+    safety_data_id: 21332  # 16-bit data id the safety frame's CRC covers, [0, 65535]
+    status_enabled: true  # also send the diagnostic status frame each cycle
+    status_can_id: 161  # 11-bit CAN id of the status frame, [0, 2047]
+    status_data_id: 21333  # 16-bit data id the status frame's CRC covers, [0, 65535]
+    period_ms: 20  # send period of the cyclic frames, [1, 1000]
+    max_command_age_ms: 100  # stop sending when the latest command is older than this ..., [1, 10000] ms
+    sndbuf_bytes: 0  # SO_SNDBUF of the CAN socket, [0, 1048576] bytes
+    busoff_retry_ms: 1000  # while bus-off nothing is sent, [1, 600000] ms
+
 
 # The built-in simulator. Required when a sensor has a sim_* type or odometry.source is sim;
 # leave the whole section out on a real robot.

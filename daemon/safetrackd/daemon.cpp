@@ -15,6 +15,8 @@
 #include "safetrack/daemon/logging.hpp"
 #include "safetrack/daemon/notify.hpp"
 #include "safetrack/daemon/realtime.hpp"
+#include "safetrack/drivers/hokuyo/hokuyo_driver.hpp"
+#include "safetrack/drivers/sick/sick_driver.hpp"
 #include "safetrack/drivers/sim/sim_lidar.hpp"
 #include "snapshot.hpp"
 
@@ -68,6 +70,58 @@ void log_warnings(spdlog::logger& log, const std::vector<std::string>& warnings)
   for (const std::string& w : warnings) log.warn("{}", w);
 }
 
+ipc::dds::SafetyCommandKind to_dds(SafetyCommand c) {
+  switch (c) {
+    case SafetyCommand::kRun:
+      return ipc::dds::SafetyCommandKind::kRun;
+    case SafetyCommand::kSlow:
+      return ipc::dds::SafetyCommandKind::kSlow;
+    case SafetyCommand::kProtectiveStop:
+      break;
+  }
+  return ipc::dds::SafetyCommandKind::kProtectiveStop;
+}
+
+/// The DDS/CAN reason bits of the decision's fail-safe causes.
+std::uint32_t fault_bits_of(std::uint32_t causes) {
+  using ipc::dds::fault_bit;
+  using R = ipc::dds::SafetyReason;
+  std::uint32_t bits = 0;
+  if (causes & (kCauseRequiredSensorStale | kCauseRequiredSensorFaulted)) {
+    bits |= fault_bit(R::kSensorStale);
+  }
+  if (causes & (kCauseOdometryStale | kCauseJointStateStale)) bits |= fault_bit(R::kInputStale);
+  if (causes & kCauseFusionOverrun) bits |= fault_bit(R::kFusionOverrun);
+  if (causes & kCauseMissingPlan) bits |= fault_bit(R::kPlanInvalid);
+  if (causes & kCauseInvalidCalibration) bits |= fault_bit(R::kCalibrationInvalid);
+  if (causes & ~kKnownFailSafeCauses) bits |= fault_bit(R::kInternalFault);
+  return bits;
+}
+
+/// The main reason of a decision, in the order a safety engineer reads them: faults first.
+ipc::dds::SafetyReason main_reason(const SafetyOutput& out) {
+  using R = ipc::dds::SafetyReason;
+  const std::uint32_t c = out.fail_safe_causes;
+  if (out.fail_safe_active) {
+    if (c & (kCauseRequiredSensorStale | kCauseRequiredSensorFaulted)) return R::kSensorStale;
+    if (c & (kCauseOdometryStale | kCauseJointStateStale)) return R::kInputStale;
+    if (c & kCauseFusionOverrun) return R::kFusionOverrun;
+    if (c & kCauseInvalidCalibration) return R::kCalibrationInvalid;
+    if (c & kCauseMissingPlan) return R::kPlanInvalid;
+    return R::kInternalFault;
+  }
+  if (out.command == SafetyCommand::kRun || !out.has_reason) return R::kNone;
+  return out.reason.moving && !out.reason.close_range ? R::kTrack : R::kStationaryObstacle;
+}
+
+/// std::visit over lambdas.
+template <typename... F>
+struct Overloaded : F... {
+  using F::operator()...;
+};
+template <typename... F>
+Overloaded(F...) -> Overloaded<F...>;
+
 }  // namespace
 
 Daemon::Daemon(const Config& config, std::shared_ptr<spdlog::logger> logger)
@@ -105,13 +159,32 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
           "need {} bytes)",
           i, sc.ring.slot_bytes, sc.name, sc.max_points_per_batch(), needed)};
     }
-    if (const auto* lidar = std::get_if<SimLidarConfig>(&sc.driver)) {
-      sim::LidarMount mount{sc.mount.x_m, sc.mount.y_m, sc.mount.z_m, sc.mount.yaw_deg * kDegToRad};
-      sim::SimLidarParams params{lidar->fov_deg * kDegToRad, lidar->beams, lidar->max_range_m,
-                                 lidar->range_noise_m};
-      sensor->driver =
-          std::make_unique<sim::SimLidar>(*d->world_, mount, params, d->epoch_ns_, seed + i);
-    }
+    const drivers::SensorMount mount{sc.mount.x_m, sc.mount.y_m, sc.mount.z_m,
+                                     sc.mount.yaw_deg * kDegToRad};
+    sensor->driver = std::visit(
+        Overloaded{
+            [&](const SimLidarConfig& lidar) -> std::unique_ptr<drivers::SensorDriver> {
+              sim::SimLidarParams params{lidar.fov_deg * kDegToRad, lidar.beams, lidar.max_range_m,
+                                         lidar.range_noise_m};
+              return std::make_unique<sim::SimLidar>(
+                  *d->world_, sim::LidarMount{mount.x_m, mount.y_m, mount.z_m, mount.yaw_rad},
+                  params, d->epoch_ns_, seed + i);
+            },
+            // Real drivers: nothing connects here (the first acquire() does); a SICK host name
+            // is resolved now, not in the sensor thread.
+            [&](const SickConfig& sick) -> std::unique_ptr<drivers::SensorDriver> {
+              return std::make_unique<drivers::sick::SickDriver>(sick, mount);
+            },
+            [&](const HokuyoConfig& hokuyo) -> std::unique_ptr<drivers::SensorDriver> {
+              return std::make_unique<drivers::hokuyo::HokuyoDriver>(hokuyo, mount);
+            },
+        },
+        sc.driver);
+    const std::string device =
+        std::visit(Overloaded{[](const SimLidarConfig&) { return std::string(); },
+                              [](const auto& p) { return fmt::format("{}:{}", p.host, p.port); }},
+                   sc.driver);
+    if (!device.empty()) d->log_->info("sensor '{}': {} at {}", sc.name, sc.type_name(), device);
     ipc::CreateOptions ring_options;
     ring_options.role = ipc::Role::kProducerConsumer;
     ring_options.lock_memory = config.realtime.lock_memory;
@@ -152,6 +225,20 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
       ipc::dds::HealthWriter::create(*d->dds_, ipc::dds::WriterOptions{config.robot_id, {}, {}});
   if (!health) return Unexpected{"dds health writer: " + health.error().message};
   d->health_writer_.emplace(std::move(*health));
+  auto safety = ipc::dds::SafetyCommandWriter::create(
+      *d->dds_, ipc::dds::WriterOptions{config.robot_id, 4 * period, std::nullopt});
+  if (!safety) return Unexpected{"dds safety command writer: " + safety.error().message};
+  d->safety_writer_.emplace(std::move(*safety));
+
+  d->predictor_.emplace(config.safety.prediction, GridGeometry::of(config.fusion.grid));
+  d->decision_.emplace(config.safety.decision, config.safety.prediction);
+  if (config.safety.can.enabled) {
+    auto link = ipc::can::CanSafetyLink::open(config.safety.can);
+    if (!link) return Unexpected{"safety.can: " + link.error().message};
+    d->can_link_ = std::move(*link);
+    d->log_->info("safety: CAN frame 0x{:03X} every {} ms on {}", config.safety.can.safety_can_id,
+                  config.safety.can.period_ms, config.safety.can.interface);
+  }
   return d;
 }
 
@@ -165,6 +252,12 @@ void Daemon::start() {
   for (auto& sensor : sensors_) {
     Sensor& s = *sensor;
     s.thread = std::thread([this, &s] { sensor_loop(s); });
+  }
+  if (can_link_) {
+    if (auto started = can_link_->start(); !started) {
+      log_->error("safety: CAN sender not started: {} (the receiver times out to its safe state)",
+                  started.error().message);
+    }
   }
   fusion_thread_ = std::thread([this] { fusion_loop(); });
   publisher_thread_ = std::thread([this] { publisher_loop(); });
@@ -194,6 +287,9 @@ void Daemon::sensor_loop(Sensor& sensor) {
     const std::span<ObstaclePoint> points(
         reinterpret_cast<ObstaclePoint*>(slot.data() + sizeof(BatchHeader)), capacity);
     const drivers::AcquireResult r = sensor.driver->acquire(now, points);
+    const drivers::DriverCounters dc = sensor.driver->counters();
+    sensor.counters.driver_malformed.store(dc.malformed, std::memory_order_relaxed);
+    sensor.counters.driver_reconnects.store(dc.reconnects, std::memory_order_relaxed);
     if (r.status == drivers::AcquireResult::Status::kFault) {
       sensor.counters.driver_faults.fetch_add(1, std::memory_order_relaxed);
       continue;
@@ -237,9 +333,13 @@ void Daemon::fusion_loop() {
   double time_sum_us = 0.0;
   double time_max_us = 0.0;
   std::uint64_t overruns = 0;
+  Predictor& predictor = *predictor_;
+  SafetyDecision& decision = *decision_;
+  const double period_s = 1e-9 * static_cast<double>(period.count());
 
   while (!stop_requested_.load(std::memory_order_relaxed)) {
-    overruns += timer.wait_next();
+    const std::uint64_t missed = timer.wait_next();
+    overruns += missed;
     const MonoTimeNs now = mono_now_ns();
     if (stall_after_s > 0.0 && 1e-9 * static_cast<double>(now - epoch_ns_) > stall_after_s) {
       continue;  // fault injection: the loop keeps running but never beats again
@@ -276,6 +376,41 @@ void Daemon::fusion_loop() {
     }
     cycle.finish(now, motion);
 
+    // Safety decision: predicted tracks against the robot's motion (the plan input is not wired
+    // yet, so the decision holds the current velocity and the health output says so).
+    predictor.predict(cycle.tracker());
+    std::uint32_t causes = missed > 0 ? kCauseFusionOverrun : 0U;
+    MonoTimeNs oldest_data_ns = 0;
+    for (const auto& s : sensors_) {
+      if (s->config.required && !sensor_fresh(*s, now)) causes |= kCauseRequiredSensorStale;
+      if (s->last_stamp_ns != 0 && (oldest_data_ns == 0 || s->last_stamp_ns < oldest_data_ns)) {
+        oldest_data_ns = s->last_stamp_ns;
+      }
+    }
+    SafetyInput safety_in;
+    safety_in.stamp_ns = now;
+    safety_in.tracks = predictor.tracks();
+    safety_in.fail_safe_causes = causes;
+    if (have_pose) {
+      const double dt = period_s * static_cast<double>(missed + 1);
+      safety_in.velocity = {motion.x_m / dt, motion.y_m / dt, motion.yaw_rad / dt};
+    }
+    const SafetyOutput& decided = decision.decide(safety_in);
+    SafetySnapshot safety;
+    safety.command = to_dds(decided.command);
+    safety.speed_scale = decided.speed_scale;
+    safety.reason = main_reason(decided);
+    safety.fail_safe_causes = decided.fail_safe_causes;
+    safety.fault_bits = fault_bits_of(decided.fail_safe_causes);
+    safety.data_stamp_ns = oldest_data_ns;
+    if (decided.has_reason) {
+      safety.track_id = decided.reason.track_id;
+      safety.min_distance_m = decided.reason.current_distance_m;
+      safety.time_to_collision_s = decided.reason.time_to_collision_s;
+    } else {
+      safety.min_distance_m = decided.min_stationary_distance_m;
+    }
+
     // Snapshot for the publisher.
     const std::span<std::byte> slot = snapshots_->try_claim();
     const MonoTimeNs done = mono_now_ns();
@@ -284,6 +419,29 @@ void Daemon::fusion_loop() {
     time_max_us = std::max(time_max_us, cycle_us);
     for (const auto& s : sensors_) {
       if (s->config.required && !sensor_fresh(*s, now)) healthy = false;
+    }
+    if (can_link_) {
+      // The CAN sender sends the latest command every period and stops once it is older than
+      // max_command_age_ms: a stalled loop trips the receiver.
+      ipc::dds::SafetyCommandData cmd;
+      cmd.stamp_ns = now;
+      cmd.command = safety.command;
+      cmd.speed_scale = safety.speed_scale;
+      cmd.reason = safety.reason;
+      cmd.track_id = safety.track_id;
+      cmd.min_distance_m = safety.min_distance_m;
+      cmd.time_to_collision_s = safety.time_to_collision_s;
+      cmd.fault_bits = safety.fault_bits;
+      cmd.data_stamp_ns = safety.data_stamp_ns;
+      ipc::can::CanCommand can_cmd = ipc::can::to_can_command(
+          cmd, healthy, healthy ? ipc::dds::HealthState::kOk : ipc::dds::HealthState::kFault);
+      for (std::size_t i = 0; i < sensors_.size() && i < 8; ++i) {
+        can_cmd.status.sensors_configured |= static_cast<std::uint8_t>(1U << i);
+        if (sensor_fresh(*sensors_[i], now)) {
+          can_cmd.status.sensors_ok |= static_cast<std::uint8_t>(1U << i);
+        }
+      }
+      can_link_->publish(can_cmd);
     }
     if (!slot.empty()) {
       SnapshotHeader h;
@@ -297,6 +455,7 @@ void Daemon::fusion_loop() {
       h.healthy = healthy;
       h.grid_origin_m = origin;
       h.cell_size_m = cell;
+      h.safety = safety;
       std::byte* p = slot.data() + sizeof h;
       for (const auto& s : sensors_) {
         SensorSnapshot ss;
@@ -349,9 +508,11 @@ void Daemon::publisher_loop() {
   // Repeated faults: the first occurrence at once, then one line per 5 s with the count.
   RateLimitedLog faults(log_, std::chrono::seconds(5));
   std::vector<SensorSnapshot> previous(config_.sensors.size());
+  std::vector<std::uint64_t> previous_driver_malformed(config_.sensors.size());
   MonoTimeNs last_health_ns = 0;
   bool last_healthy = false;
   std::uint64_t write_errors = 0;
+  auto last_command = ipc::dds::SafetyCommandKind::kProtectiveStop;
 
   while (!stop_requested_.load(std::memory_order_relaxed)) {
     snapshots_published_.wait(seen, std::memory_order_acquire);
@@ -400,6 +561,15 @@ void Daemon::publisher_loop() {
           faults.log(spdlog::level::warn, name + ".malformed",
                      fmt::format("sensor '{}': malformed batch rejected", name), h.stamp_ns);
         }
+        const std::uint64_t telegrams =
+            sensors_[i]->counters.driver_malformed.load(std::memory_order_relaxed);
+        if (telegrams > previous_driver_malformed[i]) {
+          faults.log(spdlog::level::warn, name + ".telegrams",
+                     fmt::format("sensor '{}': malformed telegram skipped ({} since start)", name,
+                                 telegrams),
+                     h.stamp_ns);
+          previous_driver_malformed[i] = telegrams;
+        }
         if (now_s.driver_faults > was.driver_faults) {
           faults.log(spdlog::level::warn, name + ".fault",
                      fmt::format("sensor '{}': driver fault", name), h.stamp_ns);
@@ -431,7 +601,9 @@ void Daemon::publisher_loop() {
                           : 1e-6 * static_cast<double>(h.stamp_ns - s.last_stamp_ns);
           sd.batches = s.batches;
           sd.drops = s.ring_drops;
-          sd.malformed = s.malformed;
+          const SensorThreadCounters& tc = sensors_[i]->counters;
+          sd.malformed = s.malformed + tc.driver_malformed.load(std::memory_order_relaxed);
+          sd.reconnects = tc.driver_reconnects.load(std::memory_order_relaxed);
           (void)health.add_sensor(sd);
           if (s.status != SensorStatus::kOk) {
             (void)health.add_message(fmt::format("sensor '{}' stale: no batch for {:.0f} ms{}",
@@ -453,6 +625,28 @@ void Daemon::publisher_loop() {
       }
     });
     if (have && !track_writer_->write(tracks)) ++write_errors;
+    if (have) {
+      const SafetySnapshot& sf = latest.header.safety;
+      ipc::dds::SafetyCommandData cmd;
+      cmd.stamp_ns = latest.header.stamp_ns;
+      cmd.command = sf.command;
+      cmd.speed_scale = sf.speed_scale;
+      cmd.reason = sf.reason;
+      cmd.track_id = sf.track_id;
+      cmd.min_distance_m = sf.min_distance_m;
+      cmd.time_to_collision_s = sf.time_to_collision_s;
+      cmd.fault_bits = sf.fault_bits;
+      cmd.data_stamp_ns = sf.data_stamp_ns;
+      if (!safety_writer_->write(cmd)) ++write_errors;
+      if (sf.command != last_command) {
+        log_->info("safety: {} (scale {:.2f}, {}{}, distance {:.2f} m, ttc {:.2f} s)",
+                   ipc::can::command_name(sf.command), sf.speed_scale,
+                   ipc::can::reason_name(sf.reason),
+                   sf.track_id != 0 ? fmt::format(" track {}", sf.track_id) : std::string(),
+                   sf.min_distance_m, sf.time_to_collision_s);
+        last_command = sf.command;
+      }
+    }
   }
   if (write_errors > 0) log_->warn("publisher: {} DDS write errors", write_errors);
 }
@@ -511,16 +705,18 @@ void Daemon::stop() {
     if (s->thread.joinable()) s->thread.join();
   }
   if (fusion_thread_.joinable()) fusion_thread_.join();
+  if (can_link_) can_link_->stop();  // the receiver's timeout takes it to the safe state
   snapshots_published_.fetch_add(1, std::memory_order_release);
   snapshots_published_.notify_all();
   if (publisher_thread_.joinable()) publisher_thread_.join();
   for (const auto& s : sensors_) {
     const ipc::RingStatus rs = s->ring->status();
+    const drivers::DriverCounters dc = s->driver->counters();  // sensor thread joined
     log_->info(
         "final: sensor '{}': {} batches fused, {} dropped by the ring, {} malformed, {} driver "
-        "faults",
+        "faults, {} malformed telegrams, {} reconnects",
         s->config.name, s->batches, rs.dropped_full + rs.dropped_oversize, s->malformed,
-        s->counters.driver_faults.load());
+        s->counters.driver_faults.load(), dc.malformed, dc.reconnects);
   }
   const auto& stats = fusion_->stats();
   const auto& tc = fusion_->tracker().counters();

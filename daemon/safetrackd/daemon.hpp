@@ -13,10 +13,13 @@
 
 #include "safetrack/core/expected.hpp"
 #include "safetrack/core/fusion_cycle.hpp"
+#include "safetrack/core/prediction.hpp"
+#include "safetrack/core/safety_decision.hpp"
 #include "safetrack/daemon/config.hpp"
 #include "safetrack/daemon/watchdog.hpp"
 #include "safetrack/drivers/sensor_driver.hpp"
 #include "safetrack/drivers/sim/sim_world.hpp"
+#include "safetrack/ipc/can/can_safety_link.hpp"
 #include "safetrack/ipc/dds/dds.hpp"
 #include "safetrack/ipc/shm_ring.hpp"
 
@@ -27,6 +30,8 @@ struct SensorThreadCounters {
   std::atomic<std::uint64_t> driver_faults{0};
   std::atomic<std::uint64_t> truncated{0};
   std::atomic<std::uint64_t> no_data{0};
+  std::atomic<std::uint64_t> driver_malformed{0};   ///< DriverCounters::malformed (telegrams)
+  std::atomic<std::uint64_t> driver_reconnects{0};  ///< DriverCounters::reconnects
 };
 
 class Daemon {
@@ -77,6 +82,10 @@ class Daemon {
   std::optional<ipc::dds::DdsContext> dds_;
   std::optional<ipc::dds::TrackWriter> track_writer_;
   std::optional<ipc::dds::HealthWriter> health_writer_;
+  std::optional<ipc::dds::SafetyCommandWriter> safety_writer_;
+  std::optional<Predictor> predictor_;
+  std::optional<SafetyDecision> decision_;
+  std::unique_ptr<ipc::can::CanSafetyLink> can_link_;  ///< null when safety.can is disabled
   std::vector<std::string> assumptions_;
   FusionHeartbeat heartbeat_;
   std::atomic<bool> stop_requested_{false};

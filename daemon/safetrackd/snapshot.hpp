@@ -6,10 +6,12 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <type_traits>
 
 #include "safetrack/core/clustering.hpp"
 #include "safetrack/core/track.hpp"
 #include "safetrack/core/types.hpp"
+#include "safetrack/ipc/dds/messages.hpp"
 
 namespace safetrack::daemon {
 
@@ -23,6 +25,19 @@ struct SensorSnapshot {
   std::uint64_t driver_faults{0};
   SensorStatus status{SensorStatus::kOk};
   bool required{true};
+};
+
+/// The cycle's safety command, as DDS and CAN carry it.
+struct SafetySnapshot {
+  ipc::dds::SafetyCommandKind command{ipc::dds::SafetyCommandKind::kProtectiveStop};
+  ipc::dds::SafetyReason reason{ipc::dds::SafetyReason::kStartup};
+  double speed_scale{0.0};
+  std::uint64_t track_id{0};
+  double min_distance_m{ipc::dds::kInfinity};
+  double time_to_collision_s{ipc::dds::kInfinity};
+  std::uint32_t fault_bits{0};
+  std::uint32_t fail_safe_causes{0};  ///< FailSafeCause bits (safety_decision.hpp)
+  MonoTimeNs data_stamp_ns{0};        ///< oldest sensor data fused, 0 if none
 };
 
 struct SnapshotHeader {
@@ -39,6 +54,7 @@ struct SnapshotHeader {
   bool healthy{false};  ///< every required sensor fresh and the loop on time
   double grid_origin_m{0.0};
   double cell_size_m{0.0};
+  SafetySnapshot safety;
 };
 
 constexpr std::size_t snapshot_bytes(std::size_t sensors, std::size_t tracks, std::size_t cells) {
@@ -60,6 +76,7 @@ bool decode_snapshot(std::span<const std::byte> bytes, SnapshotView& out);
 }  // namespace safetrack::daemon
 
 namespace safetrack::daemon {
+static_assert(std::is_trivially_copyable_v<SnapshotHeader>);
 static_assert(sizeof(SnapshotHeader) % alignof(Track) == 0);
 static_assert(sizeof(SensorSnapshot) % alignof(Track) == 0);
 static_assert(sizeof(Track) % alignof(GridCell) == 0);

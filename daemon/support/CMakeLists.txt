@@ -1,6 +1,7 @@
 # safetrack_daemon_support: config loading and validation, systemd notify and watchdog
-# supervision, real-time thread set-up, logging. Uses core's headers only (Params structs and
-# plain types), so it does not link safetrack_core.
+# supervision, real-time thread set-up, logging. Uses core's headers (Params structs and plain
+# types) and the real drivers' parameter structs (SickParams, HokuyoParams: the `sick:` and
+# `hokuyo:` sensor blocks), hence the two driver libraries.
 add_library(safetrack_daemon_support
   src/config_archive.cpp
   src/config.cpp
@@ -12,7 +13,8 @@ add_library(safetrack_daemon_support
 target_include_directories(safetrack_daemon_support
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/core/include)
 target_link_libraries(safetrack_daemon_support
-  PUBLIC spdlog::spdlog Eigen3::Eigen Threads::Threads
+  PUBLIC spdlog::spdlog Eigen3::Eigen Threads::Threads safetrack_core safetrack_ipc_can safetrack_driver_sick
+         safetrack_driver_hokuyo
   PRIVATE yaml-cpp PkgConfig::SYSTEMD)
 safetrack_target_defaults(safetrack_daemon_support)
 

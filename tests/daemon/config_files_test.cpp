@@ -50,15 +50,27 @@ TEST(ShippedConfigs, ReferenceConfigNamesEveryKey) {
   }
 }
 
-// Confirms the reference config's values are the defaults (apart from the one example sensor's
-// required name), so that it documents the defaults truthfully.
+// Confirms the reference config's values are the defaults (apart from the example sensors'
+// required names and types, and the real lidars' example masks and footprints), so that it
+// documents the defaults truthfully.
 TEST(ShippedConfigs, ReferenceConfigStatesTheDefaults) {
   const auto loaded = load_config(kSourceDir / "config/safetrack.yaml");
   ASSERT_TRUE(loaded.has_value()) << dump(loaded.error());
-  ASSERT_EQ(loaded->sensors.size(), 1U);
+  ASSERT_EQ(loaded->sensors.size(), 3U);
   Config expected;
-  expected.sensors.resize(1);
-  expected.sensors[0].name = loaded->sensors[0].name;
+  expected.sensors.resize(3);
+  for (std::size_t i = 0; i < 3; ++i) expected.sensors[i].name = loaded->sensors[i].name;
+  ASSERT_TRUE(std::holds_alternative<SickConfig>(loaded->sensors[1].driver));
+  ASSERT_TRUE(std::holds_alternative<HokuyoConfig>(loaded->sensors[2].driver));
+  SickConfig sick;
+  sick.preprocess.masks = std::get<SickConfig>(loaded->sensors[1].driver).preprocess.masks;
+  sick.preprocess.footprint = std::get<SickConfig>(loaded->sensors[1].driver).preprocess.footprint;
+  expected.sensors[1].driver = sick;
+  HokuyoConfig hokuyo;
+  hokuyo.preprocess.masks = std::get<HokuyoConfig>(loaded->sensors[2].driver).preprocess.masks;
+  hokuyo.preprocess.footprint =
+      std::get<HokuyoConfig>(loaded->sensors[2].driver).preprocess.footprint;
+  expected.sensors[2].driver = hokuyo;
   expected.simulation = SimulationConfig{};
   EXPECT_EQ(effective_config_yaml(*loaded), effective_config_yaml(expected));
 }

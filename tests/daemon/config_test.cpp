@@ -99,7 +99,7 @@ TEST(ConfigDefaults, MinimalConfigGetsEveryDefault) {
   EXPECT_EQ(c.fusion.watchdog_stall_ms, 500);
   EXPECT_EQ(c.fusion.grid.resolution_m, GridParams{}.resolution_m);
   EXPECT_EQ(c.fusion.grid.ceiling_height_m, GridParams{}.ceiling_height_m);
-  EXPECT_EQ(c.fusion.tracking.gate_m, ClusterTrackerParams{}.gate_m);
+  EXPECT_EQ(c.fusion.tracking.confirm_hits, TrackerParams{}.confirm_hits);
   EXPECT_EQ(c.fusion.clustering.max_clusters, ClusteringParams{}.max_clusters);
   ASSERT_EQ(c.sensors.size(), 1U);
   const SensorConfig& s = c.sensors[0];
@@ -193,8 +193,19 @@ simulation: {seed: 7}
 
 // Confirms that the echo lists every parameter of the schema (nothing hidden from the log).
 TEST(ConfigEcho, EchoNamesEveryKeyOfTheSchema) {
-  auto c = load(kMinimal);
-  ASSERT_TRUE(c.has_value());
+  // One sensor of every type, and one element in each list of sections.
+  auto c = load(R"(
+sensors:
+  - {name: front, type: sim_lidar}
+  - name: left
+    type: sick
+    sick: {preprocess: {masks: [{begin_deg: 0, end_deg: 1}], footprint: [{}, {}, {x_m: 1}]}}
+  - name: right
+    type: hokuyo
+    hokuyo: {preprocess: {masks: [{begin_deg: 0, end_deg: 1}], footprint: [{}, {}, {x_m: 1}]}}
+simulation: {}
+)");
+  ASSERT_TRUE(c.has_value()) << dump(c.error());
   YamlReader reader(effective_config_yaml(*c), fs::temp_directory_path());
   Config reloaded;
   reader.load(reloaded);
@@ -347,10 +358,13 @@ TEST(ConfigErrors, BadEnumValueListsChoicesAndSuggests) {
 
 // Confirms a sensor type that does not exist is rejected with the known types.
 TEST(ConfigErrors, UnknownSensorType) {
-  const ConfigError e = only_error("sensors:\n  - {name: front, type: sick}\nsimulation: {}\n");
+  const ConfigError e = only_error("sensors:\n  - {name: front, type: velodyne}\nsimulation: {}\n");
   EXPECT_EQ(e.kind, ConfigErrorKind::kBadFormat);
   EXPECT_EQ(e.path, "sensors[0].type");
-  EXPECT_EQ(e.message, "must be one of sim_lidar; got 'sick'");
+  EXPECT_NE(e.message.find("sim_lidar"), std::string::npos) << e.message;
+  EXPECT_NE(e.message.find("sick"), std::string::npos) << e.message;
+  EXPECT_NE(e.message.find("hokuyo"), std::string::npos) << e.message;
+  EXPECT_NE(e.message.find("got 'velodyne'"), std::string::npos) << e.message;
 }
 
 // Confirms names must match their format.
@@ -448,9 +462,17 @@ TEST(ConfigErrors, DuplicateKey) {
 
 // Confirms a settings block of a type that does not exist is an unknown key.
 TEST(ConfigErrors, BlockOfUnknownTypeIsUnknownKey) {
-  const ConfigError e = only_error(with_sensor("    sick: {port: 2112}\n"));
+  const ConfigError e = only_error(with_sensor("    velodyne: {port: 2368}\n"));
   EXPECT_EQ(e.kind, ConfigErrorKind::kUnknownKey);
+  EXPECT_EQ(e.path, "sensors[0].velodyne");
+}
+
+// Confirms the block of another known type is an error naming the type it belongs to.
+TEST(ConfigErrors, BlockOfAnotherTypeIsNotAllowed) {
+  const ConfigError e = only_error(with_sensor("    sick: {port: 2112}\n"));
+  EXPECT_EQ(e.kind, ConfigErrorKind::kNotAllowed);
   EXPECT_EQ(e.path, "sensors[0].sick");
+  EXPECT_NE(e.message.find("'sick'"), std::string::npos) << e.message;
 }
 
 // Confirms a relative file path resolves against the config file's directory.
@@ -678,6 +700,196 @@ TEST(ConfigAssumptions, NeedsSimulation) {
   EXPECT_FALSE(needs_simulation(c));
   c.sensors.resize(1);
   EXPECT_TRUE(needs_simulation(c));  // sim_lidar
+}
+
+// ---------------------------------------------------------------------------------------------
+// Real lidars: type sick (SickParams) and type hokuyo (HokuyoParams)
+
+/// One real sensor of `type` with the block lines `block` (indented 4), odometry off: no
+/// simulator needed.
+std::string real_sensor(const std::string& type, const std::string& block) {
+  return "sensors:\n  - name: lidar\n    type: " + type + "\n" + block +
+         "inputs: {odometry: {enabled: false}}\n";
+}
+
+// Confirms a sick and a hokuyo sensor load with their blocks, need no simulator, and echo back.
+TEST(ConfigRealLidars, SickAndHokuyoBlocksAreLoaded) {
+  auto r = load(R"(
+sensors:
+  - name: front_left
+    type: sick
+    mount: {x_m: 0.4, y_m: 0.3, yaw_deg: 45}
+    sick:
+      host: 127.0.0.1
+      port: 21120
+      protocol: cola_a
+      family: lms1xx
+      scan_timeout_s: 0.3
+      reconnect_max_s: 0.5
+      clock: {window_s: 10}
+      preprocess:
+        max_range_m: 12
+        masks: [{begin_deg: 100, end_deg: 135}]
+  - name: rear_right
+    type: hokuyo
+    rate_hz: 40
+    hokuyo:
+      host: 127.0.0.2
+      port: 10941
+      cluster: 2
+      intensities: true
+      stall_timeout_s: 0.25
+      preprocess: {footprint: [{x_m: 0.4, y_m: 0.3}, {x_m: -0.4, y_m: 0.3}, {x_m: 0, y_m: -0.3}]}
+inputs: {odometry: {enabled: false}}
+)");
+  ASSERT_TRUE(r.has_value()) << dump(r.error());
+  ASSERT_EQ(r->sensors.size(), 2U);
+  const SensorConfig& fl = r->sensors[0];
+  EXPECT_EQ(fl.type_name(), "sick");
+  EXPECT_FALSE(fl.simulated());
+  EXPECT_EQ(fl.kind(), SensorKind::kLidar2D);
+  const auto* sick = std::get_if<SickConfig>(&fl.driver);
+  ASSERT_NE(sick, nullptr);
+  EXPECT_EQ(sick->host, "127.0.0.1");
+  EXPECT_EQ(sick->port, 21120);
+  EXPECT_EQ(sick->protocol, drivers::sick::SickProtocol::kColaA);
+  EXPECT_EQ(sick->family, drivers::sick::SickFamily::kLms1xx);
+  EXPECT_EQ(sick->scan_timeout_s, 0.3);
+  EXPECT_EQ(sick->reconnect_max_s, 0.5);
+  EXPECT_EQ(sick->answer_timeout_s, drivers::sick::SickParams{}.answer_timeout_s);
+  EXPECT_EQ(sick->clock.window_s, 10.0);
+  EXPECT_EQ(sick->preprocess.max_range_m, 12.0);
+  ASSERT_EQ(sick->preprocess.masks.size(), 1U);
+  EXPECT_EQ(sick->preprocess.masks[0].end_deg, 135.0);
+  EXPECT_EQ(fl.max_points_per_batch(), 2000U);  // max_beams
+
+  const SensorConfig& rr = r->sensors[1];
+  EXPECT_EQ(rr.type_name(), "hokuyo");
+  EXPECT_FALSE(rr.simulated());
+  const auto* hokuyo = std::get_if<HokuyoConfig>(&rr.driver);
+  ASSERT_NE(hokuyo, nullptr);
+  EXPECT_EQ(hokuyo->host, "127.0.0.2");
+  EXPECT_EQ(hokuyo->port, 10941);
+  EXPECT_EQ(hokuyo->cluster, 2);
+  EXPECT_TRUE(hokuyo->intensities);
+  EXPECT_EQ(hokuyo->stall_timeout_s, 0.25);
+  EXPECT_EQ(hokuyo->preprocess.footprint.size(), 3U);
+  EXPECT_EQ(rr.max_points_per_batch(), hokuyo->max_points_per_batch());
+  EXPECT_FALSE(needs_simulation(*r));
+
+  // The echo loads back to the same configuration.
+  const std::string echo = effective_config_yaml(*r);
+  EXPECT_NE(echo.find("protocol: cola_a"), std::string::npos) << echo;
+  auto again = load(echo);
+  ASSERT_TRUE(again.has_value()) << dump(again.error()) << echo;
+  EXPECT_EQ(effective_config_yaml(*again), echo);
+}
+
+// Confirms a sick or hokuyo sensor without its block gets the driver's defaults.
+TEST(ConfigRealLidars, MissingBlockMeansDriverDefaults) {
+  auto s = load(real_sensor("sick", ""));
+  ASSERT_TRUE(s.has_value()) << dump(s.error());
+  const auto& sick = std::get<SickConfig>(s->sensors[0].driver);
+  const drivers::sick::SickParams sick_defaults;
+  EXPECT_EQ(sick.host, sick_defaults.host);
+  EXPECT_EQ(sick.port, sick_defaults.port);
+  EXPECT_EQ(sick.protocol, sick_defaults.protocol);
+  auto h = load(real_sensor("hokuyo", ""));
+  ASSERT_TRUE(h.has_value()) << dump(h.error());
+  const auto& hokuyo = std::get<HokuyoConfig>(h->sensors[0].driver);
+  const drivers::hokuyo::HokuyoParams hokuyo_defaults;
+  EXPECT_EQ(hokuyo.host, hokuyo_defaults.host);
+  EXPECT_EQ(hokuyo.port, hokuyo_defaults.port);
+  EXPECT_EQ(hokuyo.stall_timeout_s, hokuyo_defaults.stall_timeout_s);
+}
+
+// Confirms a bad port is one error naming its key path.
+TEST(ConfigRealLidars, BadPortNamesKeyPath) {
+  const ConfigError s = only_error(real_sensor("sick", "    sick: {port: 70000}\n"));
+  EXPECT_EQ(s.kind, ConfigErrorKind::kOutOfRange);
+  EXPECT_EQ(s.path, "sensors[0].sick.port");
+  EXPECT_EQ(s.message, "must be in [1, 65535], got 70000");
+  const ConfigError h = only_error(real_sensor("hokuyo", "    hokuyo: {port: 0}\n"));
+  EXPECT_EQ(h.kind, ConfigErrorKind::kOutOfRange);
+  EXPECT_EQ(h.path, "sensors[0].hokuyo.port");
+}
+
+// Confirms an unknown key inside a driver block names its path and suggests the known key.
+TEST(ConfigRealLidars, UnknownKeyNamesKeyPath) {
+  const ConfigError h = only_error(real_sensor("hokuyo", "    hokuyo: {portt: 10940}\n"));
+  EXPECT_EQ(h.kind, ConfigErrorKind::kUnknownKey);
+  EXPECT_EQ(h.path, "sensors[0].hokuyo.portt");
+  EXPECT_NE(h.message.find("did you mean 'port'?"), std::string::npos) << h.message;
+  const ConfigError s =
+      only_error(real_sensor("sick", "    sick:\n      preprocess: {max_range: 10}\n"));
+  EXPECT_EQ(s.kind, ConfigErrorKind::kUnknownKey);
+  EXPECT_EQ(s.path, "sensors[0].sick.preprocess.max_range");
+}
+
+// Confirms wrong types and bad enum values inside a driver block name their paths.
+TEST(ConfigRealLidars, WrongTypeAndBadEnumNameKeyPath) {
+  const ConfigErrors errors =
+      errors_of(real_sensor("sick", "    sick: {protocol: cola_c, echo: two}\n"));
+  ASSERT_EQ(errors.size(), 2U) << dump(errors);
+  EXPECT_EQ(errors[0].path, "sensors[0].sick.protocol");
+  EXPECT_NE(errors[0].message.find("cola_b"), std::string::npos) << errors[0].message;
+  EXPECT_EQ(errors[1].path, "sensors[0].sick.echo");
+  EXPECT_EQ(errors[1].kind, ConfigErrorKind::kWrongType);
+}
+
+// Confirms the Hokuyo host must be a numeric IPv4 address (the driver does no name lookup).
+TEST(ConfigRealLidars, HokuyoHostMustBeNumeric) {
+  const ConfigError e = only_error(real_sensor("hokuyo", "    hokuyo: {host: scanner.local}\n"));
+  EXPECT_EQ(e.kind, ConfigErrorKind::kBadFormat);
+  EXPECT_EQ(e.path, "sensors[0].hokuyo.host");
+  EXPECT_NE(e.message.find("'scanner.local'"), std::string::npos) << e.message;
+  EXPECT_EQ(e.mark.line, 4);
+}
+
+// Confirms the cross-field checks of the driver blocks: backoff order, range order, masks,
+// footprint size, an empty SICK host.
+TEST(ConfigRealLidars, CrossFieldChecksNameTheField) {
+  const ConfigError backoff =
+      only_error(real_sensor("hokuyo", "    hokuyo: {backoff_initial_s: 2, backoff_max_s: 1}\n"));
+  EXPECT_EQ(backoff.kind, ConfigErrorKind::kInconsistent);
+  EXPECT_EQ(backoff.path, "sensors[0].hokuyo.backoff_max_s");
+  const ConfigError reconnect =
+      only_error(real_sensor("sick", "    sick: {reconnect_min_s: 1, reconnect_max_s: 0.5}\n"));
+  EXPECT_EQ(reconnect.path, "sensors[0].sick.reconnect_max_s");
+  const ConfigError range =
+      only_error(real_sensor("sick", "    sick: {preprocess: {min_range_m: 5, max_range_m: 2}}\n"));
+  EXPECT_EQ(range.path, "sensors[0].sick.preprocess.max_range_m");
+  const ConfigError mask = only_error(
+      real_sensor("hokuyo", "    hokuyo: {preprocess: {masks: [{begin_deg: 10, end_deg: 10}]}}\n"));
+  EXPECT_EQ(mask.path, "sensors[0].hokuyo.preprocess.masks[0].end_deg");
+  const ConfigError footprint = only_error(real_sensor(
+      "hokuyo", "    hokuyo: {preprocess: {footprint: [{x_m: 1, y_m: 0}, {x_m: 0, y_m: 1}]}}\n"));
+  EXPECT_EQ(footprint.path, "sensors[0].hokuyo.preprocess.footprint");
+  const ConfigError host = only_error(real_sensor("sick", "    sick: {host: \"\"}\n"));
+  EXPECT_EQ(host.path, "sensors[0].sick.host");
+  // A field that failed on its own is not cross-checked again.
+  const ConfigErrors own =
+      errors_of(real_sensor("hokuyo", "    hokuyo: {backoff_initial_s: -1, backoff_max_s: 1}\n"));
+  ASSERT_EQ(own.size(), 1U) << dump(own);
+  EXPECT_EQ(own[0].path, "sensors[0].hokuyo.backoff_initial_s");
+}
+
+// Confirms the ring slot check uses the driver's largest batch.
+TEST(ConfigRealLidars, RingSlotMustHoldTheDriversBatch) {
+  const ConfigError e =
+      only_error(real_sensor("sick", "    ring: {slot_bytes: 8192}\n    sick: {max_beams: 811}\n"));
+  EXPECT_EQ(e.kind, ConfigErrorKind::kInconsistent);
+  EXPECT_EQ(e.path, "sensors[0].ring.slot_bytes");
+  EXPECT_NE(e.message.find("811 points"), std::string::npos) << e.message;
+}
+
+// Confirms a real sensor alone needs no simulation section, but simulated odometry still does.
+TEST(ConfigRealLidars, SimulationOnlyForSimulatedInputs) {
+  EXPECT_TRUE(load(real_sensor("hokuyo", "")).has_value());
+  const ConfigError e = only_error("sensors:\n  - {name: lidar, type: sick}\n");
+  EXPECT_EQ(e.kind, ConfigErrorKind::kMissingRequired);
+  EXPECT_EQ(e.path, "simulation");
+  EXPECT_NE(e.message.find("inputs.odometry.source is sim"), std::string::npos) << e.message;
 }
 
 }  // namespace

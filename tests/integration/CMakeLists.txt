@@ -13,3 +13,18 @@ safetrack_target_defaults(daemon_process_tests)
 # One label word: gtest_discover_tests drops all but the first entry of a LABELS list, and
 # ctest -L is a regex, so 'core_pipeline' is selected by both -L core and -L pipeline.
 gtest_discover_tests(daemon_process_tests PROPERTIES LABELS integration_pipeline TIMEOUT 120)
+
+# The real SICK and Hokuyo drivers in the daemon, against the emulators as child processes.
+add_executable(emulated_lidar_tests emulated_lidar_test.cpp)
+target_link_libraries(emulated_lidar_tests PRIVATE
+  safetrack_test_child_process nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(emulated_lidar_tests PRIVATE
+  SAFETRACKD_PATH="$<TARGET_FILE:safetrackd>"
+  SAFETRACK_ECHO_PATH="$<TARGET_FILE:safetrack-echo>"
+  SICK_EMULATOR_PATH="$<TARGET_FILE:safetrack-sick-emulator>"
+  HOKUYO_EMULATOR_PATH="$<TARGET_FILE:safetrack-hokuyo-emulator>"
+  CYCLONEDDS_LOOPBACK_CONFIG="${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml")
+add_dependencies(emulated_lidar_tests safetrackd safetrack-echo safetrack-sick-emulator
+                 safetrack-hokuyo-emulator)
+safetrack_target_defaults(emulated_lidar_tests)
+gtest_discover_tests(emulated_lidar_tests PROPERTIES LABELS integration_pipeline TIMEOUT 120)

@@ -5,6 +5,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -159,7 +160,13 @@ TEST_F(DaemonFixture, LostSensorIsReportedStaleAndHealthFaults) {
   ASSERT_TRUE(daemon.wait_for_exit(10s).has_value());
   const auto samples = json_lines(echo.stdout_text());
   ASSERT_EQ(samples.size(), 12U) << echo.stderr_text();
-  EXPECT_EQ(samples.front().at("state"), "ok");
+  // Healthy first (on a slow, sanitized build the very first sample may precede a sensor's first
+  // scan), then the fault, and it stays.
+  const auto first_ok = std::find_if(samples.begin(), samples.end(),
+                                     [](const auto& s) { return s.at("state") == "ok"; });
+  const auto first_fault = std::find_if(samples.begin(), samples.end(),
+                                        [](const auto& s) { return s.at("state") == "fault"; });
+  EXPECT_LT(first_ok, first_fault) << "never healthy before the sensor went silent";
   const auto& last = samples.back();
   EXPECT_EQ(last.at("state"), "fault");
   EXPECT_EQ(last.at("sensors")[0].at("state"), "ok");

@@ -1,5 +1,6 @@
 #include "safetrack/daemon/config.hpp"
 
+#include <arpa/inet.h>
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -75,6 +76,66 @@ std::string period_ms_text(double rate_hz) {
   return fmt::format("{:.3g}", 1000.0 / rate_hz);
 }
 
+/// `upper` must not be below `lower` (two fields of the block at `at`).
+void check_not_below(double lower, double upper, const std::string& at, std::string_view lower_key,
+                     std::string_view upper_key, Checker& c) {
+  const std::string lo = fmt::format("{}.{}", at, lower_key);
+  const std::string hi = fmt::format("{}.{}", at, upper_key);
+  if (c.usable({lo, hi}) && upper < lower) {
+    c.add(ConfigErrorKind::kInconsistent, hi,
+          fmt::format("must not be below {} ({}), got {}", lo, format_number(lower),
+                      format_number(upper)));
+  }
+}
+
+/// Range limits and angular masks of a lidar's preprocessing (block `at`).
+void check_preprocess(const drivers::LidarPreprocessParams& p, const std::string& at, Checker& c) {
+  const std::string hi = at + ".max_range_m";
+  if (c.usable({at + ".min_range_m", hi}) && p.max_range_m <= p.min_range_m) {
+    c.add(ConfigErrorKind::kInconsistent, hi,
+          fmt::format("must be greater than {}.min_range_m ({}), got {}", at,
+                      format_number(p.min_range_m), format_number(p.max_range_m)));
+  }
+  for (std::size_t k = 0; k < p.masks.size(); ++k) {
+    const std::string m = fmt::format("{}.masks[{}]", at, k);
+    if (c.usable({m + ".begin_deg", m + ".end_deg"}) &&
+        p.masks[k].end_deg <= p.masks[k].begin_deg) {
+      c.add(ConfigErrorKind::kInconsistent, m + ".end_deg",
+            fmt::format("must be greater than begin_deg ({}), got {}",
+                        format_number(p.masks[k].begin_deg), format_number(p.masks[k].end_deg)));
+    }
+  }
+  if (!p.footprint.empty() && p.footprint.size() < 3 && c.usable({at + ".footprint"})) {
+    c.add(ConfigErrorKind::kInconsistent, at + ".footprint",
+          fmt::format("needs 3 or more vertices (or none), got {}", p.footprint.size()));
+  }
+}
+
+/// Checks of a real sensor's block (`sensors[i].sick`, `sensors[i].hokuyo`) beyond its bounds.
+void check_driver(const SensorDriverConfig& driver, const std::string& sensor_at, Checker& c) {
+  if (const auto* sick = std::get_if<SickConfig>(&driver)) {
+    const std::string at = sensor_at + ".sick";
+    if (sick->host.empty() && c.usable({at + ".host"})) {
+      c.add(ConfigErrorKind::kInconsistent, at + ".host", "must not be empty");
+    }
+    check_not_below(sick->reconnect_min_s, sick->reconnect_max_s, at, "reconnect_min_s",
+                    "reconnect_max_s", c);
+    check_preprocess(sick->preprocess, at + ".preprocess", c);
+  } else if (const auto* hokuyo = std::get_if<HokuyoConfig>(&driver)) {
+    const std::string at = sensor_at + ".hokuyo";
+    in_addr addr{};
+    if (c.usable({at + ".host"}) && inet_pton(AF_INET, hokuyo->host.c_str(), &addr) != 1) {
+      c.add(ConfigErrorKind::kBadFormat, at + ".host",
+            fmt::format("must be a numeric IPv4 address (no name lookup in the sensor thread), "
+                        "got '{}'",
+                        hokuyo->host));
+    }
+    check_not_below(hokuyo->backoff_initial_s, hokuyo->backoff_max_s, at, "backoff_initial_s",
+                    "backoff_max_s", c);
+    check_preprocess(hokuyo->preprocess, at + ".preprocess", c);
+  }
+}
+
 }  // namespace
 
 bool is_valid_robot_id(std::string_view s) {
@@ -148,12 +209,33 @@ ConfigErrors check_consistency(const Config& config, const YamlReader* reader) {
                       std::ceil(g.size_m / g.resolution_m), kMaxCellsPerSide));
   }
 
-  const ClusterTrackerParams& t = f.tracking;
+  const TrackerParams& t = f.tracking;
   if (c.usable({"fusion.tracking.moving_enter_mps", "fusion.tracking.moving_leave_mps"}) &&
       t.moving_leave_mps > t.moving_enter_mps) {
     c.add(ConfigErrorKind::kInconsistent, "fusion.tracking.moving_leave_mps",
           fmt::format("must not exceed fusion.tracking.moving_enter_mps ({}), got {}",
                       format_number(t.moving_enter_mps), format_number(t.moving_leave_mps)));
+  }
+
+  const SafetyConfig& safety = config.safety;
+  if (c.usable({"safety.prediction.max_tracks", "fusion.tracking.max_tracks"}) &&
+      safety.prediction.max_tracks < t.max_tracks) {
+    c.add(ConfigErrorKind::kInconsistent, "safety.prediction.max_tracks",
+          fmt::format("must be at least fusion.tracking.max_tracks ({}), got {}: every track "
+                      "must be predicted for the safety decision",
+                      t.max_tracks, safety.prediction.max_tracks));
+  }
+  if (c.usable({"safety.decision.plan_required", "inputs.plan.enabled"}) &&
+      safety.decision.plan_required && !config.inputs.plan.enabled) {
+    c.add(ConfigErrorKind::kInconsistent, "safety.decision.plan_required",
+          "requires inputs.plan.enabled: true (without the plan input every cycle would be "
+          "fail-safe)");
+  }
+  if (c.usable({"safety.can.max_command_age_ms", "fusion.rate_hz"}) && safety.can.enabled &&
+      safety.can.max_command_age_ms <= 1000.0 / f.rate_hz) {
+    c.add(ConfigErrorKind::kInconsistent, "safety.can.max_command_age_ms",
+          fmt::format("must exceed the fusion period ({} ms), got {}",
+                      format_number(1000.0 / f.rate_hz), safety.can.max_command_age_ms));
   }
 
   // Sensors. An entry that is no mapping or has no valid type holds defaults only: skip it.
@@ -184,6 +266,7 @@ ConfigErrors check_consistency(const Config& config, const YamlReader* reader) {
                         s.max_points_per_batch(), needed, s.ring.slot_bytes));
     }
     check_thread(s.thread, at + ".thread", c);
+    check_driver(s.driver, at, c);
   }
 
   // The simulator is needed by simulated sensors and simulated odometry.

@@ -20,14 +20,18 @@
 #include <variant>
 #include <vector>
 
-#include "safetrack/core/cluster_tracker.hpp"
 #include "safetrack/core/clustering.hpp"
 #include "safetrack/core/expected.hpp"
 #include "safetrack/core/fusion_cycle.hpp"
 #include "safetrack/core/fusion_grid.hpp"
 #include "safetrack/core/param_archive.hpp"
+#include "safetrack/core/prediction.hpp"
+#include "safetrack/core/safety_decision.hpp"
 #include "safetrack/core/types.hpp"
 #include "safetrack/daemon/config_archive.hpp"
+#include "safetrack/drivers/hokuyo/hokuyo_driver.hpp"
+#include "safetrack/drivers/sick/sick_params.hpp"
+#include "safetrack/ipc/can/can_params.hpp"
 
 namespace safetrack::daemon {
 
@@ -72,7 +76,10 @@ enum class Scenario {
   kCarryBox,
   kForklift,
   kCrowd,
-  kHundreds
+  kHundreds,
+  kHandover,
+  kWalkPast,
+  kClutter
 };
 constexpr auto enum_names(Scenario /*unused*/) {
   using P = std::pair<Scenario, std::string_view>;
@@ -81,7 +88,8 @@ constexpr auto enum_names(Scenario /*unused*/) {
       P{Scenario::kStaticOnly, "static_only"},     P{Scenario::kTableStop, "table_stop"},
       P{Scenario::kWalkTogether, "walk_together"}, P{Scenario::kCarryBox, "carry_box"},
       P{Scenario::kForklift, "forklift"},          P{Scenario::kCrowd, "crowd"},
-      P{Scenario::kHundreds, "hundreds"}};
+      P{Scenario::kHundreds, "hundreds"},          P{Scenario::kHandover, "handover"},
+      P{Scenario::kWalkPast, "walk_past"},         P{Scenario::kClutter, "clutter"}};
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -152,10 +160,22 @@ struct FusionConfig {
   int watchdog_stall_ms{500};  ///< heartbeat older than this = unhealthy [ms]
   GridParams grid;
   ClusteringParams clustering;
-  ClusterTrackerParams tracking;
+  TrackerParams tracking;
+  TrackAlignmentParams alignment;
+  int aggregate_scans{FusionParams{}.aggregate_scans};
+  double max_batch_age_s{FusionParams{}.max_batch_age_s};
 
   /// The core parameters of one FusionCycle.
-  FusionParams fusion_params() const { return FusionParams{grid, clustering, tracking}; }
+  FusionParams fusion_params() const {
+    FusionParams p;
+    p.grid = grid;
+    p.clustering = clustering;
+    p.tracking = tracking;
+    p.alignment = alignment;
+    p.aggregate_scans = aggregate_scans;
+    p.max_batch_age_s = max_batch_age_s;
+    return p;
+  }
 
   template <typename Archive>
   void serialize(Archive& a) {
@@ -166,7 +186,13 @@ struct FusionConfig {
       "period [ms]");
     a.nested("grid", grid);
     a.nested("clustering", clustering);
+    a("aggregate_scans", aggregate_scans, Bounds{1, 16},
+      "each sensor's last this many batches are fused together, each corrected by the odometry "
+      "since it was taken (holds intermittently seen feet steady) [batches]");
+    a("max_batch_age_s", max_batch_age_s, Bounds{0.0, 10.0, Bounds::kOpenMin},
+      "a held batch older than this is no longer fused [s]");
     a.nested("tracking", tracking);
+    a.nested("alignment", alignment);
   }
 };
 
@@ -225,8 +251,24 @@ struct SimLidarConfig {
   }
 };
 
+/// A SICK TiM/LMS lidar over CoLa-B/CoLa-A on TCP (block `sick:` of a sensor of type sick).
+/// Every key is a SickParams field (docs/drivers/sick.md); the mount is the sensor's `mount`.
+struct SickConfig : drivers::sick::SickParams {
+  static constexpr std::string_view kTypeName = "sick";
+  static constexpr bool kSimulated = false;
+  static constexpr SensorKind kKind = SensorKind::kLidar2D;
+};
+
+/// A Hokuyo UST/UTM lidar over SCIP 2.0 on TCP (block `hokuyo:` of a sensor of type hokuyo).
+/// Every key is a HokuyoParams field (docs/drivers/hokuyo.md); the mount is the sensor's `mount`.
+struct HokuyoConfig : drivers::hokuyo::HokuyoParams {
+  static constexpr std::string_view kTypeName = "hokuyo";
+  static constexpr bool kSimulated = false;
+  static constexpr SensorKind kKind = SensorKind::kLidar2D;
+};
+
 /// Type-specific settings of a sensor; the alternative is chosen by the sensor's `type`.
-using SensorDriverConfig = std::variant<SimLidarConfig>;
+using SensorDriverConfig = std::variant<SimLidarConfig, SickConfig, HokuyoConfig>;
 
 struct SensorConfig {
   std::string name;      ///< unique; names the sensor in logs, health and topics
@@ -343,6 +385,29 @@ struct FaultInjectionConfig {
   }
 };
 
+/// The safety output: prediction of the tracks, the slow-down/stop decision and the CAN link.
+struct SafetyConfig {
+  PredictionParams prediction;
+  SafetyDecisionParams decision{without_required_plan()};
+  ipc::can::CanParams can;
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a.nested("prediction", prediction);
+    a.nested("decision", decision);
+    a.nested("can", can);
+  }
+
+ private:
+  /// The plan input is off by default, so by default a missing plan is no fault (the decision
+  /// holds the current velocity, and the health output says so).
+  static SafetyDecisionParams without_required_plan() {
+    SafetyDecisionParams p;
+    p.plan_required = false;
+    return p;
+  }
+};
+
 /// The whole configuration of one daemon.
 struct Config {
   std::string robot_id{"demo"};
@@ -353,6 +418,7 @@ struct Config {
   FusionConfig fusion;
   std::vector<SensorConfig> sensors;
   InputsConfig inputs;
+  SafetyConfig safety;
   std::optional<SimulationConfig> simulation;  ///< set when the file has the section
   FaultInjectionConfig fault_injection;
 
@@ -369,6 +435,7 @@ struct Config {
     a.list("sensors", sensors, ListRule{.min_size = 1, .max_size = kMaxSensors, .required = true},
            "the sensors to fuse");
     a.nested("inputs", inputs);
+    a.nested("safety", safety);
     a.optional_nested("simulation", simulation,
                       "the built-in simulator; required when a sensor type is sim_* or "
                       "odometry source is sim");

@@ -1,0 +1,341 @@
+// The daemon on real drivers through real sockets: safetrack-sick-emulator and
+// safetrack-hokuyo-emulator as child processes on 127.0.0.1 (ray-casting the simulator's
+// walk_around world from the demo robot's two corner mounts), a real safetrackd with sensor types
+// sick and hokuyo, and real safetrack-echo processes reading tracks and health over DDS on
+// loopback. Every wait is bounded; nothing asserts a duration.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <ostream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "child_process.hpp"
+
+namespace safetrack {
+namespace {
+
+using namespace std::chrono_literals;
+using nlohmann::json;
+using test::ChildProcess;
+
+/// A DDS domain of its own per test and process (the scheme of daemon_process_test.cpp, other
+/// offsets), so parallel tests never hear each other.
+int unique_domain(int test_index) {
+  return 100 + (getpid() * 7 + test_index) % 120;
+}
+
+/// The complete JSON lines of `text` (a line still being written is left out).
+std::vector<json> json_lines(const std::string& text) {
+  std::vector<json> out;
+  std::size_t begin = 0;
+  for (std::size_t end = text.find('\n'); end != std::string::npos;
+       begin = end + 1, end = text.find('\n', begin)) {
+    if (end > begin) out.push_back(json::parse(text.substr(begin, end - begin)));
+  }
+  return out;
+}
+
+enum class Lidar { kSick = 0, kHokuyo = 1 };  ///< value = sensor index = bit in sensor_mask
+
+void PrintTo(Lidar l, std::ostream* os) {
+  *os << (l == Lidar::kSick ? "sick" : "hokuyo");
+}
+
+const char* sensor_name(Lidar l) {
+  return l == Lidar::kSick ? "front_left" : "rear_right";
+}
+
+struct EmulatedLidarFixture : ::testing::Test {
+  EmulatedLidarFixture() : dir(test::make_temp_dir("safetrack-emu-it")) {}
+  ~EmulatedLidarFixture() override {
+    // Children first (their destructors kill them), then their output.
+    echoes.clear();
+    daemon.reset();
+    emulators[0].reset();
+    emulators[1].reset();
+    std::filesystem::remove_all(dir);
+  }
+
+  std::map<std::string, std::string> dds_env() const {
+    return {{"CYCLONEDDS_URI", std::string("file://") + CYCLONEDDS_LOOPBACK_CONFIG}};
+  }
+
+  /// Starts the emulator of `lidar` on `port` (0 = ephemeral) and returns the port it listens
+  /// on, from its first stdout line; 0 when it did not come up within 10 s.
+  int start_emulator(Lidar lidar, int port, const std::vector<std::string>& extra = {}) {
+    const int i = static_cast<int>(lidar);
+    std::vector<std::string> args{"--port", std::to_string(port), "--scenario", "walk_around"};
+    if (lidar == Lidar::kSick) {
+      args.insert(args.end(), {"--mount", "0.4,0.3,0.2,45"});
+    } else {
+      args.insert(args.end(), {"--mount=-0.4,-0.3,0.2,-135"});
+    }
+    args.insert(args.end(), extra.begin(), extra.end());
+    const std::string label = std::string(lidar == Lidar::kSick ? "sick" : "hokuyo") + "-emu" +
+                              std::to_string(++emulator_starts[i]);
+    emulators[i] = std::make_unique<ChildProcess>(
+        lidar == Lidar::kSick ? SICK_EMULATOR_PATH : HOKUYO_EMULATOR_PATH, args,
+        std::map<std::string, std::string>{}, dir, label);
+    const auto until = std::chrono::steady_clock::now() + 10s;
+    while (std::chrono::steady_clock::now() < until) {
+      const std::string out = emulators[i]->stdout_text();
+      const auto nl = out.find('\n');
+      if (nl != std::string::npos) return std::stoi(out.substr(0, nl));
+      if (!emulators[i]->running()) break;
+      std::this_thread::sleep_for(20ms);
+    }
+    ADD_FAILURE() << label << " did not print its port: " << emulators[i]->stderr_text();
+    return 0;
+  }
+
+  /// Both lidars on their emulators; reconnect backoffs short so a test does not wait long.
+  std::filesystem::path write_config(const std::string& robot_id, int domain, int sick_port,
+                                     int hokuyo_port) {
+    const auto path = dir / "config.yaml";
+    std::ofstream(path) << "robot_id: " << robot_id << "\n"
+                        << "dds: {domain_id: " << domain << "}\n"
+                        << "realtime: {lock_memory: false}\n"
+                        << "sensors:\n"
+                        << "  - name: front_left\n    type: sick\n    rate_hz: 15\n"
+                        << "    mount: {x_m: 0.4, y_m: 0.3, z_m: 0.2, yaw_deg: 45}\n"
+                        << "    sick: {host: 127.0.0.1, port: " << sick_port
+                        << ", max_beams: 811, reconnect_max_s: 0.5}\n"
+                        << "  - name: rear_right\n    type: hokuyo\n    rate_hz: 40\n"
+                        << "    mount: {x_m: -0.4, y_m: -0.3, z_m: 0.2, yaw_deg: -135}\n"
+                        << "    hokuyo: {host: 127.0.0.1, port: " << hokuyo_port
+                        << ", backoff_max_s: 0.5}\n"
+                        << "inputs: {odometry: {enabled: false}}\n";
+    return path;
+  }
+
+  /// Emulators, then the daemon on them.
+  void start_all(const std::string& robot, int domain,
+                 const std::vector<std::string>& sick_extra = {},
+                 const std::vector<std::string>& hokuyo_extra = {}) {
+    ports[0] = start_emulator(Lidar::kSick, 0, sick_extra);
+    ports[1] = start_emulator(Lidar::kHokuyo, 0, hokuyo_extra);
+    ASSERT_NE(ports[0], 0);
+    ASSERT_NE(ports[1], 0);
+    daemon = std::make_unique<ChildProcess>(
+        SAFETRACKD_PATH,
+        std::vector<std::string>{"--config",
+                                 write_config(robot, domain, ports[0], ports[1]).string()},
+        dds_env(), dir, "safetrackd");
+  }
+
+  ChildProcess& start_echo(const std::string& topic, const std::string& robot, int domain,
+                           int count, int timeout_s) {
+    echoes.push_back(std::make_unique<ChildProcess>(
+        SAFETRACK_ECHO_PATH,
+        std::vector<std::string>{"--topic", topic, "--robot-id", robot, "--domain",
+                                 std::to_string(domain), "--count", std::to_string(count),
+                                 "--timeout-s", std::to_string(timeout_s)},
+        dds_env(), dir, topic + "-echo" + std::to_string(echoes.size())));
+    return *echoes.back();
+  }
+
+  /// Waits up to `timeout` for a sample of `echo` stamped after `after_ns` that satisfies
+  /// `pred`; returns it. (By stamp, not by arrival: a late joiner may also be handed a
+  /// historical sample after live ones.)
+  static std::optional<json> wait_for_sample(ChildProcess& echo, std::int64_t after_ns,
+                                             const std::function<bool(const json&)>& pred,
+                                             std::chrono::milliseconds timeout) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    for (;;) {
+      for (const json& s : json_lines(echo.stdout_text())) {
+        if (s.at("stamp_ns").get<std::int64_t>() > after_ns && pred(s)) return s;
+      }
+      if (std::chrono::steady_clock::now() >= until || !echo.running()) return std::nullopt;
+      std::this_thread::sleep_for(50ms);
+    }
+  }
+
+  static std::int64_t stamp(const json& sample) {
+    return sample.at("stamp_ns").get<std::int64_t>();
+  }
+  static const json& sensor_of(const json& health, Lidar l) {
+    return health.at("sensors").at(static_cast<std::size_t>(l));
+  }
+  /// OK and delivering (before its first batch a sensor counts as fresh for one deadline).
+  static bool sensor_ok(const json& health, Lidar l) {
+    const json& s = sensor_of(health, l);
+    return s.at("state") == "ok" && s.at("batches").get<std::uint64_t>() > 0;
+  }
+  static bool all_ok(const json& h) {
+    return h.at("state") == "ok" && sensor_ok(h, Lidar::kSick) && sensor_ok(h, Lidar::kHokuyo);
+  }
+
+  /// Confirmed tracks per sensor_mask value over the samples of a tracks echo.
+  static std::map<std::uint32_t, int> confirmed_by_mask(const std::vector<json>& samples) {
+    std::map<std::uint32_t, int> out;
+    for (const json& s : samples) {
+      for (const json& t : s.at("tracks")) {
+        if (t.at("state") == "confirmed") ++out[t.at("sensor_mask").get<std::uint32_t>()];
+      }
+    }
+    return out;
+  }
+  static int confirmed_seen_by(const std::vector<json>& samples, Lidar l) {
+    int n = 0;
+    for (const auto& [mask, count] : confirmed_by_mask(samples)) {
+      if ((mask >> static_cast<int>(l)) & 1U) n += count;
+    }
+    return n;
+  }
+
+  /// SIGTERM to the daemon: it must stop with 0; returns its log.
+  std::string stop_daemon() {
+    daemon->send_signal(SIGTERM);
+    const auto code = daemon->wait_for_exit(15s);
+    EXPECT_TRUE(code.has_value()) << "safetrackd did not stop";
+    if (code) {
+      EXPECT_EQ(*code, 0) << daemon->stderr_text();
+    }
+    return daemon->stdout_text() + daemon->stderr_text();
+  }
+
+  std::filesystem::path dir;
+  std::unique_ptr<ChildProcess> emulators[2];
+  int emulator_starts[2] = {0, 0};
+  int ports[2] = {0, 0};
+  std::unique_ptr<ChildProcess> daemon;
+  std::vector<std::unique_ptr<ChildProcess>> echoes;
+};
+
+// Both lidars deliver through their real drivers, and the fused tracks say so: the person walking
+// around the robot is seen by the SICK (bit 0), the Hokuyo (bit 1) and, where the fields of view
+// overlap, by both (mask 3).
+TEST_F(EmulatedLidarFixture, TracksArriveFromBothLidars) {
+  const int domain = unique_domain(31);
+  const std::string robot = "it_emu_tracks_" + std::to_string(getpid());
+  start_all(robot, domain);
+  ChildProcess& health = start_echo("health", robot, domain, 0, 30);
+  const auto ok = wait_for_sample(health, 0, all_ok, 20s);
+  ASSERT_TRUE(ok.has_value()) << "never healthy: " << health.stdout_text() << stop_daemon();
+  ChildProcess& tracks = start_echo("tracks", robot, domain, 80, 30);
+  const auto tracks_exit = tracks.wait_for_exit(40s);
+  ASSERT_TRUE(tracks_exit.has_value()) << "safetrack-echo did not finish";
+  EXPECT_EQ(*tracks_exit, 0) << tracks.stderr_text();
+  const std::string log = stop_daemon();
+
+  const auto samples = json_lines(tracks.stdout_text());
+  ASSERT_EQ(samples.size(), 80U);
+  const auto by_mask = confirmed_by_mask(samples);
+  for (const auto& [mask, count] : by_mask) std::printf("sensor_mask %u: %d\n", mask, count);
+  EXPECT_GT(confirmed_seen_by(samples, Lidar::kSick), 0);
+  EXPECT_GT(confirmed_seen_by(samples, Lidar::kHokuyo), 0);
+  EXPECT_TRUE(by_mask.count(3U) > 0) << "no track detected by both lidars";
+  const json& h = *ok;
+  EXPECT_EQ(sensor_of(h, Lidar::kSick).at("name"), "front_left");
+  EXPECT_EQ(sensor_of(h, Lidar::kHokuyo).at("name"), "rear_right");
+  EXPECT_NE(log.find("sensor 'front_left': sick at 127.0.0.1:"), std::string::npos) << log;
+  EXPECT_NE(log.find("sensor 'rear_right': hokuyo at 127.0.0.1:"), std::string::npos) << log;
+}
+
+// A lost device: its emulator is killed, the sensor turns stale and health to FAULT naming it;
+// the emulator comes back on the same port, the driver reconnects by itself, the sensor is OK
+// again and its tracks resume.
+class EmulatorRestart : public EmulatedLidarFixture, public ::testing::WithParamInterface<Lidar> {};
+
+TEST_P(EmulatorRestart, DisconnectIsStaleThenReconnectResumesTracks) {
+  const Lidar lost = GetParam();
+  const Lidar other = lost == Lidar::kSick ? Lidar::kHokuyo : Lidar::kSick;
+  const std::string name = sensor_name(lost);
+  const int domain = unique_domain(32 + static_cast<int>(lost));
+  const std::string robot = "it_emu_restart_" + name + "_" + std::to_string(getpid());
+  start_all(robot, domain);
+  ChildProcess& health = start_echo("health", robot, domain, 0, 90);
+  const auto ok = wait_for_sample(health, 0, all_ok, 20s);
+  ASSERT_TRUE(ok.has_value()) << "never healthy: " << health.stdout_text() << stop_daemon();
+
+  const auto i = static_cast<std::size_t>(lost);
+  emulators[i]->kill_now();
+  const auto stale = wait_for_sample(
+      health, stamp(*ok),
+      [&](const json& h) {
+        return h.at("state") == "fault" && sensor_of(h, lost).at("state") == "stale";
+      },
+      15s);
+  ASSERT_TRUE(stale.has_value()) << "never reported stale: " << health.stdout_text()
+                                 << stop_daemon();
+  const json& stale_sample = *stale;
+  EXPECT_NE(stale_sample.at("messages").dump().find(name), std::string::npos)
+      << stale_sample.dump();
+  EXPECT_EQ(sensor_of(stale_sample, other).at("state"), "ok") << stale_sample.dump();
+
+  ASSERT_EQ(start_emulator(lost, ports[i]), ports[i]) << "restart on the same port failed";
+  const auto back = wait_for_sample(
+      health, stamp(*stale),
+      [&](const json& h) {
+        return all_ok(h) && sensor_of(h, lost).at("reconnects").get<std::uint64_t>() > 0;
+      },
+      30s);
+  ASSERT_TRUE(back.has_value()) << "never recovered: " << health.stdout_text() << stop_daemon();
+
+  ChildProcess& tracks = start_echo("tracks", robot, domain, 60, 30);
+  const auto tracks_exit = tracks.wait_for_exit(40s);
+  ASSERT_TRUE(tracks_exit.has_value());
+  EXPECT_EQ(*tracks_exit, 0) << tracks.stderr_text();
+  const std::string log = stop_daemon();
+  const auto samples = json_lines(tracks.stdout_text());
+  EXPECT_GT(confirmed_seen_by(samples, lost), 0) << "no track from " << name << " after reconnect";
+  EXPECT_NE(log.find("sensor '" + name + "' stale"), std::string::npos) << log;
+  EXPECT_NE(log.find("sensor '" + name + "': driver fault"), std::string::npos) << log;
+  EXPECT_NE(log.find("fusion healthy"), std::string::npos) << log;
+}
+
+INSTANTIATE_TEST_SUITE_P(BothLidars, EmulatorRestart,
+                         ::testing::Values(Lidar::kSick, Lidar::kHokuyo), [](const auto& info) {
+                           return std::string(info.param == Lidar::kSick ? "Sick" : "Hokuyo");
+                         });
+
+// Corrupted telegrams (the emulators' --corrupt-every): each is skipped and counted by its
+// driver (health `malformed`, and the log), the sensors stay OK and tracking goes on.
+TEST_F(EmulatedLidarFixture, CorruptedTelegramsAreCountedAndTrackingContinues) {
+  const int domain = unique_domain(34);
+  const std::string robot = "it_emu_corrupt_" + std::to_string(getpid());
+  start_all(robot, domain, {"--corrupt-every", "5"}, {"--corrupt-every", "10"});
+  ChildProcess& health = start_echo("health", robot, domain, 0, 60);
+  const auto counted = wait_for_sample(
+      health, 0,
+      [](const json& h) {
+        return all_ok(h) && sensor_of(h, Lidar::kSick).at("malformed").get<std::uint64_t>() > 0 &&
+               sensor_of(h, Lidar::kHokuyo).at("malformed").get<std::uint64_t>() > 0;
+      },
+      30s);
+  ASSERT_TRUE(counted.has_value())
+      << "corruption never counted while healthy: " << health.stdout_text() << stop_daemon();
+  ChildProcess& tracks = start_echo("tracks", robot, domain, 60, 30);
+  const auto tracks_exit = tracks.wait_for_exit(40s);
+  ASSERT_TRUE(tracks_exit.has_value());
+  EXPECT_EQ(*tracks_exit, 0) << tracks.stderr_text();
+  const std::string log = stop_daemon();
+
+  const auto samples = json_lines(tracks.stdout_text());
+  EXPECT_GT(confirmed_seen_by(samples, Lidar::kSick), 0);
+  EXPECT_GT(confirmed_seen_by(samples, Lidar::kHokuyo), 0);
+  EXPECT_NE(log.find("sensor 'front_left': malformed telegram skipped"), std::string::npos) << log;
+  EXPECT_NE(log.find("sensor 'rear_right': malformed telegram skipped"), std::string::npos) << log;
+  // The emulators did corrupt what they sent (the counts are theirs, not the driver's).
+  for (auto& emu : emulators) {
+    emu->send_signal(SIGTERM);
+    ASSERT_TRUE(emu->wait_for_exit(10s).has_value());
+    EXPECT_EQ(emu->stderr_text().find(" 0 corrupted"), std::string::npos) << emu->stderr_text();
+  }
+}
+
+}  // namespace
+}  // namespace safetrack
