@@ -1,5 +1,6 @@
 # The built-in simulated demo robot: a 0.8 m x 0.6 m platform with two 270 deg lidars at
-# opposite corners, which together see all around it, driving through the walk_around scenario.
+# opposite corners, which together see all around it, in the crossing scenario
+# (scripts/demo.sh SECONDS SCENARIO runs another one).
 #
 #   safetrackd --config config/sim.yaml
 #
@@ -31,6 +32,6 @@ inputs:
   odometry: {enabled: true, source: sim}
 
 simulation:
-  scenario: walk_around
+  scenario: crossing      # the robot drives; a person crosses 0.5 m ahead: SLOW, then STOP
   seed: 1
   duration_s: 0           # run until stopped (the demo script may set a duration)

@@ -3,10 +3,12 @@
 # built-in simulated robot (two corner lidars, people walking around it), shows the live tracks,
 # and leaves a picture of the scene in out/demo/scene.svg.
 #
-#   scripts/demo.sh [SECONDS]      # default 30; Ctrl-C stops earlier, cleanly
+#   scripts/demo.sh [SECONDS] [SCENARIO]   # default 30 s of config/sim.yaml's scenario (crossing:
+#                                          # SLOW, then STOP); e.g. walk_around; Ctrl-C stops early
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-30}"
+scenario="${2:-}"
 
 scripts/install-deps.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
@@ -17,7 +19,13 @@ export CYCLONEDDS_URI="file://$PWD/config/cyclonedds-loopback.xml"
 out=out/demo
 mkdir -p "$out"
 
-build/daemon/safetrackd/safetrackd --config config/sim.yaml > "$out/safetrackd.log" 2>&1 &
+config=config/sim.yaml
+if [[ -n "$scenario" ]]; then
+  # Same robot, another world (the config is validated: an unknown name is reported by key).
+  config="$out/sim-$scenario.yaml"
+  sed "s/^  scenario: .*/  scenario: $scenario/" config/sim.yaml > "$config"
+fi
+build/daemon/safetrackd/safetrackd --config "$config" > "$out/safetrackd.log" 2>&1 &
 daemon=$!
 stop_daemon() {
   if kill -0 "$daemon" 2> /dev/null; then
@@ -32,4 +40,6 @@ build/tools/view/safetrack-view --robot-id sim_demo --duration-s "$seconds" --sv
 stop_daemon
 echo
 grep -E "final:|stopped|error|critical" "$out/safetrackd.log" || true
+# The safety output as it changed (SLOW and STOP while the person crosses ahead of the robot).
+grep -E "safety: " "$out/safetrackd.log" | head -20 || true
 echo "demo: daemon log in $out/safetrackd.log, picture in $out/scene.svg"

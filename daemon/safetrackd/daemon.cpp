@@ -336,6 +336,7 @@ void Daemon::fusion_loop() {
   Predictor& predictor = *predictor_;
   SafetyDecision& decision = *decision_;
   const double period_s = 1e-9 * static_cast<double>(period.count());
+  SafetySnapshot held_reason;  ///< of the last command the decision set itself
 
   while (!stop_requested_.load(std::memory_order_relaxed)) {
     const std::uint64_t missed = timer.wait_next();
@@ -403,10 +404,17 @@ void Daemon::fusion_loop() {
     safety.fail_safe_causes = decided.fail_safe_causes;
     safety.fault_bits = fault_bits_of(decided.fail_safe_causes);
     safety.data_stamp_ns = oldest_data_ns;
-    if (decided.has_reason) {
+    if (decided.has_reason && decided.command == decided.decided_command) {
       safety.track_id = decided.reason.track_id;
       safety.min_distance_m = decided.reason.current_distance_m;
       safety.time_to_collision_s = decided.reason.time_to_collision_s;
+      held_reason = safety;
+    } else if (!decided.fail_safe_active && decided.command != SafetyCommand::kRun) {
+      // A command held through its release time keeps the reason that set it.
+      safety.reason = held_reason.reason;
+      safety.track_id = held_reason.track_id;
+      safety.min_distance_m = decided.has_reason ? decided.reason.current_distance_m
+                                                 : decided.min_stationary_distance_m;
     } else {
       safety.min_distance_m = decided.min_stationary_distance_m;
     }
@@ -642,7 +650,7 @@ void Daemon::publisher_loop() {
         log_->info("safety: {} (scale {:.2f}, {}{}, distance {:.2f} m, ttc {:.2f} s)",
                    ipc::can::command_name(sf.command), sf.speed_scale,
                    ipc::can::reason_name(sf.reason),
-                   sf.track_id != 0 ? fmt::format(" track {}", sf.track_id) : std::string(),
+                   sf.track_id != 0 ? fmt::format(" #{}", sf.track_id) : std::string(),
                    sf.min_distance_m, sf.time_to_collision_s);
         last_command = sf.command;
       }

@@ -176,6 +176,45 @@ TEST_F(DaemonFixture, LostSensorIsReportedStaleAndHealthFaults) {
   EXPECT_NE(log.find("sensor 'rear_right' stale"), std::string::npos) << log;
 }
 
+// The safety output over DDS: RUN while the walker circles the standing robot at 2.2 m, and the
+// fail-safe PROTECTIVE_STOP, naming the stale sensor, once a required sensor goes silent.
+TEST_F(DaemonFixture, SafetyCommandFailsSafeWhenARequiredSensorIsLost) {
+  const int domain = unique_domain(11);
+  const std::string robot = "it_safety_" + std::to_string(getpid());
+  const auto config =
+      write_config(robot, domain,
+                   "fault_injection: {silence_sensor: rear_right, silence_sensor_after_s: 2.5}\n");
+  ChildProcess daemon(SAFETRACKD_PATH, {"--config", config.string()}, dds_env(), dir, "safetrackd");
+  // 20 commands a second: 100 cover the healthy start and well over a second of the fault.
+  ChildProcess echo(SAFETRACK_ECHO_PATH,
+                    {"--topic", "safety", "--robot-id", robot, "--domain", std::to_string(domain),
+                     "--count", "100", "--timeout-s", "30"},
+                    dds_env(), dir, "echo");
+  ASSERT_TRUE(echo.wait_for_exit(40s).has_value());
+  daemon.send_signal(SIGTERM);
+  ASSERT_TRUE(daemon.wait_for_exit(10s).has_value());
+  auto samples = json_lines(echo.stdout_text());
+  ASSERT_EQ(samples.size(), 100U) << echo.stderr_text();
+  std::sort(samples.begin(), samples.end(), [](const auto& a, const auto& b) {
+    return a.at("stamp_ns").template get<std::int64_t>() <
+           b.at("stamp_ns").template get<std::int64_t>();
+  });
+  const auto first_run = std::find_if(samples.begin(), samples.end(),
+                                      [](const auto& s) { return s.at("command") == "run"; });
+  ASSERT_NE(first_run, samples.end()) << "never RUN while every sensor was fresh";
+  const auto& last = samples.back();
+  EXPECT_EQ(last.at("command"), "protective_stop") << last.dump();
+  EXPECT_EQ(last.at("reason"), "sensor_stale") << last.dump();
+  EXPECT_EQ(last.at("speed_scale"), 0.0);
+  EXPECT_NE(last.at("fault_bits").get<std::uint32_t>(), 0U) << last.dump();
+  // Sequence numbers count up without gaps on a reliable topic.
+  for (std::size_t i = 1; i < samples.size(); ++i) {
+    EXPECT_EQ(samples[i].at("sequence_number").get<std::uint64_t>(),
+              samples[i - 1].at("sequence_number").get<std::uint64_t>() + 1)
+        << i;
+  }
+}
+
 // systemd's side: READY=1 once running, WATCHDOG=1 while the fusion loop beats, no more pings
 // once it stalls (here by fault injection), and STOPPING=1 plus exit 0 on SIGTERM.
 TEST_F(DaemonFixture, NotifiesSystemdAndStopsPingingWhenFusionStalls) {

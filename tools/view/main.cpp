@@ -6,6 +6,8 @@
 #include <unistd.h>
 #include <CLI/CLI.hpp>
 
+#include <array>
+
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -118,7 +120,8 @@ int main(int argc, char** argv) {
   }
   auto track_reader = dds::TrackReader::create(*ctx, {robot_id, std::nullopt, 1});
   auto health_reader = dds::HealthReader::create(*ctx, {robot_id, std::nullopt, 1});
-  if (!track_reader || !health_reader) {
+  auto safety_reader = dds::SafetyCommandReader::create(*ctx, {robot_id, std::nullopt, 1});
+  if (!track_reader || !health_reader || !safety_reader) {
     std::cerr << "safetrack-view: cannot create DDS readers\n";
     return 2;
   }
@@ -127,6 +130,11 @@ int main(int argc, char** argv) {
   std::vector<safetrack::tools::TrackSample> history;
   std::optional<SimInfo> sim;
   std::string health_line = "health: waiting";
+  // The safety command: the current one, and when each kind was first seen (the demo's point).
+  std::string safety_line = "safety: waiting";
+  dds::SafetyCommandData safety;
+  std::array<std::uint64_t, 3> safety_cycles{};  ///< by SafetyCommandKind
+  std::array<std::int64_t, 3> safety_first_ns{};
   const bool tty = isatty(STDOUT_FILENO) != 0 && !quiet;
   const std::int64_t start_ns = mono_now_ns();
   std::int64_t first_stamp_ns = 0;
@@ -156,6 +164,24 @@ int main(int argc, char** argv) {
         health_line += fmt::format("\n  sensor {:<12} {:<6} age {:5.0f} ms  batches {}  drops {}",
                                    s.name, s.state == dds::SensorState::kOk ? "ok" : "STALE",
                                    s.age_ms, s.batches, s.drops);
+      }
+    }
+    while (true) {
+      auto r = safety_reader->try_take_next(safety);
+      if (!r || *r != dds::TakeResult::kNewData) break;
+      const auto k = static_cast<std::size_t>(safety.command);
+      if (k >= safety_cycles.size()) continue;
+      ++safety_cycles[k];
+      if (safety_first_ns[k] == 0) safety_first_ns[k] = safety.stamp_ns;
+      safety_line =
+          fmt::format("safety: {:<15} scale {:.2f}  reason {}", dds::to_string(safety.command),
+                      safety.speed_scale, dds::to_string(safety.reason));
+      if (safety.track_id != 0) safety_line += fmt::format(" (track #{})", safety.track_id);
+      if (std::isfinite(safety.min_distance_m)) {
+        safety_line += fmt::format("  distance {:.2f} m", safety.min_distance_m);
+      }
+      if (std::isfinite(safety.time_to_collision_s)) {
+        safety_line += fmt::format("  ttc {:.1f} s", safety.time_to_collision_s);
       }
     }
     bool got = false;
@@ -197,17 +223,29 @@ int main(int argc, char** argv) {
                          robot_id, t_s, tracks.cycle(), confirmed, moving)
                   << ascii_map(tracks, 6.0, 72, 28)
                   << "  # robot   letters: moving tracks   o: moving footprint   .: static\n"
-                  << rows << health_line << '\n'
+                  << rows << safety_line << '\n'
+                  << health_line << '\n'
                   << std::flush;
       } else if (static_cast<int>(t_s * 5) % 5 == 0) {
-        std::cout << fmt::format("t {:5.1f} s  cycle {}  tracks {} ({} moving)\n", t_s,
-                                 tracks.cycle(), confirmed, moving)
+        std::cout << fmt::format("t {:5.1f} s  cycle {}  tracks {} ({} moving)  {}\n", t_s,
+                                 tracks.cycle(), confirmed, moving, safety_line)
                   << std::flush;
       }
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
 
+  // When each command was first output, in the time of the view (t = 0 at the first tracks).
+  std::string firsts;
+  for (const auto kind : {dds::SafetyCommandKind::kRun, dds::SafetyCommandKind::kSlow,
+                          dds::SafetyCommandKind::kProtectiveStop}) {
+    const auto k = static_cast<std::size_t>(kind);
+    firsts += fmt::format("  {} {} cycles", dds::to_string(kind), safety_cycles[k]);
+    if (safety_first_ns[k] != 0 && first_stamp_ns != 0) {
+      firsts += fmt::format(" (first at t = {:.1f} s)",
+                            1e-9 * static_cast<double>(safety_first_ns[k] - first_stamp_ns));
+    }
+  }
   if (!svg_path.empty()) {
     std::optional<safetrack::sim::SimWorld> world;
     double world_t = 0.0;
@@ -221,10 +259,12 @@ int main(int argc, char** argv) {
     options.title = fmt::format("safetrack: robot '{}'{}, {} track samples over {:.1f} s", robot_id,
                                 sim ? ", simulated scenario " + sim->scenario : std::string(),
                                 history.size(), history.empty() ? 0.0 : history.back().t_s);
+    if (safety_cycles[1] + safety_cycles[2] > 0) options.title += ";" + firsts;
     std::ofstream(svg_path) << safetrack::tools::render_scene_svg(
         history, world ? &*world : nullptr, world_t, options);
     std::cout << "safetrack-view: wrote " << svg_path << '\n';
   }
   std::cout << fmt::format("safetrack-view: {} track samples received\n", history.size());
+  std::cout << "safetrack-view: safety commands:" << firsts << '\n';
   return history.empty() ? 1 : 0;
 }

@@ -83,7 +83,8 @@ constexpr std::array<ScenarioInfo, 12> kScenarios{{
     {"walk_around",
      "a person walks all the way round the still robot, through every lidar's field of view and "
      "out of it, while a second one walks by and back"},
-    {"crossing", "the robot drives forward at 0.5 m/s while a person crosses its path ahead"},
+    {"crossing",
+     "the robot drives forward at 0.5 m/s while a person crosses its path 0.5 m ahead of it"},
     {"static_only", "furniture only (table, cabinet, wall, box): nothing may ever move"},
     {"table_stop",
      "a person walks past a table, comes back, stands next to it for 12 s, then walks away"},
@@ -403,10 +404,12 @@ Expected<SimWorld, std::string> SimWorld::from_scenario(std::string_view name) {
     return SimWorld(RobotMotion{}, furniture(), std::move(walkers));
   }
   if (name == "crossing") {
-    // The robot drives forward at 0.5 m/s while a person crosses its path ahead of it.
+    // The robot drives forward at 0.5 m/s while a person crosses its path at x = 1 m, reaching
+    // the robot's centre line at t = 6.2 s, when the robot's front edge is 0.5 m from them (a
+    // close call: the scripted robot does not brake, so the safety output must slow and stop it).
     RobotMotion robot{Pose2D{-3.0, 0.0, 0.0}, Twist2D{0.5, 0.0, 0.0}};
     std::vector<Walker> walkers{
-        Walker{1, {{1.0, -4.0, 0.0}, {1.0, 4.0, 2.0}, {1.0, -4.0, 2.0}}, 1.2, 0.5, true},
+        Walker{1, {{1.0, -4.0, 0.0}, {1.0, 4.0, 2.0}, {1.0, -4.0, 2.0}}, 1.2, 2.9, true},
     };
     return SimWorld(robot, furniture(), std::move(walkers));
   }
