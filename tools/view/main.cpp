@@ -240,9 +240,9 @@ int main(int argc, char** argv) {
   for (const auto kind : {dds::SafetyCommandKind::kRun, dds::SafetyCommandKind::kSlow,
                           dds::SafetyCommandKind::kProtectiveStop}) {
     const auto k = static_cast<std::size_t>(kind);
-    firsts += fmt::format("  {} {} cycles", dds::to_string(kind), safety_cycles[k]);
+    firsts += fmt::format("  {} {}", dds::to_string(kind), safety_cycles[k]);
     if (safety_first_ns[k] != 0 && first_stamp_ns != 0) {
-      firsts += fmt::format(" (first at t = {:.1f} s)",
+      firsts += fmt::format(" (first {:.1f} s)",
                             1e-9 * static_cast<double>(safety_first_ns[k] - first_stamp_ns));
     }
   }
@@ -259,12 +259,12 @@ int main(int argc, char** argv) {
     options.title = fmt::format("safetrack: robot '{}'{}, {} track samples over {:.1f} s", robot_id,
                                 sim ? ", simulated scenario " + sim->scenario : std::string(),
                                 history.size(), history.empty() ? 0.0 : history.back().t_s);
-    if (safety_cycles[1] + safety_cycles[2] > 0) options.title += ";" + firsts;
+    if (safety_cycles[1] + safety_cycles[2] > 0) options.subtitle = "safety cycles:" + firsts;
     std::ofstream(svg_path) << safetrack::tools::render_scene_svg(
         history, world ? &*world : nullptr, world_t, options);
     std::cout << "safetrack-view: wrote " << svg_path << '\n';
   }
   std::cout << fmt::format("safetrack-view: {} track samples received\n", history.size());
-  std::cout << "safetrack-view: safety commands:" << firsts << '\n';
+  std::cout << "safetrack-view: safety command cycles:" << firsts << '\n';
   return history.empty() ? 1 : 0;
 }

@@ -35,7 +35,8 @@ class Canvas {
 std::string render_scene_svg(const std::vector<TrackSample>& samples, const sim::SimWorld* world,
                              double world_t_s, const SceneSvgOptions& options) {
   Canvas c(options);
-  const double legend_h = 70.0;
+  const double legend_h = options.subtitle.empty() ? 70.0 : 90.0;
+  const double legend_y = options.subtitle.empty() ? 0.0 : 18.0;
   c.out += fmt::format(
       "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{0:.0f}\" height=\"{1:.0f}\" "
       "viewBox=\"0 0 {0:.0f} {1:.0f}\" font-family=\"sans-serif\">\n"
@@ -117,6 +118,10 @@ std::string render_scene_svg(const std::vector<TrackSample>& samples, const sim:
     }
   }
 
+  if (!options.subtitle.empty()) {
+    c.out += fmt::format("<text x=\"10\" y=\"{:.0f}\" font-size=\"13\">{}</text>\n", c.size() + 43,
+                         options.subtitle);
+  }
   c.out += fmt::format(
       "<text x=\"10\" y=\"{:.0f}\" font-size=\"15\">{}</text>\n"
       "<text x=\"10\" y=\"{:.0f}\" font-size=\"12\" fill=\"#555\">Robot frame (black), 1 m grid, x "
@@ -124,7 +129,7 @@ std::string render_scene_svg(const std::vector<TrackSample>& samples, const sim:
       "velocity.</text>\n"
       "<text x=\"10\" y=\"{:.0f}\" font-size=\"12\" fill=\"#555\">Dashed circles: simulated people "
       "(ground truth); grey: simulated furniture and walls.</text>\n</svg>\n",
-      c.size() + 25, options.title, c.size() + 45, c.size() + 62);
+      c.size() + 25, options.title, c.size() + 45 + legend_y, c.size() + 62 + legend_y);
   return c.out;
 }
 

@@ -25,6 +25,7 @@ struct SceneSvgOptions {
   double half_extent_m{6.0};  ///< the picture shows [-h, h] around the robot
   double pixels_per_m{60.0};
   std::string title;
+  std::string subtitle;  ///< a second line under the title (e.g. the safety commands), if any
 };
 
 /// The world (if given) is drawn at scenario time `world_t_s`, in the base frame of that time.
