@@ -213,42 +213,13 @@ Expected<DecodedStatusFrame, DecodeError> decode_status(std::span<const std::uin
   return out;
 }
 
+// One spelling of the names for DDS, CAN tools and logs: the DDS message module's.
 std::string_view command_name(SafetyCommandKind command) noexcept {
-  switch (command) {
-    case SafetyCommandKind::kRun:
-      return "run";
-    case SafetyCommandKind::kSlow:
-      return "slow";
-    case SafetyCommandKind::kProtectiveStop:
-      return "protective_stop";
-  }
-  return "invalid";
+  return dds::to_string(command);
 }
 
 std::string_view reason_name(SafetyReason reason) noexcept {
-  switch (reason) {
-    case SafetyReason::kNone:
-      return "none";
-    case SafetyReason::kTrack:
-      return "track";
-    case SafetyReason::kStationaryObstacle:
-      return "stationary_obstacle";
-    case SafetyReason::kSensorStale:
-      return "sensor_stale";
-    case SafetyReason::kInputStale:
-      return "input_stale";
-    case SafetyReason::kFusionOverrun:
-      return "fusion_overrun";
-    case SafetyReason::kCalibrationInvalid:
-      return "calibration_invalid";
-    case SafetyReason::kPlanInvalid:
-      return "plan_invalid";
-    case SafetyReason::kStartup:
-      return "startup";
-    case SafetyReason::kInternalFault:
-      return "internal_fault";
-  }
-  return "unknown";
+  return dds::to_string(reason);
 }
 
 std::string_view to_string(FrameStatus status) noexcept {

@@ -328,8 +328,44 @@ class PlanSample {
 // String names of the enumerations, as used by safetrack-echo and docs/DDS.md
 // ("confirmed", "protective_stop", "sensor_stale", ...).
 std::string_view to_string(TrackState value) noexcept;
-std::string_view to_string(SafetyCommandKind value) noexcept;
-std::string_view to_string(SafetyReason value) noexcept;
+// Inline (header-only): the CAN codec uses these names without linking the DDS library.
+constexpr std::string_view to_string(SafetyCommandKind value) noexcept {
+  switch (value) {
+    case SafetyCommandKind::kRun:
+      return "run";
+    case SafetyCommandKind::kSlow:
+      return "slow";
+    case SafetyCommandKind::kProtectiveStop:
+      return "protective_stop";
+  }
+  return "unknown";
+}
+
+constexpr std::string_view to_string(SafetyReason value) noexcept {
+  switch (value) {
+    case SafetyReason::kNone:
+      return "none";
+    case SafetyReason::kTrack:
+      return "track";
+    case SafetyReason::kStationaryObstacle:
+      return "stationary_obstacle";
+    case SafetyReason::kSensorStale:
+      return "sensor_stale";
+    case SafetyReason::kInputStale:
+      return "input_stale";
+    case SafetyReason::kFusionOverrun:
+      return "fusion_overrun";
+    case SafetyReason::kCalibrationInvalid:
+      return "calibration_invalid";
+    case SafetyReason::kPlanInvalid:
+      return "plan_invalid";
+    case SafetyReason::kStartup:
+      return "startup";
+    case SafetyReason::kInternalFault:
+      return "internal_fault";
+  }
+  return "unknown";
+}
 std::string_view to_string(HealthState value) noexcept;
 std::string_view to_string(SensorState value) noexcept;
 
