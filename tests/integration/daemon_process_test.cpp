@@ -160,13 +160,17 @@ TEST_F(DaemonFixture, LostSensorIsReportedStaleAndHealthFaults) {
   ASSERT_TRUE(daemon.wait_for_exit(10s).has_value());
   const auto samples = json_lines(echo.stdout_text());
   ASSERT_EQ(samples.size(), 12U) << echo.stderr_text();
-  // Healthy first (on a slow, sanitized build the very first sample may precede a sensor's first
-  // scan), then the fault, and it stays.
+  // Healthy first, then the fault, and it stays. (On a slow, sanitized build the first samples
+  // may be faults too: a sensor whose first scan comes later than its deadline is stale.)
   const auto first_ok = std::find_if(samples.begin(), samples.end(),
                                      [](const auto& s) { return s.at("state") == "ok"; });
-  const auto first_fault = std::find_if(samples.begin(), samples.end(),
-                                        [](const auto& s) { return s.at("state") == "fault"; });
-  EXPECT_LT(first_ok, first_fault) << "never healthy before the sensor went silent";
+  ASSERT_NE(first_ok, samples.end()) << "never healthy before the sensor went silent";
+  const auto fault_after_ok = std::find_if(
+      first_ok, samples.end(), [](const auto& s) { return s.at("state") == "fault"; });
+  ASSERT_NE(fault_after_ok, samples.end()) << "the lost sensor never made health fault";
+  EXPECT_TRUE(std::all_of(fault_after_ok, samples.end(),
+                          [](const auto& s) { return s.at("state") == "fault"; }))
+      << "health went back to ok although the sensor stayed silent";
   const auto& last = samples.back();
   EXPECT_EQ(last.at("state"), "fault");
   EXPECT_EQ(last.at("sensors")[0].at("state"), "ok");
