@@ -3,7 +3,6 @@
 add_library(safetrack_core
   src/fusion_grid.cpp
   src/clustering.cpp
-  src/cluster_tracker.cpp
   src/fusion_cycle.cpp
   src/kalman_cv.cpp
   src/hypotheses.cpp

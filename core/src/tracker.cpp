@@ -93,6 +93,9 @@ void Tracker::update(const Clustering& clustering, MonoTimeNs stamp_ns, const Po
       t.first_seen_ns += shift;
       t.last_seen_ns += shift;
     }
+    for (Internal& in : internal_) {
+      for (MonoTimeNs& h : in.history_ns) h += shift;
+    }
     last_stamp_ns_ = stamp_ns;
   }
   consecutive_skips_ = 0;
@@ -308,7 +311,7 @@ void Tracker::update(const Clustering& clustering, MonoTimeNs stamp_ns, const Po
     }
     t.footprint_first = in.shape_first;
     t.footprint_count = in.shape_count;
-    classify(t, in);
+    classify(t, in, stamp_ns);
   }
 
   const HypothesisCounters& hc = generator_.counters();
@@ -348,6 +351,9 @@ void Tracker::predict_tracks(double dt_s, const Pose2D& motion, bool odometry_re
     const Eigen::Vector2d displacement = in.kf.x.head<2>() - p_prev;  // previous frame
     cv_ego_motion(in.kf, motion);
     in.previous_position = Rt * (p_prev - t_motion);
+    for (std::uint32_t k = 0; k < in.history_count; ++k) {
+      in.history[k] = Rt * (in.history[k] - t_motion);  // world-fixed points
+    }
     if (odometry_reset) {
       // The robot's motion is unknown: the velocity is, too; the position is off by at most the
       // largest plausible motion.
@@ -358,6 +364,8 @@ void Tracker::predict_tracks(double dt_s, const Pose2D& motion, bool odometry_re
       in.kf.P.bottomRightCorner<2, 2>() = v * v * Eigen::Matrix2d::Identity();
       in.kf.P.topLeftCorner<2, 2>() += ego_bound_m * ego_bound_m * Eigen::Matrix2d::Identity();
       in.reclassify_after_reset = true;
+      in.history_count = 0;  // where the past positions lie now is unknown
+      in.history_next = 0;
     }
 
     // The shape: last cells moved by the predicted displacement, then into the current frame.
@@ -667,7 +675,32 @@ void Tracker::start_track(std::span<const GridCell> cells, const ObjectFeatures&
   ++counters_.created;
 }
 
-void Tracker::classify(Track& t, Internal& in) const {
+double Tracker::record_and_displacement(Internal& in, MonoTimeNs stamp_ns) const {
+  const Eigen::Vector2d p = in.kf.x.head<2>();
+  const auto window_ns = static_cast<MonoTimeNs>(params_.moving_window_s * 1e9);
+  const MonoTimeNs spacing = window_ns / static_cast<MonoTimeNs>(kHistory - 2);
+  const std::uint32_t newest = (in.history_next + kHistory - 1) % kHistory;
+  if (in.history_count == 0 || stamp_ns - in.history_ns[newest] >= spacing) {
+    in.history[in.history_next] = p;
+    in.history_ns[in.history_next] = stamp_ns;
+    in.history_next = static_cast<std::uint32_t>((in.history_next + 1) % kHistory);
+    in.history_count = std::min<std::uint32_t>(in.history_count + 1, kHistory);
+  }
+  // The anchor: the newest sample at least window_ns old, else the oldest one.
+  std::uint32_t anchor = (in.history_next + kHistory - in.history_count) % kHistory;
+  for (std::uint32_t k = 1; k <= in.history_count; ++k) {
+    const std::uint32_t j = (in.history_next + kHistory - k) % kHistory;
+    if (stamp_ns - in.history_ns[j] >= window_ns) {
+      anchor = j;
+      break;
+    }
+  }
+  return (p - in.history[anchor]).norm();
+}
+
+void Tracker::classify(Track& t, Internal& in, MonoTimeNs stamp_ns) const {
+  const bool evidence = params_.moving_min_displacement_m > 0.0;
+  const double displacement = evidence ? record_and_displacement(in, stamp_ns) : 0.0;
   const Eigen::Matrix2d Pvv = in.kf.P.bottomRightCorner<2, 2>();
   const double sigma_max = std::sqrt(std::max(largest_eigenvalue(Pvv), 0.0));
   t.velocity_converged = sigma_max <= params_.velocity_converged_sigma_mps;
@@ -681,7 +714,8 @@ void Tracker::classify(Track& t, Internal& in) const {
       speed > 1e-9 ? std::sqrt(std::max(v.dot(Pvv * v), 0.0)) / speed : sigma_max;
   if (!t.is_moving) {
     if (t.velocity_converged && speed > params_.moving_enter_mps &&
-        speed > params_.moving_sigma_factor * speed_sigma) {
+        speed > params_.moving_sigma_factor * speed_sigma &&
+        (!evidence || (t.measured_by != 0 && displacement >= params_.moving_min_displacement_m))) {
       t.is_moving = true;
     }
   } else if (speed < params_.moving_leave_mps) {

@@ -1,7 +1,6 @@
 add_executable(core_tests
   fusion_grid_test.cpp
   clustering_test.cpp
-  cluster_tracker_test.cpp
 )
 target_link_libraries(core_tests PRIVATE safetrack_core GTest::gtest_main)
 safetrack_target_defaults(core_tests)

@@ -126,6 +126,41 @@ TEST(FusionCycle, HoldsTheLatestBatchOfASlowSensor) {
   EXPECT_TRUE(cycle.clustering().clusters().empty());
 }
 
+// Step 2 of the method: a sensor's last aggregate_scans batches are fused together, each moved
+// into the current frame by the odometry since it was taken, so a foot seen in one scan and not
+// the next stays in the grid. With aggregate_scans = 1 only the newest batch counts.
+TEST(FusionCycle, AggregatesTheLastScansOfASensorCorrectedByOdometry) {
+  for (const int k : {1, 2}) {
+    FusionParams params;
+    params.aggregate_scans = k;
+    params.max_batch_age_s = 1.0;
+    FusionCycle cycle(params, std::vector<std::size_t>{16});
+    BatchHeader h;
+    // Scan 1: a foot 2 m ahead. The robot then drives 0.3 m forward.
+    h.stamp_ns = kCycleNs;
+    cycle.begin();
+    cycle.add_batch(h, std::vector<ObstaclePoint>{{2.05F, 0.05F, 0.1F}});
+    cycle.finish(h.stamp_ns, Pose2D{});
+    // Scan 2: the foot is not seen, another object is 1 m to the left.
+    h.stamp_ns = 2 * kCycleNs;
+    cycle.begin();
+    cycle.add_batch(h, std::vector<ObstaclePoint>{{0.05F, 1.05F, 0.1F}});
+    cycle.finish(h.stamp_ns, Pose2D{0.3, 0.0, 0.0});
+    const auto clusters = cycle.clustering().clusters();
+    if (k == 1) {
+      ASSERT_EQ(clusters.size(), 1U) << "only the newest scan";
+      EXPECT_NEAR(clusters[0].centroid_y_m, 1.05, 1e-6);
+    } else {
+      ASSERT_EQ(clusters.size(), 2U) << "both scans";
+      // The foot of scan 1, moved into the current frame: 0.3 m closer.
+      const bool first_is_foot = clusters[0].centroid_x_m > 1.0;
+      const auto& foot = clusters[first_is_foot ? 0 : 1];
+      EXPECT_NEAR(foot.centroid_x_m, 1.75, 1e-6);
+      EXPECT_NEAR(foot.centroid_y_m, 0.05, 1e-6);
+    }
+  }
+}
+
 // A batch of a sensor that is not configured is counted, not fused; points beyond the sensor's
 // capacity are counted as truncated.
 TEST(FusionCycle, CountsUnknownSensorsAndTruncatedPoints) {

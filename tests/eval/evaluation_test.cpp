@@ -1,10 +1,12 @@
 // The evaluation around the metrics (tools/eval): reading safetrack-echo recordings, the ground
-// truth in the robot frame, and the in-process runner on the simulated scenarios.
+// truth in the robot frame, the simulated run, and the in-process runner on the simulated
+// scenarios.
 #include "safetrack/eval/evaluation.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -114,6 +116,110 @@ TEST(GroundTruthTest, HiddenObjectsAreDontCare) {
   all.min_visible_hits = 0;
   GroundTruth everything(world, lidars, all);
   EXPECT_TRUE(everything.at(0.0)[1].evaluated);
+}
+
+// A pipeline that tracks nothing and notes what the simulation gives it.
+class ProbePipeline final : public TrackingPipeline {
+ public:
+  struct Batch {
+    std::uint16_t sensor;
+    std::uint64_t sequence;
+    MonoTimeNs stamp_ns;
+    std::uint32_t points;
+    std::uint64_t cycle;  // finished cycles before this batch
+  };
+  void begin() override { ++begun; }
+  void add_batch(const BatchHeader& h, std::span<const ObstaclePoint> p) override {
+    batches.push_back(Batch{h.sensor_index, h.sequence, h.stamp_ns, h.point_count, finished});
+    EXPECT_EQ(p.size(), h.point_count);
+  }
+  void finish(MonoTimeNs stamp_ns, const Pose2D& motion) override {
+    ++finished;
+    stamps.push_back(stamp_ns);
+    motions.push_back(motion);
+  }
+  std::span<const Track> tracks() const override { return {}; }
+
+  std::uint64_t begun{0};
+  std::uint64_t finished{0};
+  std::vector<Batch> batches;
+  std::vector<MonoTimeNs> stamps;
+  std::vector<Pose2D> motions;
+};
+
+// The simulated run: one callback per fusion cycle after the pipeline finished it, at k / rate;
+// each lidar's scans at its own rate and phase, in sequence, each into the first cycle at or
+// after its time; without odometry noise the odometry is the true pose and the motion between
+// cycles is the true one (identity at the first).
+TEST(RunSimulation, DrivesLidarsAndOdometryPerFusionCycle) {
+  auto world = sim::SimWorld::from_scenario("walk_around");
+  ASSERT_TRUE(world.has_value());
+  SimulationParams params;
+  params.duration_s = 1.0;
+  params.rig.odometry_noise = false;
+  ProbePipeline probe;
+  std::vector<SimCycle> cycles;
+  const auto n = run_simulation(*world, params, probe, [&](const SimCycle& c) {
+    EXPECT_EQ(probe.finished, c.index);
+    cycles.push_back(c);
+  });
+  ASSERT_TRUE(n.has_value()) << n.error();
+  EXPECT_EQ(*n, 20U);  // 1 s at 20 Hz
+  ASSERT_EQ(cycles.size(), 20U);
+  EXPECT_EQ(probe.begun, 20U);
+  for (std::size_t k = 0; k < cycles.size(); ++k) {
+    const SimCycle& c = cycles[k];
+    EXPECT_EQ(c.index, k + 1);
+    EXPECT_NEAR(c.t_s, static_cast<double>(k + 1) / 20.0, 1e-12);
+    EXPECT_EQ(c.stamp_ns, sim_stamp(c.t_s));
+    EXPECT_EQ(probe.stamps[k], c.stamp_ns);
+    const Pose2D truth = world->robot_pose(c.t_s);
+    EXPECT_EQ(c.true_pose.x_m, truth.x_m);
+    EXPECT_EQ(c.odometry_pose.x_m, c.true_pose.x_m);
+    EXPECT_EQ(c.odometry_pose.yaw_rad, c.true_pose.yaw_rad);
+    const Pose2D expected =
+        k == 0 ? Pose2D{} : relative_motion(cycles[k - 1].true_pose, c.true_pose);
+    EXPECT_NEAR(probe.motions[k].x_m, expected.x_m, 1e-12);
+    EXPECT_NEAR(probe.motions[k].yaw_rad, expected.yaw_rad, 1e-12);
+    EXPECT_GE(c.pipeline_s, 0.0);
+  }
+  // Lidar 0: 15 Hz from 0 s (16 scans up to 1 s); lidar 1: 15 Hz from 0.031 s (15 scans).
+  std::vector<std::uint64_t> per_sensor(2, 0);
+  for (const ProbePipeline::Batch& b : probe.batches) {
+    ASSERT_LT(b.sensor, 2U);
+    EXPECT_EQ(b.sequence, per_sensor[b.sensor]);
+    const double t = (b.sensor == 0 ? 0.0 : 0.031) + static_cast<double>(b.sequence) / 15.0;
+    EXPECT_NEAR(static_cast<double>(b.stamp_ns - kSimEpochNs), t * 1e9, 1e3);
+    // Into the first cycle at or after the scan's time.
+    EXPECT_LE(t, static_cast<double>(b.cycle + 1) / 20.0 + 1e-9);
+    if (b.cycle > 0) {
+      EXPECT_GT(t, static_cast<double>(b.cycle) / 20.0 + 1e-9);
+    }
+    EXPECT_LE(b.points, 541U);
+    ++per_sensor[b.sensor];
+  }
+  EXPECT_EQ(per_sensor[0], 16U);
+  EXPECT_EQ(per_sensor[1], 15U);
+  EXPECT_EQ(max_points_per_sensor(params.rig), (std::vector<std::size_t>{541, 541}));
+}
+
+// A rate <= 0 is an error before anything runs.
+TEST(RunSimulation, RejectsRatesNotAboveZero) {
+  auto world = sim::SimWorld::from_scenario("walk_around");
+  ASSERT_TRUE(world.has_value());
+  ProbePipeline probe;
+  const auto never = [](const SimCycle&) { ADD_FAILURE() << "no cycle expected"; };
+  SimulationParams fusion;
+  fusion.rig.fusion_rate_hz = 0.0;
+  const auto a = run_simulation(*world, fusion, probe, never);
+  ASSERT_FALSE(a.has_value());
+  EXPECT_EQ(a.error(), "fusion rate must be > 0");
+  SimulationParams lidar;
+  lidar.rig.lidars[1].rate_hz = -1.0;
+  const auto b = run_simulation(*world, lidar, probe, never);
+  ASSERT_FALSE(b.has_value());
+  EXPECT_EQ(b.error(), "lidar rate must be > 0");
+  EXPECT_EQ(probe.begun, 0U);
 }
 
 // Records the tracks of every cycle of a pipeline, to score them again from the "recording".

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numbers>
 #include <optional>
@@ -278,6 +279,63 @@ TEST_F(TrackerFixture, StationaryTargetNeverBecomesMoving) {
   }
 }
 
+// The moving evidence: a fragment of a static wall, seen as a line of cells whose visible part
+// slides (cells appear at one end and vanish at the other: 0.3 m in 10 cycles), then dies.
+// Its velocity estimate passes the speed test, but it has not moved moving_min_displacement_m
+// from where it was born, so with the evidence rule it never becomes moving; without, it does.
+TEST_F(TrackerFixture, DriftingStaticFragmentNeverBecomesMovingWithTheEvidenceRule) {
+  auto run = [&](const TrackerParams& params) {
+    reset(params);
+    int moving_cycles = 0;
+    // A 3 x 2 cell fragment that, once its track is confirmed, is seen one cell further on in
+    // 3 cycles (a new beam hit at one end, the last one at the other end lost): 0.3 m in all.
+    constexpr int kShift[] = {0, 0, 0, 0, 0, 0, 1, 2, 3, 3, 3};
+    for (int k = 0; k <= 10; ++k) {
+      cycle({Box{40 + kShift[k], 20, 42 + kShift[k], 21}});
+      for (const Track& t : tracker_->tracks()) moving_cycles += t.is_moving ? 1 : 0;
+    }
+    for (int k = 0; k < 40; ++k) {  // gone: the track coasts and is deleted
+      cycle({});
+      for (const Track& t : tracker_->tracks()) moving_cycles += t.is_moving ? 1 : 0;
+    }
+    EXPECT_TRUE(tracker_->tracks().empty());
+    return moving_cycles;
+  };
+  TrackerParams without = TrackerParams{};
+  without.moving_min_displacement_m = 0.0;
+  EXPECT_GT(run(without), 0) << "the speed test alone is fooled by the fragment";
+  EXPECT_EQ(run(TrackerParams{}), 0);
+}
+
+// The evidence rule does not keep a person from being classified as moving: walking at 1 m/s
+// from where its track is born, it is moving within 10 cycles (0.5 s at 20 Hz), a few cycles
+// after the speed test alone; and a person who stood still for a while and starts walking, too.
+TEST_F(TrackerFixture, WalkingPersonBecomesMovingPromptlyWithTheEvidenceRule) {
+  auto cycles_to_moving = [&](const TrackerParams& params, int standing_cycles) {
+    reset(params);
+    for (int k = 0; k < standing_cycles; ++k) cycle({square_at(-3.0, 0.5, 3)});
+    for (int k = 0; k < 60; ++k) {
+      cycle({square_at(-3.0 + 0.05 * k, 0.5, 3)});
+      if (tracker_->tracks().size() == 1 && tracker_->tracks()[0].is_moving) return k;
+    }
+    return -1;
+  };
+  TrackerParams without = TrackerParams{};
+  without.moving_min_displacement_m = 0.0;
+  const int fast = cycles_to_moving(without, 0);
+  const int with_rule = cycles_to_moving(TrackerParams{}, 0);
+  std::printf("walking from birth: moving after %d cycles without the rule, %d with\n", fast,
+              with_rule);
+  ASSERT_GE(fast, 0);
+  ASSERT_GE(with_rule, 0);
+  EXPECT_LE(with_rule, 10);
+  EXPECT_GE(with_rule, fast);
+  const int from_standing = cycles_to_moving(TrackerParams{}, 100);
+  std::printf("walking after 5 s standing: moving after %d cycles\n", from_standing);
+  ASSERT_GE(from_standing, 0);
+  EXPECT_LE(from_standing, 12);
+}
+
 // While the robot drives and turns, a static object stays static: the state, its covariance
 // and the shape are moved into each new frame.
 TEST_F(TrackerFixture, EgoMotionKeepsAStaticObjectStatic) {
@@ -529,7 +587,7 @@ TEST(TrackerParams, DefaultsLieWithinTheirBounds) {
   TrackerParams p;
   p.serialize(checker);
   EXPECT_EQ(checker.nested_structs, 3);
-  EXPECT_EQ(checker.fields, 41);
+  EXPECT_EQ(checker.fields, 43);
   EXPECT_TRUE(checker.outside.empty()) << (checker.outside.empty() ? "" : checker.outside[0]);
 }
 

@@ -1,6 +1,6 @@
 # safetrack-safety-eval: the safety decision on the simulated scenarios, in process, against the
 # simulator's ground truth (docs/SAFETY.md). The runner is a library so tests/safety_eval asserts
-# on it. Reuses the evaluation's simulated rig (tools/eval: eval::SimRig).
+# on it. Reuses the evaluation's simulated run (tools/eval: eval::run_simulation).
 add_library(safetrack_safety_eval src/safety_eval.cpp)
 target_include_directories(safetrack_safety_eval PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(safetrack_safety_eval PUBLIC safetrack_eval safetrack_core safetrack_driver_sim

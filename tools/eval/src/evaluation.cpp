@@ -1,25 +1,12 @@
 #include "safetrack/eval/evaluation.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <numbers>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "safetrack/core/pose2d.hpp"
-
 namespace safetrack::eval {
-namespace {
-
-constexpr MonoTimeNs kEpochNs = 1'000'000'000;  // scenario time 0 of in-process runs
-
-MonoTimeNs to_stamp(double t_s) {
-  return kEpochNs + static_cast<MonoTimeNs>(std::llround(t_s * 1e9));
-}
-
-}  // namespace
 
 PipelineFactory full_pipeline(const FusionParams& params) {
   return make_pipeline_factory<FusionCycle>(params);
@@ -27,16 +14,6 @@ PipelineFactory full_pipeline(const FusionParams& params) {
 
 PipelineFactory baseline_pipeline(const FusionParams& params) {
   return make_pipeline_factory<FusionCycle>(params);
-}
-
-SimRig SimRig::demo_robot() {
-  constexpr double kPi = std::numbers::pi;
-  SimRig rig;
-  sim::SimLidarParams p;  // 270 deg, 541 beams, 20 m, 1 cm noise
-  p.beam_divergence_rad = 0.01;
-  rig.lidars.push_back(Lidar{LidarSpec{{0.4, 0.3, 0.2, kPi / 4}, p}, 15.0, 0.0});
-  rig.lidars.push_back(Lidar{LidarSpec{{-0.4, -0.3, 0.2, -3 * kPi / 4}, p}, 15.0, 0.031});
-  return rig;
 }
 
 void score_frame(MotAccumulator& acc, std::span<const GtObject> gt, std::span<const Track> tracks,
@@ -56,84 +33,38 @@ Expected<ScenarioReport, std::string> run_scenario(std::string_view scenario,
   auto world = sim::SimWorld::from_scenario(scenario);
   if (!world) return Unexpected{world.error()};
   const SimRig& rig = params.rig;
-  if (!(rig.fusion_rate_hz > 0.0)) return Unexpected{std::string("fusion rate must be > 0")};
-
-  std::vector<std::unique_ptr<sim::SimLidar>> lidars;
   std::vector<LidarSpec> specs;
-  std::vector<std::size_t> max_points;
-  std::vector<double> next_scan_s;
-  std::vector<std::uint64_t> sequence;
-  std::size_t largest = 0;
-  for (std::size_t i = 0; i < rig.lidars.size(); ++i) {
-    const SimRig::Lidar& l = rig.lidars[i];
-    if (!(l.rate_hz > 0.0)) return Unexpected{std::string("lidar rate must be > 0")};
-    lidars.push_back(std::make_unique<sim::SimLidar>(*world, l.spec.mount, l.spec.params, kEpochNs,
-                                                     params.seed + i));
-    specs.push_back(l.spec);
-    const auto beams = static_cast<std::size_t>(std::max(1, l.spec.params.beams));
-    max_points.push_back(beams);
-    largest = std::max(largest, beams);
-    next_scan_s.push_back(l.phase_s);
-    sequence.push_back(0);
-  }
-  std::unique_ptr<TrackingPipeline> pipeline = factory(max_points);
-  sim::SimOdometry odometry(*world, rig.odometry, params.seed * 7919 + 17);
+  for (const SimRig::Lidar& l : rig.lidars) specs.push_back(l.spec);
+  std::unique_ptr<TrackingPipeline> pipeline = factory(max_points_per_sensor(rig));
   GroundTruth truth(*world, specs, params.eval.truth);
   MotAccumulator acc(params.eval.mot);
-  std::vector<ObstaclePoint> buffer(largest);
+
+  double pipeline_s = 0.0;
+  std::uint64_t scored = 0;
+  std::uint64_t hypotheses = 0;
+  const auto cycles =
+      run_simulation(*world, SimulationParams{params.duration_s, params.seed, rig}, *pipeline,
+                     [&](const SimCycle& c) {
+                       pipeline_s += c.pipeline_s;
+                       if (c.t_s + 1e-9 < params.eval.skip_s) return;
+                       const std::vector<GtObject>& gt = truth.at(c.t_s);
+                       score_frame(acc, gt, pipeline->tracks(), params.eval.include_tentative);
+                       for (const Track& tr : pipeline->tracks()) {
+                         if (tr.state != TrackState::kTentative || params.eval.include_tentative) {
+                           ++hypotheses;
+                         }
+                       }
+                       ++scored;
+                     });
+  if (!cycles) return Unexpected{cycles.error()};
 
   ScenarioReport report;
   report.scenario = std::string(scenario);
-  const double dt = 1.0 / rig.fusion_rate_hz;
-  Pose2D last_pose;
-  bool have_pose = false;
-  double pipeline_s = 0.0;
-  std::uint64_t cycles = 0;
-  std::uint64_t scored = 0;
-  std::uint64_t hypotheses = 0;
-  for (std::int64_t k = 1;; ++k) {
-    const double t = static_cast<double>(k) * dt;
-    if (t > params.duration_s + 1e-9) break;
-    // Sensor threads: every scan due by now, in order; the pipeline keeps each sensor's latest.
-    const auto start = std::chrono::steady_clock::now();
-    pipeline->begin();
-    for (std::size_t i = 0; i < lidars.size(); ++i) {
-      while (next_scan_s[i] <= t + 1e-9) {
-        const MonoTimeNs stamp = to_stamp(next_scan_s[i]);
-        const auto scan_start = std::chrono::steady_clock::now();
-        const drivers::AcquireResult r = lidars[i]->acquire(stamp, buffer);
-        const auto scan_end = std::chrono::steady_clock::now();
-        pipeline_s -= std::chrono::duration<double>(scan_end - scan_start).count();
-        BatchHeader h;
-        h.sequence = sequence[i]++;
-        h.stamp_ns = r.stamp_ns;
-        h.point_count = r.point_count;
-        h.sensor_index = static_cast<std::uint16_t>(i);
-        h.kind = SensorKind::kLidar2D;
-        pipeline->add_batch(h, std::span<const ObstaclePoint>(buffer).first(r.point_count));
-        next_scan_s[i] += 1.0 / rig.lidars[i].rate_hz;
-      }
-    }
-    const Pose2D pose = rig.odometry_noise ? odometry.pose(t) : world->robot_pose(t);
-    const Pose2D motion = have_pose ? relative_motion(last_pose, pose) : Pose2D{};
-    last_pose = pose;
-    have_pose = true;
-    pipeline->finish(to_stamp(t), motion);
-    pipeline_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    ++cycles;
-    if (t + 1e-9 < params.eval.skip_s) continue;
-    const std::vector<GtObject>& gt = truth.at(t);
-    score_frame(acc, gt, pipeline->tracks(), params.eval.include_tentative);
-    for (const Track& tr : pipeline->tracks()) {
-      if (tr.state != TrackState::kTentative || params.eval.include_tentative) ++hypotheses;
-    }
-    ++scored;
-  }
   report.mot = acc.summary();
   report.hidden_object_frames = truth.hidden_object_frames();
-  report.duration_s = static_cast<double>(scored) * dt;
+  report.duration_s = static_cast<double>(scored) * (1.0 / rig.fusion_rate_hz);
   report.mean_tracks = scored == 0 ? 0.0 : static_cast<double>(hypotheses) / scored;
-  report.pipeline_ms_per_cycle = cycles == 0 ? 0.0 : 1e3 * pipeline_s / cycles;
+  report.pipeline_ms_per_cycle = *cycles == 0 ? 0.0 : 1e3 * pipeline_s / *cycles;
   return report;
 }
 

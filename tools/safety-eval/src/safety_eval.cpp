@@ -4,25 +4,16 @@
 #include <array>
 #include <cmath>
 #include <map>
-#include <memory>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "safetrack/core/hypotheses.hpp"
 #include "safetrack/core/pose2d.hpp"
-#include "safetrack/drivers/sim/sim_lidar.hpp"
-#include "safetrack/drivers/sim/sim_odometry.hpp"
 #include "safetrack/drivers/sim/sim_world.hpp"
 
 namespace safetrack::safety_eval {
 namespace {
-
-constexpr MonoTimeNs kEpochNs = 1'000'000'000;  // scenario time 0 (as eval::run_scenario)
-
-MonoTimeNs to_stamp(double t_s) {
-  return kEpochNs + static_cast<MonoTimeNs>(std::llround(t_s * 1e9));
-}
 
 struct ScenarioSetting {
   std::string_view name;
@@ -150,26 +141,9 @@ Expected<SafetyReport, std::string> run_safety_scenario(std::string_view scenari
   const double duration =
       params.duration_s > 0.0 ? params.duration_s : default_duration_s(scenario);
 
-  // Sensors, as eval::run_scenario.
-  std::vector<std::unique_ptr<sim::SimLidar>> lidars;
-  std::vector<std::size_t> max_points;
-  std::vector<double> next_scan_s;
-  std::vector<std::uint64_t> sequence;
-  std::size_t largest = 0;
-  for (std::size_t i = 0; i < rig.lidars.size(); ++i) {
-    const eval::SimRig::Lidar& l = rig.lidars[i];
-    if (!(l.rate_hz > 0.0)) return Unexpected{std::string("lidar rate must be > 0")};
-    lidars.push_back(std::make_unique<sim::SimLidar>(world, l.spec.mount, l.spec.params, kEpochNs,
-                                                     params.seed + i));
-    const auto beams = static_cast<std::size_t>(std::max(1, l.spec.params.beams));
-    max_points.push_back(beams);
-    largest = std::max(largest, beams);
-    next_scan_s.push_back(l.phase_s);
-    sequence.push_back(0);
-  }
-  FusionCycle cycle(params.fusion, max_points);
-  sim::SimOdometry odometry(world, rig.odometry, params.seed * 7919 + 17);
-  std::vector<ObstaclePoint> buffer(largest);
+  // Sensors and fusion: eval::run_simulation, as eval::run_scenario.
+  eval::CyclePipeline<FusionCycle> pipeline(params.fusion, eval::max_points_per_sensor(rig));
+  FusionCycle& cycle = pipeline.cycle();
 
   // Prediction and decision.
   Predictor predictor(params.prediction, GridGeometry::of(params.fusion.grid));
@@ -196,52 +170,29 @@ Expected<SafetyReport, std::string> run_safety_scenario(std::string_view scenari
   report.scenario = std::string(scenario);
   report.assume_stationary = stationary;
   const double dt = 1.0 / rig.fusion_rate_hz;
-  Pose2D last_odom;
-  bool have_odom = false;
   const auto window = static_cast<std::size_t>(std::max(1, params.velocity_window_cycles));
   std::vector<Pose2D> odom_history;  // the last `window` + 1 odometry poses, oldest first
   odom_history.reserve(window + 1);
-  for (std::int64_t k = 1;; ++k) {
-    const double t = static_cast<double>(k) * dt;
-    if (t > duration + 1e-9) break;
-    cycle.begin();
-    for (std::size_t i = 0; i < lidars.size(); ++i) {
-      while (next_scan_s[i] <= t + 1e-9) {
-        const drivers::AcquireResult r = lidars[i]->acquire(to_stamp(next_scan_s[i]), buffer);
-        BatchHeader h;
-        h.sequence = sequence[i]++;
-        h.stamp_ns = r.stamp_ns;
-        h.point_count = r.point_count;
-        h.sensor_index = static_cast<std::uint16_t>(i);
-        h.kind = SensorKind::kLidar2D;
-        cycle.add_batch(h, std::span<const ObstaclePoint>(buffer).first(r.point_count));
-        next_scan_s[i] += 1.0 / rig.lidars[i].rate_hz;
-      }
-    }
-    const Pose2D odom = rig.odometry_noise ? odometry.pose(t) : world.robot_pose(t);
-    const Pose2D motion = have_odom ? relative_motion(last_odom, odom) : Pose2D{};
-    last_odom = odom;
-    have_odom = true;
+  const auto on_cycle = [&](const eval::SimCycle& c) {
+    const double t = c.t_s;
     if (odom_history.size() == window + 1) odom_history.erase(odom_history.begin());
-    odom_history.push_back(odom);
+    odom_history.push_back(c.odometry_pose);
     Twist2D velocity;
     if (odom_history.size() > 1) {
       const Pose2D m = relative_motion(odom_history.front(), odom_history.back());
       const double span = dt * static_cast<double>(odom_history.size() - 1);
       velocity = Twist2D{m.x_m / span, m.y_m / span, m.yaw_rad / span};
     }
-    const MonoTimeNs stamp = to_stamp(t);
-    cycle.finish(stamp, motion);
     report.max_tracks = std::max<std::uint64_t>(report.max_tracks, cycle.tracks().size());
 
     predictor.predict(cycle.tracker(), stationary);
-    const Pose2D now = world.robot_pose(t);
+    const Pose2D& now = c.true_pose;
     for (std::size_t i = 0; i < plan.size(); ++i) {
       const double tk = step * static_cast<double>(i);
       plan[i] = PlannedPose{tk, relative_motion(now, world.robot_pose(t + tk))};
     }
     SafetyInput in;
-    in.stamp_ns = stamp;
+    in.stamp_ns = c.stamp_ns;
     in.tracks = predictor.tracks();
     in.plan_available = true;
     in.plan = plan;
@@ -343,7 +294,10 @@ Expected<SafetyReport, std::string> run_safety_scenario(std::string_view scenari
       }
     }
     if (params.keep_trace) report.trace.push_back(rec);
-  }
+  };
+  const auto cycles = eval::run_simulation(
+      world, eval::SimulationParams{duration, params.seed, rig}, pipeline, on_cycle);
+  if (!cycles) return Unexpected{cycles.error()};
   report.duration_s = static_cast<double>(report.cycles) * dt;
   return report;
 }

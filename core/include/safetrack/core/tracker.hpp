@@ -39,10 +39,18 @@
 //               predicted outside the grid--> deleted
 //   Ids are 64-bit, increasing from 1, never reused.
 // Moving: velocity converged (largest velocity sigma <= velocity_converged_sigma_mps) and
-// speed > moving_enter_mps and speed > moving_sigma_factor * sigma(speed); back to stationary
-// when speed < moving_leave_mps. A track whose velocity was reset keeps its classification until
-// its velocity has converged again.
+// speed > moving_enter_mps and speed > moving_sigma_factor * sigma(speed), and (evidence) the
+// track's position has moved by at least moving_min_displacement_m from where it was
+// moving_window_s ago, or from where it was born if it is younger, and it is measured this cycle
+// (a coasting track's predicted motion is no evidence); back to stationary when
+// speed < moving_leave_mps. The evidence is a small fixed ring of past positions per track,
+// moved into the current frame with the robot's motion every cycle like the state (a world-fixed
+// point stays where it was); an odometry reset clears it. A wall fragment that is born, drifts a
+// few centimetres per cycle as its visible cells change, and dies has a velocity estimate but no
+// displacement, so it stays stationary. A track whose velocity was reset keeps its
+// classification until its velocity has converged again.
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -67,6 +75,8 @@ struct TrackerParams {
   double moving_enter_mps{0.30};     ///< speed above which a track becomes moving [m/s]
   double moving_leave_mps{0.15};     ///< speed below which a moving track becomes stationary [m/s]
   double moving_sigma_factor{2.0};   ///< speed must exceed this many of its std deviations [1]
+  double moving_min_displacement_m{0.4};  ///< and the position must have moved this far [m]
+  double moving_window_s{1.0};            ///< ... from where it was this long ago (or at birth) [s]
   double velocity_converged_sigma_mps{0.5};  ///< velocity sigma (largest axis) of "converged"
   int max_skipped_stamps{10};                ///< then a stamp behind the last is the new time base
   double max_ego_speed_mps{3.0};             ///< fastest plausible robot translation [m/s]
@@ -100,6 +110,13 @@ struct TrackerParams {
     a("moving_sigma_factor", moving_sigma_factor, Bounds{0.0, 100.0},
       "to become moving, the speed must also exceed this many standard deviations of the speed "
       "estimate [1]");
+    a("moving_min_displacement_m", moving_min_displacement_m, Bounds{0.0, 10.0},
+      "to become moving, the track's position must also have moved this far from where it was "
+      "moving_window_s ago (or from where it was born, if younger; positions moved into the "
+      "current frame by odometry): keeps drifting fragments of static objects stationary; "
+      "0 = off [m]");
+    a("moving_window_s", moving_window_s, Bounds{0.0, 60.0, Bounds::kOpenMin},
+      "the displacement of moving_min_displacement_m is measured over at most this time [s]");
     a("velocity_converged_sigma_mps", velocity_converged_sigma_mps,
       Bounds{0.0, 10.0, Bounds::kOpenMin},
       "velocity standard deviation (largest axis) below which the velocity counts as converged "
@@ -246,8 +263,15 @@ class Tracker {
   const Associator& associator() const { return associator_; }
 
  private:
+  /// Past positions for the moving evidence (current frame): a ring of kHistory samples, at
+  /// least moving_window_s / (kHistory - 2) apart, so the one moving_window_s ago is kept.
+  static constexpr std::size_t kHistory = 8;
   struct Internal {
     CvState kf;
+    std::array<Eigen::Vector2d, kHistory> history{};  ///< current frame [m]
+    std::array<MonoTimeNs, kHistory> history_ns{};
+    std::uint32_t history_count{0};  ///< valid samples; the newest is at history_next - 1
+    std::uint32_t history_next{0};
     ObjectFeatures features;
     std::uint32_t shape_first{0};  ///< into shape_cells_ (last cycle's until the swap)
     std::uint32_t shape_count{0};
@@ -267,7 +291,10 @@ class Tracker {
   void start_tracks(const Clustering& clustering, MonoTimeNs stamp_ns);
   void start_track(std::span<const GridCell> cells, const ObjectFeatures& features,
                    MonoTimeNs stamp_ns, std::uint8_t measured_by);
-  void classify(Track& t, Internal& in) const;
+  void classify(Track& t, Internal& in, MonoTimeNs stamp_ns) const;
+  /// Records the position for the moving evidence; returns the displacement from the anchor
+  /// (where the track was moving_window_s ago, or its oldest sample) [m].
+  double record_and_displacement(Internal& in, MonoTimeNs stamp_ns) const;
   void centroid_and_spread(std::span<const GridCell> cells, Eigen::Vector2d& mean,
                            Eigen::Matrix2d& spread) const;
 

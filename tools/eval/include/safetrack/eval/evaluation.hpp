@@ -1,11 +1,11 @@
 #pragma once
 // Evaluating a tracker on the simulated scenarios, two ways, with the same metrics:
 //
-//  - in process: run_scenario() drives a scenario's simulated lidars (at their own rates, like the
-//    daemon's sensor threads) and odometry through a fusion pipeline at the fusion rate and scores
-//    every cycle's tracks; no daemon, no DDS. The pipeline is anything with FusionCycle's
-//    interface, so the full method and the baseline (FusionParams::baseline()) compare on the
-//    same runs.
+//  - in process: run_scenario() runs a scenario through a fresh pipeline with run_simulation()
+//    (simulation.hpp: the simulated lidars at their own rates and odometry, the pipeline at the
+//    fusion rate) and scores every cycle's tracks; no daemon, no DDS. The pipeline is anything
+//    with FusionCycle's interface, so the full method and the baseline (FusionParams::baseline())
+//    compare on the same runs.
 //  - from a recording: evaluate_log() scores the JSON lines of `safetrack-echo --topic tracks`
 //    recorded from a daemon running the simulated robot, given the scenario and its time zero.
 //
@@ -24,44 +24,12 @@
 #include "safetrack/core/expected.hpp"
 #include "safetrack/core/fusion_cycle.hpp"
 #include "safetrack/core/track.hpp"
-#include "safetrack/drivers/sim/sim_lidar.hpp"
-#include "safetrack/drivers/sim/sim_odometry.hpp"
 #include "safetrack/eval/clear_mot.hpp"
 #include "safetrack/eval/ground_truth.hpp"
+#include "safetrack/eval/simulation.hpp"
 #include "safetrack/eval/track_log.hpp"
 
 namespace safetrack::eval {
-
-/// What the evaluation needs of a fusion pipeline: FusionCycle's interface.
-class TrackingPipeline {
- public:
-  virtual ~TrackingPipeline() = default;
-  virtual void begin() = 0;
-  virtual void add_batch(const BatchHeader& header, std::span<const ObstaclePoint> points) = 0;
-  virtual void finish(MonoTimeNs stamp_ns, const Pose2D& T_prev_curr) = 0;
-  virtual std::span<const Track> tracks() const = 0;
-};
-
-/// Any class with FusionCycle's interface and constructor as a TrackingPipeline.
-template <typename Cycle>
-class CyclePipeline final : public TrackingPipeline {
- public:
-  template <typename Params>
-  CyclePipeline(const Params& params, std::span<const std::size_t> max_points_per_sensor)
-      : cycle_(params, max_points_per_sensor) {}
-  void begin() override { cycle_.begin(); }
-  void add_batch(const BatchHeader& h, std::span<const ObstaclePoint> p) override {
-    cycle_.add_batch(h, p);
-  }
-  void finish(MonoTimeNs stamp_ns, const Pose2D& T_prev_curr) override {
-    cycle_.finish(stamp_ns, T_prev_curr);
-  }
-  std::span<const Track> tracks() const override { return cycle_.tracks(); }
-  Cycle& cycle() { return cycle_; }
-
- private:
-  Cycle cycle_;
-};
 
 /// Makes a fresh pipeline for one run, for sensors with the given batch capacities.
 using PipelineFactory = std::function<std::unique_ptr<TrackingPipeline>(
@@ -79,23 +47,6 @@ PipelineFactory make_pipeline_factory(const Params& params) {
 PipelineFactory full_pipeline(const FusionParams& params = {});
 /// The baseline: the same FusionCycle without composite/split hypotheses and shape alignment.
 PipelineFactory baseline_pipeline(const FusionParams& params = FusionParams::baseline());
-
-/// The simulated robot's sensors and rates.
-struct SimRig {
-  struct Lidar {
-    LidarSpec spec;
-    double rate_hz{15.0};
-    double phase_s{0.0};  ///< first scan at this scenario time (sensor threads are not in phase)
-  };
-  std::vector<Lidar> lidars;
-  double fusion_rate_hz{20.0};
-  bool odometry_noise{true};  ///< false: odometry is the true pose
-  sim::OdometryNoiseParams odometry;
-
-  /// config/sim.yaml's robot: two 270 deg lidars at opposite corners, 541 beams, 20 m, 1 cm
-  /// noise, 15 Hz, fusion at 20 Hz; with beam divergence 0.01 rad and odometry noise on.
-  static SimRig demo_robot();
-};
 
 struct EvalParams {
   MotParams mot;

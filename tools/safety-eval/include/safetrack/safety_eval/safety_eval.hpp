@@ -4,9 +4,9 @@
 // is scored against the simulator's ground truth.
 //
 // Per cycle at scenario time t (fusion rate of the rig):
-//  - sensors and fusion as eval::run_scenario (tools/eval): every lidar scan due by t, at the
-//    lidar's own rate and phase, into a FusionCycle; the (noisy) odometry's motion since the last
-//    cycle as ego-motion;
+//  - sensors and fusion by eval::run_simulation (tools/eval, as eval::run_scenario): every lidar
+//    scan due by t, at the lidar's own rate and phase, into a FusionCycle; the (noisy)
+//    odometry's motion since the last cycle as ego-motion;
 //  - Predictor::predict(tracker, assume_stationary) and SafetyDecision::decide with
 //      plan     the simulator's known robot motion over the horizon (plus plan_extra_s), sampled
 //               every prediction step, in the current base frame: T_base(t)^-1 T_base(t + t_k);
