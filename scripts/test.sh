@@ -31,8 +31,12 @@ build_dir=build
 cmake_args=(-G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSAFETRACK_WERROR=ON)
 case "$sanitize" in
   "") ;;
-  thread) build_dir=build-tsan; cmake_args+=(-DSAFETRACK_SANITIZE_THREAD=ON -DSAFETRACK_BUILD_BENCH=OFF) ;;
-  address) build_dir=build-asan; cmake_args+=(-DSAFETRACK_SANITIZE_ADDRESS=ON -DSAFETRACK_BUILD_BENCH=OFF) ;;
+  # Sanitized builds: -O1 -g1 (line tables for the reports) compiles about a third faster than
+  # -O2 -g and is what the sanitizers' documentation recommends for usable performance.
+  thread) build_dir=build-tsan; cmake_args+=(-DSAFETRACK_SANITIZE_THREAD=ON -DSAFETRACK_BUILD_BENCH=OFF
+            "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG") ;;
+  address) build_dir=build-asan; cmake_args+=(-DSAFETRACK_SANITIZE_ADDRESS=ON -DSAFETRACK_BUILD_BENCH=OFF
+            "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG") ;;
   *) echo "test.sh: --sanitize takes 'thread' or 'address', got '$sanitize'" >&2; exit 2 ;;
 esac
 

@@ -76,7 +76,8 @@ TEST(ShippedConfigs, ReferenceConfigStatesTheDefaults) {
 }
 
 // Confirms the demo config validates and is the robot the demo describes: two 270 deg sim
-// lidars at opposite corners of a 0.8 m x 0.6 m platform, 15 Hz, simulated odometry, forever.
+// lidars at opposite corners of a 0.8 m x 0.6 m platform, 15 Hz, simulated odometry, the crossing
+// scenario, forever.
 TEST(ShippedConfigs, SimConfigIsTheDemoRobot) {
   const auto c = load_config(kSourceDir / "config/sim.yaml");
   ASSERT_TRUE(c.has_value()) << dump(c.error());
@@ -99,7 +100,7 @@ TEST(ShippedConfigs, SimConfigIsTheDemoRobot) {
   EXPECT_TRUE(c->inputs.odometry.enabled);
   EXPECT_EQ(c->inputs.odometry.source, OdometrySource::kSim);
   ASSERT_TRUE(c->simulation.has_value());
-  EXPECT_EQ(c->simulation->scenario, Scenario::kWalkAround);
+  EXPECT_EQ(c->simulation->scenario, Scenario::kCrossing);  // the demo: SLOW and STOP
   EXPECT_EQ(c->simulation->duration_s, 0.0);
 }
 
