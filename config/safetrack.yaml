@@ -54,6 +54,8 @@ fusion:
     moving_enter_mps: 0.3  # speed above which a track is classified as moving, [0, 10] m/s
     moving_leave_mps: 0.15  # speed below which a moving track is classified as stationary, [0, 10] m/s
     moving_sigma_factor: 2  # to become moving, the speed must also exceed this many ..., [0, 100] 1
+    moving_min_displacement_m: 0.4  # to become moving, the position must also have moved this far, [0, 10] m
+    moving_window_s: 1  # ... within this time (or since birth), (0, 60] s
     velocity_converged_sigma_mps: 0.5  # velocity standard deviation (largest axis) below which ..., (0, 10] m/s
     max_skipped_stamps: 10  # updates whose stamp does not advance are skipped, [1, 100000]
     max_ego_speed_mps: 3  # fastest plausible robot translation, (0, 50] m/s
