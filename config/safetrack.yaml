@@ -113,7 +113,7 @@ fusion:
 # shown (the first with every common key); keep the ones your robot has.
 sensors:
   - name: front           # unique, [a-z0-9_]{1,31}
-    type: sim_lidar       # sim_lidar (the built-in simulated 2D lidar) | sick | hokuyo
+    type: sim_lidar       # sim_lidar (the built-in simulated 2D lidar) | sick | hokuyo | kinect
     rate_hz: 15           # expected batch rate, (0, 100] Hz
     deadline_ms: 200      # no valid batch for this long = stale; must exceed 1000/rate_hz
     required: true        # a stale required sensor makes the safety output fail-safe
@@ -204,6 +204,33 @@ sensors:
         warp_threshold_s: 0.05
         max_latency_s: 1
         max_drift_ppm: 1000
+  # A Kinect v1 depth camera through libfreenect (docs/drivers/kinect.md): every key, at the
+  # default. Position and heading are the mount; the tilt is kinect.pitch_deg. Self-filtered
+  # against `urdf` at the home pose.
+  - name: kinect_example
+    type: kinect
+    mount: {x_m: 0, y_m: 0, z_m: 0.2, yaw_deg: 0}
+    kinect:               # settings of type kinect
+      index: 0            # libfreenect device index, used when serial is empty, [0, 15]
+      serial: ""          # camera serial; empty = by index
+      pitch_deg: 0        # tilt below the horizontal, positive = looking down, [-90, 90]
+      intrinsics: {fx: 594.21, fy: 591.04, cx: 339.5, cy: 242.7}  # depth image, 640 x 480 [px]
+      filter:
+        padding_m: 0.04   # robot links enlarged by this for the self-filter
+        min_depth_m: 0.4  # nearer readings dropped
+        max_depth_m: 6    # farther readings dropped
+        floor_height_m: 0.05    # points at or below are floor
+        ceiling_height_m: 2     # points at or above are ceiling
+        grid_size_m: 16         # reduction grid side (robot-centred)
+        grid_resolution_m: 0.1  # reduction cell; one point per occupied cell is sent
+      max_cells: 2000           # points per batch at most (ring.slot_bytes must hold them)
+      min_points_per_cell: 3    # cells with fewer kept pixels are noise
+      reopen_min_s: 0.5         # lost camera: first reopen delay; doubles up to reopen_max_s
+      reopen_max_s: 10
+      replay_path: ""           # fakenect recording replayed by the pump; "" = libfreenect here
+      replay_loop: true         # the pump restarts the recording at its end
+      fakenect_library_dir: "/usr/lib/x86_64-linux-gnu/fakenect"
+      pump: "safetrack-kinect-pump"  # the replay process (PATH unless it contains a '/')
 
 inputs:
   odometry:               # robot motion, for ego-motion compensation

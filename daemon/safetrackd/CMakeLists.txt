@@ -2,8 +2,8 @@
 add_library(safetrack_daemon daemon.cpp snapshot.cpp)
 target_include_directories(safetrack_daemon PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(safetrack_daemon PUBLIC
-  safetrack_core safetrack_drivers safetrack_ipc safetrack_daemon_support spdlog::spdlog
-  Threads::Threads)
+  safetrack_core safetrack_drivers safetrack_driver_kinect_sensor safetrack_ipc
+  safetrack_daemon_support spdlog::spdlog Threads::Threads)
 safetrack_target_defaults(safetrack_daemon)
 
 add_executable(safetrackd main.cpp)

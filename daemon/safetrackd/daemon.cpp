@@ -16,6 +16,7 @@
 #include "safetrack/daemon/notify.hpp"
 #include "safetrack/daemon/realtime.hpp"
 #include "safetrack/drivers/hokuyo/hokuyo_driver.hpp"
+#include "safetrack/drivers/kinect/kinect_driver.hpp"
 #include "safetrack/drivers/sick/sick_driver.hpp"
 #include "safetrack/drivers/sim/sim_lidar.hpp"
 #include "snapshot.hpp"
@@ -161,6 +162,7 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
     }
     const drivers::SensorMount mount{sc.mount.x_m, sc.mount.y_m, sc.mount.z_m,
                                      sc.mount.yaw_deg * kDegToRad};
+    std::string driver_error;
     sensor->driver = std::visit(
         Overloaded{
             [&](const SimLidarConfig& lidar) -> std::unique_ptr<drivers::SensorDriver> {
@@ -178,10 +180,27 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
             [&](const HokuyoConfig& hokuyo) -> std::unique_ptr<drivers::SensorDriver> {
               return std::make_unique<drivers::hokuyo::HokuyoDriver>(hokuyo, mount);
             },
+            // Loads the robot model (self-filter at the home pose); the camera or the replay
+            // pump is opened by the first acquire().
+            [&](const KinectConfig& kinect) -> std::unique_ptr<drivers::SensorDriver> {
+              auto driver =
+                  drivers::kinect::KinectDriver::create(kinect, mount, config.urdf, sc.rate_hz);
+              if (!driver) {
+                driver_error = driver.error();
+                return nullptr;
+              }
+              return std::move(*driver);
+            },
         },
         sc.driver);
+    if (!sensor->driver) return Unexpected{fmt::format("sensor '{}': {}", sc.name, driver_error)};
     const std::string device =
         std::visit(Overloaded{[](const SimLidarConfig&) { return std::string(); },
+                              [](const KinectConfig& k) {
+                                return !k.replay_path.empty() ? "replay " + k.replay_path
+                                       : !k.serial.empty()    ? "serial " + k.serial
+                                                              : fmt::format("index {}", k.index);
+                              },
                               [](const auto& p) { return fmt::format("{}:{}", p.host, p.port); }},
                    sc.driver);
     if (!device.empty()) d->log_->info("sensor '{}': {} at {}", sc.name, sc.type_name(), device);

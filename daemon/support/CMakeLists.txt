@@ -14,7 +14,7 @@ target_include_directories(safetrack_daemon_support
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/core/include)
 target_link_libraries(safetrack_daemon_support
   PUBLIC spdlog::spdlog Eigen3::Eigen Threads::Threads safetrack_core safetrack_ipc_can safetrack_driver_sick
-         safetrack_driver_hokuyo
+         safetrack_driver_hokuyo safetrack_kinect_params
   PRIVATE yaml-cpp PkgConfig::SYSTEMD)
 safetrack_target_defaults(safetrack_daemon_support)
 

@@ -56,12 +56,14 @@ TEST(ShippedConfigs, ReferenceConfigNamesEveryKey) {
 TEST(ShippedConfigs, ReferenceConfigStatesTheDefaults) {
   const auto loaded = load_config(kSourceDir / "config/safetrack.yaml");
   ASSERT_TRUE(loaded.has_value()) << dump(loaded.error());
-  ASSERT_EQ(loaded->sensors.size(), 3U);
+  ASSERT_EQ(loaded->sensors.size(), 4U);
   Config expected;
-  expected.sensors.resize(3);
-  for (std::size_t i = 0; i < 3; ++i) expected.sensors[i].name = loaded->sensors[i].name;
+  expected.sensors.resize(4);
+  for (std::size_t i = 0; i < 4; ++i) expected.sensors[i].name = loaded->sensors[i].name;
   ASSERT_TRUE(std::holds_alternative<SickConfig>(loaded->sensors[1].driver));
   ASSERT_TRUE(std::holds_alternative<HokuyoConfig>(loaded->sensors[2].driver));
+  ASSERT_TRUE(std::holds_alternative<KinectConfig>(loaded->sensors[3].driver));
+  expected.sensors[3].driver = KinectConfig{};
   SickConfig sick;
   sick.preprocess.masks = std::get<SickConfig>(loaded->sensors[1].driver).preprocess.masks;
   sick.preprocess.footprint = std::get<SickConfig>(loaded->sensors[1].driver).preprocess.footprint;
@@ -102,6 +104,32 @@ TEST(ShippedConfigs, SimConfigIsTheDemoRobot) {
   ASSERT_TRUE(c->simulation.has_value());
   EXPECT_EQ(c->simulation->scenario, Scenario::kCrossing);  // the demo: SLOW and STOP
   EXPECT_EQ(c->simulation->duration_s, 0.0);
+}
+
+// Confirms the depth demo config validates and is the demo robot plus two rear Kinects: the two
+// sim lidars of config/sim.yaml, then two kinect sensors, each replaying its own recording in a
+// pump process (fakenect serves one recording per process), self-filtered with the demo URDF.
+TEST(ShippedConfigs, SimDepthConfigAddsTwoReplayedKinects) {
+  const auto c = load_config(kSourceDir / "config/sim-depth.yaml");
+  ASSERT_TRUE(c.has_value()) << dump(c.error());
+  ASSERT_EQ(c->sensors.size(), 4U);
+  EXPECT_EQ(c->sensors[0].type_name(), "sim_lidar");
+  EXPECT_EQ(c->sensors[1].type_name(), "sim_lidar");
+  EXPECT_EQ(c->urdf.filename(), "demo_manipulator.urdf");
+  EXPECT_TRUE(fs::exists(c->urdf)) << c->urdf;
+  std::vector<std::string> replays;
+  for (std::size_t i = 2; i < 4; ++i) {
+    const SensorConfig& s = c->sensors[i];
+    ASSERT_EQ(s.type_name(), "kinect");
+    EXPECT_EQ(s.kind(), SensorKind::kDepth3D);
+    EXPECT_LT(s.mount.x_m, 0.0) << s.name << " is not at the rear";
+    const auto& k = std::get<KinectConfig>(s.driver);
+    EXPECT_FALSE(k.replay_path.empty()) << s.name;
+    replays.push_back(k.replay_path);
+  }
+  EXPECT_NE(replays[0], replays[1]);
+  EXPECT_GT(c->sensors[2].mount.y_m, 0.0);  // rear left, then rear right
+  EXPECT_LT(c->sensors[3].mount.y_m, 0.0);
 }
 
 // Confirms docs/CONFIG.md carries the current parameter table (regenerate with

@@ -203,6 +203,7 @@ sensors:
   - name: right
     type: hokuyo
     hokuyo: {preprocess: {masks: [{begin_deg: 0, end_deg: 1}], footprint: [{}, {}, {x_m: 1}]}}
+  - {name: back, type: kinect}
 simulation: {}
 )");
   ASSERT_TRUE(c.has_value()) << dump(c.error());
@@ -890,6 +891,73 @@ TEST(ConfigRealLidars, SimulationOnlyForSimulatedInputs) {
   EXPECT_EQ(e.kind, ConfigErrorKind::kMissingRequired);
   EXPECT_EQ(e.path, "simulation");
   EXPECT_NE(e.message.find("inputs.odometry.source is sim"), std::string::npos) << e.message;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Depth cameras: type kinect (KinectParams)
+
+// Confirms a kinect sensor loads with its block (camera pose, intrinsics, filter, replay), is a
+// real depth sensor sized by max_cells, states its self-filter assumption, and echoes back.
+TEST(ConfigKinect, BlockIsLoaded) {
+  auto r = load(real_sensor("kinect", R"(    mount: {x_m: -0.38, y_m: 0.24, z_m: 0.59, yaw_deg: 150}
+    kinect:
+      serial: "A00362A08602047A"
+      pitch_deg: 20
+      intrinsics: {fx: 580, cy: 240}
+      filter: {padding_m: 0.05, max_depth_m: 4.5}
+      max_cells: 1500
+      replay_path: out/depth/rear_left
+)"));
+  ASSERT_TRUE(r.has_value()) << dump(r.error());
+  const SensorConfig& s = r->sensors[0];
+  EXPECT_EQ(s.type_name(), "kinect");
+  EXPECT_FALSE(s.simulated());
+  EXPECT_EQ(s.kind(), SensorKind::kDepth3D);
+  const auto* k = std::get_if<KinectConfig>(&s.driver);
+  ASSERT_NE(k, nullptr);
+  EXPECT_EQ(k->serial, "A00362A08602047A");
+  EXPECT_EQ(k->pitch_deg, 20.0);
+  EXPECT_EQ(k->intrinsics.fx, 580.0);
+  EXPECT_EQ(k->intrinsics.fy, drivers::kinect::KinectIntrinsics{}.fy);
+  EXPECT_EQ(k->intrinsics.cy, 240.0);
+  EXPECT_EQ(k->filter.padding_m, 0.05);
+  EXPECT_EQ(k->filter.max_depth_m, 4.5);
+  EXPECT_EQ(k->replay_path, "out/depth/rear_left");
+  EXPECT_EQ(s.max_points_per_batch(), 1500U);
+  EXPECT_FALSE(needs_simulation(*r));
+  std::string said;
+  for (const std::string& a : assumptions(*r)) said += a + "; ";
+  EXPECT_NE(said.find("lidar (kinect): no urdf, no self-filter"), std::string::npos) << said;
+  const std::string echo = effective_config_yaml(*r);
+  auto again = load(echo);
+  ASSERT_TRUE(again.has_value()) << dump(again.error()) << echo;
+  EXPECT_EQ(effective_config_yaml(*again), echo);
+}
+
+// Confirms bounds and cross-field checks of the kinect block name their key paths.
+TEST(ConfigKinect, ErrorsNameTheKey) {
+  const ConfigError pitch = only_error(real_sensor("kinect", "    kinect: {pitch_deg: 95}\n"));
+  EXPECT_EQ(pitch.kind, ConfigErrorKind::kOutOfRange);
+  EXPECT_EQ(pitch.path, "sensors[0].kinect.pitch_deg");
+  const ConfigError fx = only_error(real_sensor("kinect", "    kinect: {intrinsics: {fx: 0}}\n"));
+  EXPECT_EQ(fx.path, "sensors[0].kinect.intrinsics.fx");
+  const ConfigError unknown =
+      only_error(real_sensor("kinect", "    kinect: {filter: {paddingm: 0.1}}\n"));
+  EXPECT_EQ(unknown.kind, ConfigErrorKind::kUnknownKey);
+  EXPECT_EQ(unknown.path, "sensors[0].kinect.filter.paddingm");
+  const ConfigError reopen =
+      only_error(real_sensor("kinect", "    kinect: {reopen_min_s: 2, reopen_max_s: 1}\n"));
+  EXPECT_EQ(reopen.kind, ConfigErrorKind::kInconsistent);
+  EXPECT_EQ(reopen.path, "sensors[0].kinect.reopen_max_s");
+  const ConfigError depth =
+      only_error(real_sensor("kinect", "    kinect: {filter: {min_depth_m: 3, max_depth_m: 2}}\n"));
+  EXPECT_EQ(depth.path, "sensors[0].kinect.filter.max_depth_m");
+  const ConfigError band = only_error(real_sensor(
+      "kinect", "    kinect: {filter: {floor_height_m: 0.5, ceiling_height_m: 0.2}}\n"));
+  EXPECT_EQ(band.path, "sensors[0].kinect.filter.ceiling_height_m");
+  // 3000 cells need 36 kB: more than the default slot.
+  const ConfigError slot = only_error(real_sensor("kinect", "    kinect: {max_cells: 3000}\n"));
+  EXPECT_EQ(slot.path, "sensors[0].ring.slot_bytes");
 }
 
 }  // namespace

@@ -28,3 +28,21 @@ add_dependencies(emulated_lidar_tests safetrackd safetrack-echo safetrack-sick-e
                  safetrack-hokuyo-emulator)
 safetrack_target_defaults(emulated_lidar_tests)
 gtest_discover_tests(emulated_lidar_tests PROPERTIES LABELS integration_pipeline TIMEOUT 120)
+
+# A Kinect in the daemon through fakenect: recordings from safetrack-fakenect-record, replayed
+# in the daemon (LD_LIBRARY_PATH set per child by the test) or by safetrack-kinect-pump.
+add_executable(kinect_pipeline_tests kinect_pipeline_test.cpp)
+target_link_libraries(kinect_pipeline_tests PRIVATE
+  safetrack_test_child_process safetrack_robot_urdf nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(kinect_pipeline_tests PRIVATE
+  SAFETRACKD_PATH="$<TARGET_FILE:safetrackd>"
+  SAFETRACK_ECHO_PATH="$<TARGET_FILE:safetrack-echo>"
+  FAKENECT_RECORD_PATH="$<TARGET_FILE:safetrack-fakenect-record>"
+  KINECT_PUMP_PATH="$<TARGET_FILE:safetrack-kinect-pump>"
+  FAKENECT_LIBRARY_DIR="/usr/lib/x86_64-linux-gnu/fakenect"
+  SAFETRACK_DEMO_URDF="${PROJECT_SOURCE_DIR}/config/robot/demo_manipulator.urdf"
+  CYCLONEDDS_LOOPBACK_CONFIG="${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml")
+add_dependencies(kinect_pipeline_tests safetrackd safetrack-echo safetrack-fakenect-record
+                 safetrack-kinect-pump)
+safetrack_target_defaults(kinect_pipeline_tests)
+gtest_discover_tests(kinect_pipeline_tests PROPERTIES LABELS integration_pipeline TIMEOUT 120)

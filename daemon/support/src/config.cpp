@@ -133,6 +133,17 @@ void check_driver(const SensorDriverConfig& driver, const std::string& sensor_at
     check_not_below(hokuyo->backoff_initial_s, hokuyo->backoff_max_s, at, "backoff_initial_s",
                     "backoff_max_s", c);
     check_preprocess(hokuyo->preprocess, at + ".preprocess", c);
+  } else if (const auto* kinect = std::get_if<KinectConfig>(&driver)) {
+    const std::string at = sensor_at + ".kinect";
+    check_not_below(kinect->reopen_min_s, kinect->reopen_max_s, at, "reopen_min_s", "reopen_max_s",
+                    c);
+    check_not_below(kinect->filter.min_depth_m, kinect->filter.max_depth_m, at + ".filter",
+                    "min_depth_m", "max_depth_m", c);
+    check_not_below(kinect->filter.floor_height_m, kinect->filter.ceiling_height_m, at + ".filter",
+                    "floor_height_m", "ceiling_height_m", c);
+    if (!kinect->replay_path.empty() && kinect->pump.empty() && c.usable({at + ".pump"})) {
+      c.add(ConfigErrorKind::kInconsistent, at + ".pump", "must not be empty with replay_path");
+    }
   }
 }
 
@@ -361,6 +372,16 @@ std::vector<std::string> assumptions(const Config& config) {
     if (!s.required) {
       out.push_back(fmt::format(
           "sensor {} not required: the safety output stays active while it is stale", s.name));
+    }
+    if (std::holds_alternative<KinectConfig>(s.driver)) {
+      out.push_back(
+          config.urdf.empty()
+              ? fmt::format("sensor {} (kinect): no urdf, no self-filter: the robot's own parts "
+                            "in view are obstacles",
+                            s.name)
+              : fmt::format("sensor {} (kinect): self-filter with the arm at its home pose (all "
+                            "joints 0), whatever the joint states input",
+                            s.name));
     }
   }
   if (config.simulation && needs_simulation(config)) {

@@ -81,7 +81,19 @@ Status<std::string> write_fakenect_recording(const std::string& dir,
 }
 
 Expected<std::unique_ptr<KinectCamera>, std::string> KinectCamera::open(int index) {
+  return open_device(index, nullptr);
+}
+
+Expected<std::unique_ptr<KinectCamera>, std::string> KinectCamera::open_by_serial(
+    const std::string& serial) {
+  return open_device(0, &serial);
+}
+
+Expected<std::unique_ptr<KinectCamera>, std::string> KinectCamera::open_device(
+    int index, const std::string* serial) {
   using U = Unexpected<std::string>;
+  const std::string what =
+      serial != nullptr ? "Kinect '" + *serial + "'" : "Kinect " + std::to_string(index);
   std::unique_ptr<KinectCamera> cam(new KinectCamera());
   cam->raw_.assign(static_cast<std::size_t>(kKinectWidth) * kKinectHeight, kKinectRawNoValue);
   cam->lut_.resize(2048);
@@ -94,23 +106,23 @@ Expected<std::unique_ptr<KinectCamera>, std::string> KinectCamera::open(int inde
   freenect_set_log_level(ctx, FREENECT_LOG_ERROR);
   freenect_select_subdevices(ctx, FREENECT_DEVICE_CAMERA);
   const int count = freenect_num_devices(ctx);
-  if (count <= index) {
-    return U{"Kinect " + std::to_string(index) + " not found (" + std::to_string(count) +
-             " devices)"};
+  if (serial == nullptr ? count <= index : count <= 0) {
+    return U{what + " not found (" + std::to_string(count) + " devices)"};
   }
   freenect_device* dev = nullptr;
-  if (freenect_open_device(ctx, &dev, index) < 0 || dev == nullptr) {
-    return U{"cannot open Kinect " + std::to_string(index)};
-  }
+  const int opened = serial != nullptr
+                         ? freenect_open_device_by_camera_serial(ctx, &dev, serial->c_str())
+                         : freenect_open_device(ctx, &dev, index);
+  if (opened < 0 || dev == nullptr) return U{"cannot open " + what};
   cam->dev_ = dev;
   freenect_set_user(dev, cam.get());
   freenect_set_depth_callback(dev, &KinectCallback::depth);
   const freenect_frame_mode mode =
       freenect_find_depth_mode(FREENECT_RESOLUTION_MEDIUM, FREENECT_DEPTH_11BIT);
   if (!mode.is_valid || freenect_set_depth_mode(dev, mode) < 0) {
-    return U{"Kinect " + std::to_string(index) + ": 640x480 11-bit depth mode refused"};
+    return U{what + ": 640x480 11-bit depth mode refused"};
   }
-  if (freenect_start_depth(dev) < 0) return U{"Kinect " + std::to_string(index) + ": no depth"};
+  if (freenect_start_depth(dev) < 0) return U{what + ": no depth"};
   return cam;
 }
 

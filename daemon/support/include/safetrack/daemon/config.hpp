@@ -30,6 +30,7 @@
 #include "safetrack/core/types.hpp"
 #include "safetrack/daemon/config_archive.hpp"
 #include "safetrack/drivers/hokuyo/hokuyo_driver.hpp"
+#include "safetrack/drivers/kinect/kinect_params.hpp"
 #include "safetrack/drivers/sick/sick_params.hpp"
 #include "safetrack/ipc/can/can_params.hpp"
 
@@ -267,8 +268,17 @@ struct HokuyoConfig : drivers::hokuyo::HokuyoParams {
   static constexpr SensorKind kKind = SensorKind::kLidar2D;
 };
 
+/// A Kinect v1 depth camera through libfreenect, or a fakenect replay (block `kinect:` of a
+/// sensor of type kinect). Every key is a KinectParams field (docs/drivers/kinect.md); position
+/// and heading are the sensor's `mount`, the tilt is `kinect.pitch_deg`. Self-filters with `urdf`.
+struct KinectConfig : drivers::kinect::KinectParams {
+  static constexpr std::string_view kTypeName = "kinect";
+  static constexpr bool kSimulated = false;
+  static constexpr SensorKind kKind = SensorKind::kDepth3D;
+};
+
 /// Type-specific settings of a sensor; the alternative is chosen by the sensor's `type`.
-using SensorDriverConfig = std::variant<SimLidarConfig, SickConfig, HokuyoConfig>;
+using SensorDriverConfig = std::variant<SimLidarConfig, SickConfig, HokuyoConfig, KinectConfig>;
 
 struct SensorConfig {
   std::string name;      ///< unique; names the sensor in logs, health and topics

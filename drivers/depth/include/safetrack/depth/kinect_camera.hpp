@@ -49,6 +49,9 @@ class KinectCamera {
  public:
   /// Opens device `index` in 640 x 480 11-bit depth mode and starts streaming.
   static Expected<std::unique_ptr<KinectCamera>, std::string> open(int index = 0);
+  /// Same for the device with camera serial `serial` (freenect_open_device_by_camera_serial).
+  static Expected<std::unique_ptr<KinectCamera>, std::string> open_by_serial(
+      const std::string& serial);
   ~KinectCamera();
   KinectCamera(const KinectCamera&) = delete;
   KinectCamera& operator=(const KinectCamera&) = delete;
@@ -63,6 +66,8 @@ class KinectCamera {
 
  private:
   KinectCamera() = default;
+  static Expected<std::unique_ptr<KinectCamera>, std::string> open_device(
+      int index, const std::string* serial);
   friend struct KinectCallback;
   void deliver(const std::uint16_t* raw, std::uint32_t timestamp);
 
