@@ -20,5 +20,5 @@ target_link_libraries(kinect_fakenect_tests PRIVATE safetrack_driver_kinect safe
 target_compile_definitions(kinect_fakenect_tests PRIVATE
   SAFETRACK_DEMO_URDF="${PROJECT_SOURCE_DIR}/config/robot/demo_manipulator.urdf")
 safetrack_target_defaults(kinect_fakenect_tests)
-gtest_discover_tests(kinect_fakenect_tests PROPERTIES LABELS core
+gtest_discover_tests(kinect_fakenect_tests PROPERTIES LABELS fakenect
   ENVIRONMENT "LD_LIBRARY_PATH=/usr/lib/x86_64-linux-gnu/fakenect;FAKENECT_LOOP=0")

@@ -45,4 +45,4 @@ target_compile_definitions(kinect_pipeline_tests PRIVATE
 add_dependencies(kinect_pipeline_tests safetrackd safetrack-echo safetrack-fakenect-record
                  safetrack-kinect-pump)
 safetrack_target_defaults(kinect_pipeline_tests)
-gtest_discover_tests(kinect_pipeline_tests PROPERTIES LABELS integration_pipeline TIMEOUT 120)
+gtest_discover_tests(kinect_pipeline_tests PROPERTIES LABELS integration_fakenect TIMEOUT 120)
