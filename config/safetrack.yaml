@@ -306,3 +306,4 @@ fault_injection:
   fusion_stall_after_s: 0 # > 0: the fusion loop stops beating after this long (watchdog test)
   silence_sensor: ""      # a sensor name: it stops delivering after silence_sensor_after_s (lost-sensor test)
   silence_sensor_after_s: 0
+  odometry_jump_after_s: 0 # > 0: one implausible 5 m odometry jump after this long (health test)

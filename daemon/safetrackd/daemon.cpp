@@ -5,6 +5,7 @@
 #include <signal.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -347,6 +348,8 @@ void Daemon::fusion_loop() {
   const bool sim_odometry = config_.inputs.odometry.enabled && world_.has_value() &&
                             config_.inputs.odometry.source == OdometrySource::kSim;
   const double stall_after_s = config_.fault_injection.fusion_stall_after_s;
+  const double jump_after_s = config_.fault_injection.odometry_jump_after_s;
+  bool jumped = false;
   Pose2D last_pose;
   bool have_pose = false;
   double time_sum_us = 0.0;
@@ -393,6 +396,11 @@ void Daemon::fusion_loop() {
       if (have_pose) motion = relative_motion(last_pose, pose);
       last_pose = pose;
       have_pose = true;
+    }
+    if (jump_after_s > 0.0 && !jumped &&
+        1e-9 * static_cast<double>(now - epoch_ns_) > jump_after_s) {
+      motion.x_m += 5.0;  // fault injection: an odometry jump the tracker must reject
+      jumped = true;
     }
     cycle.finish(now, motion);
 
@@ -483,6 +491,15 @@ void Daemon::fusion_loop() {
       h.grid_origin_m = origin;
       h.cell_size_m = cell;
       h.safety = safety;
+      const TrackerCounters& tc = cycle.tracker().counters();
+      h.counters.odometry_resets = tc.odometry_resets;
+      h.counters.skipped_stamps = tc.skipped_stamps;
+      h.counters.filter_resets = tc.filter_resets;
+      h.counters.track_overflow = tc.overflow;
+      h.counters.cluster_overflow = cycle.clustering().counters().overflow + tc.cluster_overflow;
+      h.counters.hypothesis_overflow = tc.hypothesis_overflow + tc.overlap_overflow;
+      h.counters.candidate_overflow = tc.candidate_overflow;
+      h.counters.points_not_finite = cycle.grid().counters().not_finite;
       std::byte* p = slot.data() + sizeof h;
       for (const auto& s : sensors_) {
         SensorSnapshot ss;
@@ -540,6 +557,26 @@ void Daemon::publisher_loop() {
   bool last_healthy = false;
   std::uint64_t write_errors = 0;
   auto last_command = ipc::dds::SafetyCommandKind::kProtectiveStop;
+  // Tracking-core events (odometry jumps, overflows): named in health for 5 s after the last one.
+  struct CoreEvent {
+    std::uint64_t PipelineCounters::*counter;
+    const char* what;
+    std::uint64_t seen{0};
+    MonoTimeNs until_ns{0};
+  };
+  std::array<CoreEvent, 8> core_events{{
+      {&PipelineCounters::odometry_resets,
+       "odometry jump beyond the plausibility bound: track velocities reset"},
+      {&PipelineCounters::skipped_stamps, "cycle stamp did not advance: measurement skipped"},
+      {&PipelineCounters::filter_resets, "non-finite filter result: track re-initialised"},
+      {&PipelineCounters::track_overflow, "track overflow: fusion.tracking.max_tracks reached"},
+      {&PipelineCounters::cluster_overflow,
+       "cluster overflow: fusion.clustering.max_clusters reached"},
+      {&PipelineCounters::hypothesis_overflow, "hypothesis overflow: composite/split dropped"},
+      {&PipelineCounters::candidate_overflow, "association candidate overflow: pairs dropped"},
+      {&PipelineCounters::points_not_finite, "non-finite points dropped"},
+  }};
+  constexpr MonoTimeNs kEventHoldNs = 5'000'000'000;
 
   while (!stop_requested_.load(std::memory_order_relaxed)) {
     snapshots_published_.wait(seen, std::memory_order_acquire);
@@ -610,6 +647,15 @@ void Daemon::publisher_loop() {
         }
         previous[i] = now_s;
       }
+      for (CoreEvent& e : core_events) {
+        const std::uint64_t now_count = h.counters.*(e.counter);
+        if (now_count > e.seen) {
+          faults.log(spdlog::level::warn, e.what,
+                     fmt::format("{} ({} since start)", e.what, now_count), h.stamp_ns);
+          e.seen = now_count;
+          e.until_ns = h.stamp_ns + kEventHoldNs;
+        }
+      }
       faults.flush(h.stamp_ns);
       // Health: on change, and periodically.
       if (h.healthy != last_healthy || h.stamp_ns - last_health_ns >= kHealthPeriodNs) {
@@ -636,6 +682,11 @@ void Daemon::publisher_loop() {
             (void)health.add_message(fmt::format("sensor '{}' stale: no batch for {:.0f} ms{}",
                                                  config_.sensors[i].name, sd.age_ms,
                                                  s.required ? " (required: fail-safe)" : ""));
+          }
+        }
+        for (const CoreEvent& e : core_events) {
+          if (e.until_ns > h.stamp_ns) {
+            (void)health.add_message(fmt::format("{} ({} since start)", e.what, e.seen));
           }
         }
         for (const std::string& a : assumptions_) (void)health.add_assumption(a);

@@ -40,6 +40,18 @@ struct SafetySnapshot {
   MonoTimeNs data_stamp_ns{0};        ///< oldest sensor data fused, 0 if none
 };
 
+/// Counters of the tracking core since start (the publisher reports increases in health).
+struct PipelineCounters {
+  std::uint64_t odometry_resets{0};      ///< implausible robot motion: track velocities reset
+  std::uint64_t skipped_stamps{0};       ///< cycles whose stamp did not advance
+  std::uint64_t filter_resets{0};        ///< tracks re-initialised after a non-finite filter result
+  std::uint64_t track_overflow{0};       ///< tracks not started: fusion.tracking.max_tracks
+  std::uint64_t cluster_overflow{0};     ///< clusters dropped: fusion.clustering.max_clusters
+  std::uint64_t hypothesis_overflow{0};  ///< composite/split hypotheses dropped
+  std::uint64_t candidate_overflow{0};   ///< association pairs dropped
+  std::uint64_t points_not_finite{0};    ///< NaN/inf points dropped by the grid
+};
+
 struct SnapshotHeader {
   MonoTimeNs stamp_ns{0};
   std::uint64_t cycle{0};
@@ -55,6 +67,7 @@ struct SnapshotHeader {
   double grid_origin_m{0.0};
   double cell_size_m{0.0};
   SafetySnapshot safety;
+  PipelineCounters counters;
 };
 
 constexpr std::size_t snapshot_bytes(std::size_t sensors, std::size_t tracks, std::size_t cells) {

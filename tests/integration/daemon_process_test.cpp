@@ -165,12 +165,12 @@ TEST_F(DaemonFixture, LostSensorIsReportedStaleAndHealthFaults) {
   const auto first_ok = std::find_if(samples.begin(), samples.end(),
                                      [](const auto& s) { return s.at("state") == "ok"; });
   ASSERT_NE(first_ok, samples.end()) << "never healthy before the sensor went silent";
-  const auto fault_after_ok = std::find_if(
-      first_ok, samples.end(), [](const auto& s) { return s.at("state") == "fault"; });
+  const auto fault_after_ok =
+      std::find_if(first_ok, samples.end(), [](const auto& s) { return s.at("state") == "fault"; });
   ASSERT_NE(fault_after_ok, samples.end()) << "the lost sensor never made health fault";
-  EXPECT_TRUE(std::all_of(fault_after_ok, samples.end(),
-                          [](const auto& s) { return s.at("state") == "fault"; }))
-      << "health went back to ok although the sensor stayed silent";
+  EXPECT_TRUE(std::all_of(fault_after_ok, samples.end(), [](const auto& s) {
+    return s.at("state") == "fault";
+  })) << "health went back to ok although the sensor stayed silent";
   const auto& last = samples.back();
   EXPECT_EQ(last.at("state"), "fault");
   EXPECT_EQ(last.at("sensors")[0].at("state"), "ok");
@@ -217,6 +217,32 @@ TEST_F(DaemonFixture, SafetyCommandFailsSafeWhenARequiredSensorIsLost) {
               samples[i - 1].at("sequence_number").get<std::uint64_t>() + 1)
         << i;
   }
+}
+
+// Bad input the tracking core survives is named in health: an odometry jump beyond the
+// plausibility bound resets the track velocities and says so (here injected 2 s in).
+TEST_F(DaemonFixture, OdometryJumpIsReportedInHealth) {
+  const int domain = unique_domain(13);
+  const std::string robot = "it_jump_" + std::to_string(getpid());
+  const auto config = write_config(robot, domain, "fault_injection: {odometry_jump_after_s: 2}\n");
+  ChildProcess daemon(SAFETRACKD_PATH, {"--config", config.string()}, dds_env(), dir, "safetrackd");
+  ChildProcess echo(SAFETRACK_ECHO_PATH,
+                    {"--topic", "health", "--robot-id", robot, "--domain", std::to_string(domain),
+                     "--count", "12", "--timeout-s", "30"},
+                    dds_env(), dir, "echo");
+  ASSERT_TRUE(echo.wait_for_exit(40s).has_value());
+  daemon.send_signal(SIGTERM);
+  ASSERT_TRUE(daemon.wait_for_exit(10s).has_value());
+  const auto samples = json_lines(echo.stdout_text());
+  ASSERT_EQ(samples.size(), 12U) << echo.stderr_text();
+  const auto named = std::count_if(samples.begin(), samples.end(), [](const auto& s) {
+    return s.at("messages").dump().find("odometry jump") != std::string::npos;
+  });
+  EXPECT_GT(named, 0) << "no health sample named the odometry jump";
+  EXPECT_EQ(samples.front().at("messages").dump().find("odometry jump"), std::string::npos)
+      << "named before the jump";
+  const std::string log = daemon.stdout_text() + daemon.stderr_text();
+  EXPECT_NE(log.find("odometry jump beyond the plausibility bound"), std::string::npos) << log;
 }
 
 // systemd's side: READY=1 once running, WATCHDOG=1 while the fusion loop beats, no more pings

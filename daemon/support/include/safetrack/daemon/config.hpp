@@ -383,6 +383,7 @@ struct FaultInjectionConfig {
   double fusion_stall_after_s{0.0};
   std::string silence_sensor;  ///< name of a sensor to silence; empty = none
   double silence_sensor_after_s{0.0};
+  double odometry_jump_after_s{0.0};
 
   template <typename Archive>
   void serialize(Archive& a) {
@@ -392,6 +393,8 @@ struct FaultInjectionConfig {
       "tests only: this sensor stops delivering batches after silence_sensor_after_s");
     a("silence_sensor_after_s", silence_sensor_after_s, Bounds{0.0},
       "tests only: when the named sensor goes silent [s]");
+    a("odometry_jump_after_s", odometry_jump_after_s, Bounds{0.0},
+      "tests only: > 0 adds one implausible 5 m jump to the odometry after this long [s]");
   }
 };
 
