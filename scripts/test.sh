@@ -52,5 +52,7 @@ ctest_args=(--test-dir "$build_dir" --output-on-failure --timeout 300 -j "$(npro
 # Cyclone DDS (Debian, not instrumented) is suppressed, see tests/tsan.supp.
 export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/tests/tsan.supp ${TSAN_OPTIONS:-}"
 export ASAN_OPTIONS="detect_leaks=1 abort_on_error=1 ${ASAN_OPTIONS:-}"
+# Leaks inside third-party libraries (assimp's error path) are suppressed, see tests/lsan.supp.
+export LSAN_OPTIONS="suppressions=$PWD/tests/lsan.supp ${LSAN_OPTIONS:-}"
 export UBSAN_OPTIONS="print_stacktrace=1 halt_on_error=1 ${UBSAN_OPTIONS:-}"
 ctest "${ctest_args[@]}"
