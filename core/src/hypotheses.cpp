@@ -16,19 +16,6 @@ ObjectFeatures features_of(const Cluster& c) {
   return f;
 }
 
-/// Adds `b` to `a` (a union of disjoint cell sets).
-void merge_features(ObjectFeatures& a, const ObjectFeatures& b) {
-  if (a.cell_count == 0) {
-    a = b;
-    return;
-  }
-  a.cell_count += b.cell_count;
-  for (std::size_t s = 0; s < kMaxSensors; ++s) a.points_per_sensor[s] += b.points_per_sensor[s];
-  a.sensor_mask |= b.sensor_mask;
-  a.min_z_m = std::min(a.min_z_m, b.min_z_m);
-  a.max_z_m = std::max(a.max_z_m, b.max_z_m);
-}
-
 }  // namespace
 
 HypothesisGenerator::HypothesisGenerator(const HypothesisParams& params,
@@ -229,7 +216,7 @@ void HypothesisGenerator::add_composites(const Clustering& clustering) {
         if (extra_cells_.size() + cells.size() > extra_cells_.capacity()) break;
         extra_cells_.insert(extra_cells_.end(), cells.begin(), cells.end());
         h.members[h.member_count++] = ci;
-        merge_features(h.features, features_of(clusters[ci]));
+        h.features.merge(features_of(clusters[ci]));
       }
       if (h.member_count >= 2) {
         h.cells = std::span<const GridCell>(extra_cells_).subspan(first, h.features.cell_count);

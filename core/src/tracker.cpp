@@ -21,19 +21,6 @@ std::uint32_t find_root(std::vector<std::uint32_t>& parent, std::uint32_t i) {
   return i;
 }
 
-/// Adds the features of a disjoint cell set.
-void merge_features(ObjectFeatures& a, const ObjectFeatures& b) {
-  if (a.cell_count == 0) {
-    a = b;
-    return;
-  }
-  a.cell_count += b.cell_count;
-  for (std::size_t s = 0; s < kMaxSensors; ++s) a.points_per_sensor[s] += b.points_per_sensor[s];
-  a.sensor_mask |= b.sensor_mask;
-  a.min_z_m = std::min(a.min_z_m, b.min_z_m);
-  a.max_z_m = std::max(a.max_z_m, b.max_z_m);
-}
-
 }  // namespace
 
 Tracker::Tracker(const TrackerParams& params, int max_clusters, int max_cells,
@@ -162,7 +149,7 @@ void Tracker::update(const Clustering& clustering, MonoTimeNs stamp_ns, const Po
       Internal appended;  // written right after the track's cells: one contiguous shape
       write_cells(f.cells, appended);
       in.shape_count += appended.shape_count;
-      merge_features(in.features, f.features);
+      in.features.merge(f.features);
       joined = true;
     }
     const auto measured_cells =
@@ -635,7 +622,7 @@ void Tracker::start_tracks(const Clustering& clustering, MonoTimeNs stamp_ns) {
       const Hypothesis& h = hyps[birth_candidates_[cand]];
       Internal scratch;
       write_cells(h.cells, scratch);
-      merge_features(f, h.features);
+      f.merge(h.features);
     }
     const auto count = static_cast<std::uint32_t>(next_shape_cells_.size()) - first;
     start_track(std::span<const GridCell>(next_shape_cells_).subspan(first, count), f, stamp_ns,

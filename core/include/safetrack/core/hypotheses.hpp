@@ -18,6 +18,7 @@
 // Added hypotheses never replace the clusters: association decides which explain the tracks.
 // Hypotheses [0, cluster count) are the clusters in Clustering order.
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -72,6 +73,20 @@ struct ObjectFeatures {
   std::uint32_t sensor_mask{0};  ///< bit i: sensor i saw it
   float min_z_m{0.0F};
   float max_z_m{0.0F};
+
+  /// Adds the features of a disjoint cell set (the union of the two shapes).
+  void merge(const ObjectFeatures& other) {
+    if (cell_count == 0) {
+      *this = other;
+      return;
+    }
+    cell_count += other.cell_count;
+    for (std::size_t s = 0; s < kMaxSensors; ++s)
+      points_per_sensor[s] += other.points_per_sensor[s];
+    sensor_mask |= other.sensor_mask;
+    min_z_m = std::min(min_z_m, other.min_z_m);
+    max_z_m = std::max(max_z_m, other.max_z_m);
+  }
 };
 
 enum class HypothesisKind : std::uint8_t {
