@@ -3,7 +3,8 @@
 // the caller's fail-safe causes, one command per cycle for the robot's safety controller: RUN,
 // SLOW with a speed scale, or PROTECTIVE_STOP, with its reason.
 //
-// Speed and separation monitoring, ISO/TS 15066 5.5.4 (/work/shared/reference/safety-can-dds.md):
+// Speed and separation monitoring, ISO/TS 15066 5.5.4 (the terms as docs/SAFETY.md and docs/CAN.md
+// use them):
 //   S_p(v_r) = S_h + S_r + S_s + C + Z_d + Z_r
 //     S_h = v_h (T_r + T_s),  S_r = v_r T_r,  S_s = v_r^2 / (2 a),  T_s = v_r / a
 //   the constant-deceleration variant: T_r = reaction_time_s (safetrack's worst-case sensing to
