@@ -49,6 +49,17 @@ KalmanStatus cv_predict(CvState& s, double dt_s, double accel_psd_m2ps3) {
   return KalmanStatus::kOk;
 }
 
+KalmanStatus cv_predict_standing(CvState& s, double dt_s, double accel_psd_m2ps3) {
+  if (!std::isfinite(dt_s) || !(dt_s > 0.0)) return KalmanStatus::kInvalidDt;
+  CvState next;
+  next.x = s.x;  // F = I: the position is held, the velocity kept but not integrated
+  next.P = s.P + cv_process_noise(dt_s, accel_psd_m2ps3);
+  next.P = 0.5 * (next.P + next.P.transpose());
+  if (!cv_is_finite(next)) return KalmanStatus::kNotFinite;
+  s = next;
+  return KalmanStatus::kOk;
+}
+
 void cv_ego_motion(CvState& s, const Pose2D& T_prev_curr) {
   const double c = std::cos(T_prev_curr.yaw_rad);
   const double sn = std::sin(T_prev_curr.yaw_rad);

@@ -325,7 +325,16 @@ void Tracker::predict_tracks(double dt_s, const Pose2D& motion, bool odometry_re
     Internal& in = internal_[i];
     const Eigen::Vector2d p_prev = in.kf.x.head<2>();
     if (dt_s > 0.0) {
-      const KalmanStatus st = cv_predict(in.kf, dt_s, params_.filter.accel_psd_m2ps3);
+      // A coasting track is predicted with the model the Predictor uses for it: constant
+      // velocity if it moves; held in place if not (its velocity uncertainty, unconverged or
+      // the filter's steady state, is not integrated into its position while nobody measures
+      // it; the decision's human speed floor covers an obstacle that starts to walk). A
+      // measured track is always predicted with constant velocity: its measurements tell.
+      const Track& t = tracks_[i];
+      const bool standing = t.state == TrackState::kCoasting && !t.is_moving;
+      const KalmanStatus st = standing
+                                  ? cv_predict_standing(in.kf, dt_s, params_.filter.accel_psd_m2ps3)
+                                  : cv_predict(in.kf, dt_s, params_.filter.accel_psd_m2ps3);
       if (st == KalmanStatus::kNotFinite) {
         ++counters_.filter_resets;
         const Eigen::Matrix2d R = cv_measurement_covariance(params_.filter, Eigen::Matrix2d::Zero(),

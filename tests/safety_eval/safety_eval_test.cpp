@@ -144,5 +144,16 @@ TEST(SafetyEval, NoStopWhenNobodyComesNear) {
   }
 }
 
+// The clutter aisle (0.2 m/s, furniture 1 m clear each side, nothing moves): no protective stop.
+// Coasting tracks of furniture grew their enlargement by their velocity uncertainty and stopped
+// the robot from 18.2 s; they are held in place now (tracker.hpp, coasting).
+TEST(SafetyEval, NoStopInTheClutterAisle) {
+  const SafetyReport r = run("clutter", 25.0, false);
+  EXPECT_FALSE(r.has_person);
+  EXPECT_EQ(r.stop_cycles, 0U);
+  EXPECT_FALSE(r.first_stop_s.has_value());
+  EXPECT_GT(r.min_object_separation_m, 0.9);
+}
+
 }  // namespace
 }  // namespace safetrack::safety_eval

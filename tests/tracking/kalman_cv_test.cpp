@@ -203,5 +203,26 @@ TEST(KalmanCv, MeasurementCovarianceAsDocumented) {
   EXPECT_NEAR(R(0, 1), 0.02, 1e-12);
 }
 
+// The standing prediction (a coasting track that is not moving): the state is held, the
+// velocity is not integrated into the position, the covariance grows by Q only.
+TEST(KalmanCv, StandingPredictionHoldsThePositionAndAddsOnlyTheProcessNoise) {
+  CvState s;
+  s.x << 1.0, 2.0, 0.8, -0.4;
+  s.P = CvMatrix::Identity();
+  s.P(0, 2) = s.P(2, 0) = 0.1;
+  const CvState before = s;
+  ASSERT_EQ(cv_predict_standing(s, 0.05, 0.5), KalmanStatus::kOk);
+  EXPECT_EQ(s.x, before.x);
+  EXPECT_TRUE(s.P.isApprox(before.P + cv_process_noise(0.05, 0.5), 1e-12));
+  CvState cv = before;
+  ASSERT_EQ(cv_predict(cv, 0.05, 0.5), KalmanStatus::kOk);
+  EXPECT_GT(cv.P(0, 0), s.P(0, 0) + 0.05 * 0.05 * 0.9) << "CV integrates P_vv dt^2";
+  for (const double dt : {0.0, -0.05, std::numeric_limits<double>::quiet_NaN()}) {
+    CvState t = before;
+    EXPECT_EQ(cv_predict_standing(t, dt, 0.5), KalmanStatus::kInvalidDt) << dt;
+    EXPECT_EQ(t.x, before.x);
+  }
+}
+
 }  // namespace
 }  // namespace safetrack

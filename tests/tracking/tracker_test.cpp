@@ -1,6 +1,7 @@
 #include "safetrack/core/tracker.hpp"
 
 #include "safetrack/core/pose2d.hpp"
+#include "safetrack/core/prediction.hpp"
 
 #include <gtest/gtest.h>
 
@@ -393,6 +394,79 @@ TEST_F(TrackerFixture, LifeCycleAndIdsNeverReused) {
   EXPECT_TRUE(tracker_->tracks().empty()) << "a tentative track missed once is deleted";
   EXPECT_EQ(tracker_->counters().created, 4U);
   EXPECT_EQ(tracker_->counters().deleted, 4U);
+}
+
+double position_sigma_m(const Track& t) {
+  Eigen::Matrix2d P;
+  P << t.covariance[0], t.covariance[1], t.covariance[4], t.covariance[5];
+  return std::sqrt(largest_eigenvalue(P));
+}
+
+// A standing object the sensors stop seeing (occluded, or a piece of furniture seen only now and
+// then) coasts held in place, the model the Predictor holds it with: the robot drives past at
+// 0.2 m/s, the track stays where the object is, stationary, and its position uncertainty does not
+// grow with its velocity uncertainty while nobody measures it. It did: integrated by the
+// constant-velocity model, the position sigma of a just-confirmed track grew from 0.08 to 0.55 m
+// in 0.5 s, that of a long-seen one from 0.06 to 0.56 m in 1 s, and the predicted shape grew by
+// two of them (docs/SAFETY.md, clutter: protective stops with nobody near). Only the first missed
+// cycle is predicted with constant velocity: the prediction precedes the association.
+TEST_F(TrackerFixture, CoastingStandingTrackIsHeldInPlaceWithoutGrowingUncertainty) {
+  const GridGeometry geometry = GridGeometry::of(small_grid());
+  for (const int seen : {3, 40}) {  // just confirmed (velocity unknown); converged
+    SCOPED_TRACE(seen);
+    reset(TrackerParams{});
+    Predictor predictor(PredictionParams{}, geometry);
+    const Pose2D step{0.01, 0.0, 0.0};  // 0.2 m/s forward
+    double robot_x = 0.0;
+    for (int k = 0; k < seen; ++k) {
+      robot_x += 0.01;
+      cycle({square_at(2.0 - robot_x, 1.5, 2)}, step);  // world-fixed at (2.0, 1.5)
+    }
+    ASSERT_EQ(tracker_->tracks().size(), 1U);
+    const Track measured = tracker_->tracks()[0];
+    ASSERT_EQ(measured.state, TrackState::kConfirmed);
+    ASSERT_FALSE(measured.is_moving);
+    double first_miss_sigma = 0.0;
+    for (int k = 1; k <= 19; ++k) {  // within coast_max_s (1 s)
+      robot_x += 0.01;
+      cycle({}, step);
+      ASSERT_EQ(tracker_->tracks().size(), 1U) << "miss " << k;
+      const Track& t = tracker_->tracks()[0];
+      EXPECT_EQ(t.state, TrackState::kCoasting);
+      EXPECT_FALSE(t.is_moving) << "miss " << k;
+      EXPECT_NEAR(t.x_m, measured.x_m - 0.01 * k, 0.03) << "held where the object is, miss " << k;
+      EXPECT_NEAR(t.y_m, measured.y_m, 0.03) << "miss " << k;
+      const double sigma = position_sigma_m(t);
+      if (k == 1) first_miss_sigma = sigma;
+      EXPECT_LE(sigma, first_miss_sigma + 0.005) << "miss " << k;
+      EXPECT_LT(sigma, 0.15) << "miss " << k;
+      predictor.predict(*tracker_);
+      ASSERT_EQ(predictor.tracks().size(), 1U);
+      EXPECT_LT(predictor.tracks()[0].steps.front().radius_m, 0.4) << "enlargement, miss " << k;
+    }
+  }
+}
+
+// A coasting standing track does not pick up a spurious velocity: when, after a gap, another
+// object shows up 1 m away, that is a new track, not the old one having walked there (with the
+// uncertainty grown by the constant-velocity model, the old track took it, jumped, and came out
+// with a converged velocity and "moving": in clutter, 0.9 m/s at a piece of furniture).
+TEST_F(TrackerFixture, CoastingStandingTrackGetsNoSpuriousVelocity) {
+  for (int k = 0; k < 40; ++k) cycle({square_at(2.0, 1.5, 2)});
+  ASSERT_EQ(tracker_->tracks().size(), 1U);
+  const std::uint64_t id = tracker_->tracks()[0].id;
+  ASSERT_FALSE(tracker_->tracks()[0].is_moving);
+  for (int k = 0; k < 10; ++k) cycle({});
+  for (int k = 0; k < 20; ++k) {
+    cycle({square_at(3.0, 1.5, 2)});
+    for (const Track& t : tracker_->tracks()) {
+      EXPECT_FALSE(t.is_moving) << "track " << t.id << " cycle " << k;
+      if (t.id == id) {
+        EXPECT_LT(std::hypot(t.vx_mps, t.vy_mps), 0.3) << "cycle " << k;
+        EXPECT_LT(std::abs(t.x_m - 2.1), 0.1) << "the old track stays at its object";
+      }
+    }
+  }
 }
 
 // More objects than max_tracks: the extra ones are counted as overflow every cycle, never a

@@ -5,6 +5,7 @@
 //
 //   predict  x' = F x,  P' = F P F^T + Q         F = [I dt*I; 0 I]
 //            Q = q [dt^3/3 I, dt^2/2 I; dt^2/2 I, dt I]   (continuous white-noise acceleration)
+//   standing x' = x,    P' = P + Q                (F = I: a coasting track that is not moving)
 //   ego      p' = R^T (p - t),  v' = R^T v,  P' = A P A^T,  A = diag(R^T, R^T)
 //   update   S = P_pp + R_z,  K = P H^T S^-1,  x' = x + K (z - p)
 //            P' = (I - K H) P (I - K H)^T + K R_z K^T   (Joseph form), then symmetrised
@@ -66,6 +67,13 @@ CvMatrix cv_process_noise(double dt_s, double accel_psd_m2ps3);
 /// Constant-velocity prediction over dt_s.
 /// @return kInvalidDt, with the state unchanged, when dt_s is not finite or not > 0.
 KalmanStatus cv_predict(CvState& s, double dt_s, double accel_psd_m2ps3);
+
+/// Prediction of an object that stands (the model the Predictor uses for a track that is not
+/// moving, prediction.hpp): x' = x, P' = P + Q. The position is held, the velocity estimate is
+/// kept but not integrated, so its uncertainty does not flow into the position; the process
+/// noise Q is that of cv_predict.
+/// @return kInvalidDt, with the state unchanged, when dt_s is not finite or not > 0.
+KalmanStatus cv_predict_standing(CvState& s, double dt_s, double accel_psd_m2ps3);
 
 /// Moves a state of the previous base frame into the current one. `T_prev_curr` is the pose of
 /// the current base frame in the previous one (the robot's motion since the last cycle).

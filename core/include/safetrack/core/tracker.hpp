@@ -11,7 +11,8 @@
 //      equivalent), or not finite, is not applied; every track's velocity is reset and its
 //      position covariance grown by the largest plausible motion (odometry_resets)
 //   3. predict every track (CV model) and move it into the current frame (state, covariance and
-//      shape: its last cells moved by its predicted displacement and the robot's motion)
+//      shape: its last cells moved by its predicted displacement and the robot's motion); a
+//      coasting track that is not moving is held in place instead (below)
 //   4. hypotheses: clusters + composites + splits (hypotheses.hpp)
 //   5. association: feature distance, k-d tree candidates, greedy exclusive (association.hpp)
 //   6. measurement: the hypothesis centroid, or the shape aligner's position if one is set;
@@ -38,6 +39,17 @@
 //   coasting  --not measured for coast_max_s, or position sigma > max_position_sigma_m, or
 //               predicted outside the grid--> deleted
 //   Ids are 64-bit, increasing from 1, never reused.
+// Coasting uses the model the Predictor uses for the track (prediction.hpp): a moving track
+// coasts on its velocity (CV, covariance growing); a track that is not moving is held in place
+// (cv_predict_standing: world-fixed position, the robot's motion applied, P + Q), so its velocity
+// uncertainty, the filter's steady state or a new track's unconverged prior, does not flow into
+// its position while nobody measures it. Integrated by the CV model it grew the position sigma
+// by about 0.05 m per cycle, which enlarged the predicted shape of unseen furniture toward the
+// robot and widened the association gate until the track took a neighbouring object's
+// measurement with a spurious velocity. A standing obstacle that starts to walk is covered by the
+// decision's human speed floor, as for a measured one; once measured again it is a tracked
+// obstacle at once. The first missed cycle is still predicted with CV (the prediction precedes
+// the association that finds it missed).
 // Moving: velocity converged (largest velocity sigma <= velocity_converged_sigma_mps) and
 // speed > moving_enter_mps and speed > moving_sigma_factor * sigma(speed), and (evidence) the
 // track's position has moved by at least moving_min_displacement_m from where it was
