@@ -9,6 +9,12 @@
 //                                mode 0: default height band (floor removed), max distance 1.5 m;
 //                                mode 1: the full frame: floor kept and max distance 10 m, so every
 //                                valid pixel's point goes into the octree.
+//   BM_KinectDriverFrame         KinectDriver::process_frame (what acquire() does per frame) on
+//                                tests/depth/kinect_driver_scene.hpp (camera in front of the
+//                                robot, arm leaning towards it, a person 0.34 m from the arm), a
+//                                joint update every frame, default keys: self_ms = forward
+//                                kinematics + self-filter (keeping points) + reduction,
+//                                close_ms = octree build + distances of the 11 default links.
 // Times are the thread's CPU time (CLOCK_THREAD_CPUTIME_ID, manual time) so that other load on a
 // shared machine inflates them less; wall_ms is the wall-clock time of the same work.
 //
@@ -21,6 +27,7 @@
 #include <vector>
 
 #include "demo_scene.hpp"
+#include "kinect_driver_scene.hpp"
 #include "safetrack/depth/link_distance.hpp"
 #include "safetrack/depth/self_filter.hpp"
 
@@ -122,6 +129,43 @@ void BM_LinkDistance(benchmark::State& state) {
   state.counters["min_dist_m"] = min_d;
 }
 BENCHMARK(BM_LinkDistance)->Arg(0)->Arg(1)->UseManualTime()->Unit(benchmark::kMillisecond);
+
+void BM_KinectDriverFrame(benchmark::State& state) {
+  using namespace safetrack::drivers;
+  using namespace safetrack::drivers::kinect;
+  auto created = KinectDriver::create(scene::scene_params(), scene::front_mount(),
+                                      demo::load_demo_model(), 15);
+  if (!created) {
+    state.SkipWithError(created.error().c_str());
+    return;
+  }
+  KinectDriver& driver = **created;
+  const std::vector<double> q = scene::leaning_arm(driver.model());
+  JointPositionsInput input;
+  driver.set_joint_input(&input);
+  const std::vector<SimObstacle> person{scene::standing_cylinder(1.2, 0.5)};
+  std::vector<std::uint16_t> depth = scene::render(driver, q, person, 0.0015, 3);
+  std::vector<ObstaclePoint> out(2000);
+  double self = 0.0;
+  double close = 0.0;
+  AcquireResult r;
+  for (auto _ : state) {
+    depth[0] ^= 1U;  // a new frame each time
+    scene::publish(input, scene::to_joint_positions(q, 1));
+    const double t0 = thread_seconds();
+    r = driver.process_frame(1, depth, out);
+    state.SetIterationTime(thread_seconds() - t0);
+    self += 1e-9 * static_cast<double>(driver.kinect_counters().last_cost_ns);
+    close += 1e-9 * static_cast<double>(driver.kinect_counters().last_close_range_cost_ns);
+  }
+  const auto n = static_cast<double>(state.iterations());
+  state.counters["self_ms"] = 1e3 * self / n;
+  state.counters["close_ms"] = 1e3 * close / n;
+  state.counters["kept_px"] = static_cast<double>(driver.kinect_counters().last_kept_pixels);
+  state.counters["points"] = r.point_count;
+  state.counters["min_dist_m"] = r.close_range_min_distance_m;
+}
+BENCHMARK(BM_KinectDriverFrame)->UseManualTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

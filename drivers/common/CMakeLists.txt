@@ -5,5 +5,5 @@ add_library(safetrack_driver_common
   src/device_clock.cpp
 )
 target_include_directories(safetrack_driver_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(safetrack_driver_common PUBLIC safetrack_core)
+target_link_libraries(safetrack_driver_common PUBLIC safetrack_core safetrack_ipc_shm)
 safetrack_target_defaults(safetrack_driver_common)

@@ -1,5 +1,7 @@
 // Kinect depth (drivers/depth/kinect_camera): the raw <-> mm conversion, and a replay through
-// Debian's fakenect of a recording written here from simulated demo frames, into the self-filter.
+// Debian's fakenect of a recording written here from simulated demo frames, into the self-filter,
+// and into KinectDriver::acquire() with a joint input (self-filter at the input's pose, close
+// range).
 // ctest runs this binary with LD_LIBRARY_PATH=<fakenect> and FAKENECT_LOOP=0 (tests/depth/
 // CMakeLists.txt); run directly against the real libfreenect without a Kinect, the replay test is
 // skipped.
@@ -7,12 +9,14 @@
 
 #include <gtest/gtest.h>
 
+#include <time.h>
 #include <unistd.h>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 
 #include "demo_scene.hpp"
+#include "kinect_driver_scene.hpp"
 #include "safetrack/depth/self_filter.hpp"
 
 namespace safetrack::depth {
@@ -99,6 +103,63 @@ TEST(KinectFakenectTest, ReplayedFramesReachTheSelfFilter) {
   EXPECT_EQ(filter.counters().stuck, 1U);
   EXPECT_EQ((*cam)->counters().frames, 3U);
   EXPECT_EQ(errors, 1);
+}
+
+TEST(KinectFakenectTest, DriverFollowsTheJointInputOnReplayedFrames) {
+  namespace k = drivers::kinect;
+  const k::KinectParams params = k::scene::scene_params();  // replay_path "": libfreenect here
+  auto created = k::KinectDriver::create(params, k::scene::front_mount(),
+                                         std::filesystem::path(SAFETRACK_DEMO_URDF), 15);
+  ASSERT_TRUE(created.has_value()) << created.error();
+  k::KinectDriver& driver = **created;
+  const std::vector<double> q = k::scene::leaning_arm(driver.model());
+  drivers::JointPositionsInput input;
+  k::scene::publish(input, k::scene::to_joint_positions(q, 1));
+  driver.set_joint_input(&input);
+  const std::vector<SimObstacle> person{k::scene::standing_cylinder(1.2, 0.5)};
+  const std::vector<std::vector<std::uint16_t>> frames{
+      k::scene::render(driver, q, person, 0.0015, 11),
+      k::scene::render(driver, q, person, 0.0015, 12)};
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("safetrack_fakenect_driver_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  ASSERT_TRUE(write_fakenect_recording(dir.string(), frames, 0.01, 5000, 1000).has_value());
+  ::setenv("FAKENECT_PATH", dir.string().c_str(), 1);  // fakenect exits without it
+
+  std::vector<ObstaclePoint> out(2000);
+  drivers::AcquireResult batch;
+  for (int i = 0; i < 50 && batch.status != drivers::AcquireResult::Status::kBatch; ++i) {
+    timespec ts{};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    batch = driver.acquire(static_cast<MonoTimeNs>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec, out);
+    if (driver.kinect_counters().open_failures > 0) break;
+  }
+  std::filesystem::remove_all(dir);
+  if (driver.kinect_counters().open_failures > 0) {
+    GTEST_SKIP() << "no Kinect and not under fakenect (" << driver.last_error() << ")";
+  }
+  ASSERT_EQ(batch.status, drivers::AcquireResult::Status::kBatch);
+  EXPECT_EQ(driver.kinect_counters().joint_updates, 1U);
+  ASSERT_TRUE(std::isfinite(batch.close_range_min_distance_m));
+
+  // The same frame as fakenect delivers it (through the 11-bit raw values), given to a second
+  // driver's process_frame(): the same points and the same distance.
+  std::vector<std::uint16_t> replayed(frames[0].size());
+  for (std::size_t i = 0; i < replayed.size(); ++i) {
+    replayed[i] = kinect_raw_to_mm(kinect_mm_to_raw(frames[0][i]));
+  }
+  auto reference = k::KinectDriver::create(params, k::scene::front_mount(),
+                                           std::filesystem::path(SAFETRACK_DEMO_URDF), 15);
+  ASSERT_TRUE(reference.has_value());
+  drivers::JointPositionsInput reference_input;
+  k::scene::publish(reference_input, k::scene::to_joint_positions(q, 1));
+  (*reference)->set_joint_input(&reference_input);
+  std::vector<ObstaclePoint> reference_out(2000);
+  const drivers::AcquireResult expected = (*reference)->process_frame(0, replayed, reference_out);
+  ASSERT_EQ(expected.status, drivers::AcquireResult::Status::kBatch);
+  EXPECT_EQ(batch.point_count, expected.point_count);
+  EXPECT_EQ(batch.close_range_min_distance_m, expected.close_range_min_distance_m);
+  EXPECT_EQ(driver.last_close_range().link, (*reference)->last_close_range().link);
 }
 
 }  // namespace

@@ -12,6 +12,9 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <limits>
+#include <optional>
+#include <string_view>
 #include <utility>
 
 #include "safetrack/robot_model/urdf_loader.hpp"
@@ -29,6 +32,40 @@ MonoTimeNs mono_ns() {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
   return static_cast<MonoTimeNs>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+/// "a, b,c" -> {"a", "b", "c"}; blanks around names and empty items are dropped.
+std::vector<std::string> split_link_list(std::string_view text) {
+  std::vector<std::string> names;
+  while (!text.empty()) {
+    const std::size_t comma = text.find(',');
+    std::string_view item = text.substr(0, comma);
+    text = comma == std::string_view::npos ? std::string_view{} : text.substr(comma + 1);
+    const std::size_t first = item.find_first_not_of(" \t");
+    if (first == std::string_view::npos) continue;
+    item = item.substr(first, item.find_last_not_of(" \t") - first + 1);
+    names.emplace_back(item);
+  }
+  return names;
+}
+
+/// Links with collision geometry that some movable joint between them and the root moves: the
+/// arm (and pan/tilt mounts), not the base and what is fixed to it.
+std::vector<std::string> moved_links_with_geometry(const robot::RobotModel& model) {
+  constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+  std::vector<std::size_t> parent_joint(model.link_count(), kNone);
+  for (std::size_t j = 0; j < model.joint_count(); ++j) parent_joint[model.joint_child(j)] = j;
+  std::vector<std::string> names;
+  for (std::size_t l = 0; l < model.link_count(); ++l) {
+    if (model.links()[l].collisions.empty()) continue;
+    bool moved = false;
+    for (std::size_t j = parent_joint[l]; j != kNone && !moved;
+         j = parent_joint[model.joint_parent(j)]) {
+      moved = model.joints()[j].type != robot::JointType::kFixed;
+    }
+    if (moved) names.push_back(model.links()[l].name);
+  }
+  return names;
 }
 
 }  // namespace
@@ -50,28 +87,49 @@ Expected<std::unique_ptr<KinectDriver>, std::string> KinectDriver::create(
     const KinectParams& params, const SensorMount& mount, const std::filesystem::path& urdf,
     double rate_hz) {
   if (urdf.empty()) {
-    // No robot model: nothing is self-filtered (the robot's own parts become obstacles).
+    // No robot model: nothing is self-filtered (the robot's own parts become obstacles) and
+    // there are no links to measure distances from.
     auto bare = robot::RobotModel::create("no_urdf", {robot::Link{"base_link", {}}}, {});
     if (!bare) return Unexpected{"empty robot model: " + bare.error()};
-    return create(params, mount, std::move(*bare), rate_hz);
+    KinectParams without_model = params;
+    without_model.close_range.enabled = false;
+    return create(without_model, mount, std::move(*bare), rate_hz);
   }
   auto model = robot::load_urdf_file(urdf.string());
   if (!model) return Unexpected{"urdf: " + model.error()};
   return create(params, mount, std::move(*model), rate_hz);
 }
 
-std::unique_ptr<KinectDriver> KinectDriver::create(const KinectParams& params,
-                                                   const SensorMount& mount,
-                                                   robot::RobotModel model, double rate_hz) {
-  return std::unique_ptr<KinectDriver>(new KinectDriver(params, mount, std::move(model), rate_hz));
+Expected<std::unique_ptr<KinectDriver>, std::string> KinectDriver::create(
+    const KinectParams& params, const SensorMount& mount, robot::RobotModel model, double rate_hz) {
+  std::vector<std::string> links;
+  std::optional<depth::LinkDistanceMonitor> monitor;
+  if (params.close_range.enabled) {
+    links = split_link_list(params.close_range.links);
+    if (links.empty()) links = moved_links_with_geometry(model);
+    if (!links.empty()) {
+      auto created = depth::LinkDistanceMonitor::create(model, links, params.close_range);
+      if (!created) return Unexpected{"close_range.links: " + created.error()};
+      monitor.emplace(std::move(*created));
+    }
+  }
+  return std::unique_ptr<KinectDriver>(new KinectDriver(params, mount, std::move(model), rate_hz,
+                                                        std::move(links), std::move(monitor)));
 }
 
 KinectDriver::KinectDriver(const KinectParams& params, const SensorMount& mount,
-                           robot::RobotModel model, double rate_hz)
+                           robot::RobotModel model, double rate_hz,
+                           std::vector<std::string> close_range_links,
+                           std::optional<depth::LinkDistanceMonitor> close_range)
     : params_(params),
       base_T_camera_(base_T_optical(mount, params.pitch_deg * M_PI / 180.0)),
       model_(std::move(model)),
-      filter_(model_, params.camera_intrinsics(), params.filter, /*keep_points=*/false) {
+      close_range_links_(close_range ? std::move(close_range_links) : std::vector<std::string>{}),
+      // The close range needs every kept point, not only the reduced cells.
+      filter_(model_, params.camera_intrinsics(), params.filter,
+              /*keep_points=*/close_range.has_value()),
+      close_range_(std::move(close_range)) {
+  if (close_range_) link_distances_.resize(close_range_->link_count());
   link_poses_.resize(model_.link_count());
   const std::vector<double> home = model_.zero_positions();
   model_.forward_kinematics(home, link_poses_);
@@ -248,15 +306,57 @@ AcquireResult KinectDriver::acquire(MonoTimeNs now_ns, std::span<ObstaclePoint> 
     case depth::KinectCamera::Poll::kFrame:
       break;
   }
-  ++kc_.frames;
-  return process(mono_ns(), out);
+  return process_frame(mono_ns(), depth_mm_, out);
 }
 
-AcquireResult KinectDriver::process(MonoTimeNs stamp_ns, std::span<ObstaclePoint> out) {
+void KinectDriver::update_link_poses() {
+  if (joint_input_ == nullptr || !joint_input_->take()) return;
+  const JointPositions& joints = joint_input_->read();
+  const std::size_t n = model_.joint_count();
+  if (joints.count != n || n > kMaxJointPositions) {
+    ++kc_.joint_updates_rejected;  // another robot model's joints: keep the last poses
+    return;
+  }
+  const std::span<const double> positions(joints.by_joint_index.data(), n);
+  if (!std::all_of(positions.begin(), positions.end(), [](double q) { return std::isfinite(q); }) ||
+      !model_.forward_kinematics(positions, link_poses_)) {
+    ++kc_.joint_updates_rejected;
+    return;
+  }
+  ++kc_.joint_updates;
+}
+
+void KinectDriver::measure_close_range(MonoTimeNs stamp_ns, std::span<const ObstaclePoint> points) {
+  KinectCloseRange result;
+  result.stamp_ns = stamp_ns;
+  close_range_->set_points(points, link_poses_);
+  if (close_range_->compute(link_poses_, link_distances_)) {
+    const auto nearest =
+        std::min_element(link_distances_.begin(), link_distances_.end(),
+                         [](const depth::LinkDistance& a, const depth::LinkDistance& b) {
+                           return a.distance_m < b.distance_m;
+                         });
+    result.min_distance_m = std::numeric_limits<float>::infinity();
+    if (nearest != link_distances_.end() && std::isfinite(nearest->distance_m)) {
+      result.min_distance_m = static_cast<float>(nearest->distance_m);
+      result.link = model_.links()[nearest->link].name;
+      result.closest = nearest->closest;
+    }
+  }
+  last_close_range_ = result;
+}
+
+AcquireResult KinectDriver::process_frame(MonoTimeNs stamp_ns,
+                                          std::span<const std::uint16_t> depth_mm,
+                                          std::span<ObstaclePoint> out) {
+  ++kc_.frames;
   AcquireResult r;
   const MonoTimeNs t0 = mono_ns();
+  update_link_poses();  // before the self-filter: it removes the robot where it is now
   const depth::SelfFilterResult fr = filter_.process(
-      depth_mm_, depth::kKinectWidth, depth::kKinectHeight, base_T_camera_, link_poses_);
+      depth_mm, depth::kKinectWidth, depth::kKinectHeight, base_T_camera_, link_poses_);
+  kc_.last_robot_pixels = fr.count(depth::PixelClass::kRobot);
+  kc_.last_kept_pixels = fr.count(depth::PixelClass::kKept);
   switch (fr.status) {
     case depth::FrameStatus::kOk:
       break;
@@ -297,6 +397,12 @@ AcquireResult KinectDriver::process(MonoTimeNs stamp_ns, std::span<ObstaclePoint
   ++counters_.batches;
   kc_.last_points = n;
   kc_.last_cost_ns = static_cast<std::uint64_t>(mono_ns() - t0);
+  if (close_range_) {
+    const MonoTimeNs t1 = mono_ns();
+    measure_close_range(stamp_ns, fr.points);
+    kc_.last_close_range_cost_ns = static_cast<std::uint64_t>(mono_ns() - t1);
+    r.close_range_min_distance_m = last_close_range_.min_distance_m;
+  }
   r.status = AcquireResult::Status::kBatch;
   r.point_count = n;
   r.stamp_ns = stamp_ns;

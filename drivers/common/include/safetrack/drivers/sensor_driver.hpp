@@ -3,6 +3,7 @@
 // staleness checks; a driver only turns its device (or simulation) into obstacle points in the
 // robot frame, written straight into the ring slot it is handed.
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string_view>
 
@@ -20,6 +21,10 @@ struct AcquireResult {
   std::uint32_t point_count{0};
   MonoTimeNs stamp_ns{0};
   bool truncated{false};  ///< more points than fitted into the slot; the rest were dropped
+  /// Depth cameras: minimum distance from the monitored manipulator links (padded) to this
+  /// batch's obstacle points [m]. NaN = not computed (no robot model, disabled, no frame, not a
+  /// depth driver); +inf = no obstacle point within the monitor's max_distance_m.
+  float close_range_min_distance_m{std::numeric_limits<float>::quiet_NaN()};
 };
 
 struct DriverCounters {

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "safetrack/core/param_archive.hpp"
+#include "safetrack/depth/link_distance.hpp"
 #include "safetrack/depth/self_filter.hpp"
 
 namespace safetrack::drivers::kinect {
@@ -25,6 +26,27 @@ struct KinectIntrinsics {
   }
 };
 
+/// Close-range 3D distance of each frame: the self-filtered, height-banded points against the
+/// monitored links' collision primitives (depth::LinkDistanceMonitor; its keys padding_m,
+/// max_distance_m and octree_resolution_m sit directly in this block).
+struct KinectCloseRangeParams : depth::LinkDistanceParams {
+  bool enabled{true};  ///< only with a robot model (urdf); without one it is never computed
+  /// Comma-separated link names (the config archive has no list of strings); empty = every link
+  /// with collision geometry below a movable joint.
+  std::string links;
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("enabled", enabled, kAny,
+      "compute the minimum distance from the monitored links to the frame's obstacle points "
+      "each frame (needs urdf; without one it is never computed)");
+    a("links", links, kAny,
+      "monitored links, comma-separated (e.g. \"arm_link1, arm_link2\"); empty = every link with "
+      "collision geometry that a movable joint moves (the arm, and pan/tilt mounts)");
+    depth::LinkDistanceParams::serialize(a);
+  }
+};
+
 struct KinectParams {
   int index{0};        ///< libfreenect device index (used when serial is empty)
   std::string serial;  ///< camera serial; empty = by index
@@ -39,6 +61,7 @@ struct KinectParams {
   bool replay_loop{true};
   std::string fakenect_library_dir{"/usr/lib/x86_64-linux-gnu/fakenect"};
   std::string pump{"safetrack-kinect-pump"};
+  KinectCloseRangeParams close_range;
 
   /// One point per occupied reduction cell, at most max_cells.
   std::size_t max_points_per_batch() const { return static_cast<std::size_t>(max_cells); }
@@ -75,6 +98,7 @@ struct KinectParams {
       "folder of fakenect's libfreenect.so, put on the pump's LD_LIBRARY_PATH for replay_path");
     a("pump", pump, kAny,
       "the pump program run for replay_path (searched in PATH unless it contains a '/')");
+    a.nested("close_range", close_range);
   }
 };
 
