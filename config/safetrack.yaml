@@ -206,7 +206,7 @@ sensors:
         max_drift_ppm: 1000
   # A Kinect v1 depth camera through libfreenect (docs/drivers/kinect.md): every key, at the
   # default. Position and heading are the mount; the tilt is kinect.pitch_deg. Self-filtered
-  # against `urdf` at the home pose.
+  # against `urdf` at the last joint positions handed to the driver (the home pose until then).
   - name: kinect_example
     type: kinect
     mount: {x_m: 0, y_m: 0, z_m: 0.2, yaw_deg: 0}
@@ -231,6 +231,12 @@ sensors:
       replay_loop: true         # the pump restarts the recording at its end
       fakenect_library_dir: "/usr/lib/x86_64-linux-gnu/fakenect"
       pump: "safetrack-kinect-pump"  # the replay process (PATH unless it contains a '/')
+      close_range:              # min distance from the arm's links to the frame's points (urdf)
+        enabled: true
+        links: ""               # comma-separated link names; "" = every link a movable joint moves
+        padding_m: 0.02         # links enlarged by this
+        max_distance_m: 1.5     # farther points ignored (distance +inf)
+        octree_resolution_m: 0.05
 
 inputs:
   odometry:               # robot motion, for ego-motion compensation
@@ -242,7 +248,8 @@ inputs:
     deadline_ms: 200
   plan:
     enabled: false        # false: the current velocity is assumed held
-    deadline_ms: 500
+    source: dds           # sim: the simulated robot's scripted motion
+    deadline_ms: 1500     # not republished for this long: stale, treated as missing
 
 # The safety output (docs/SAFETY.md): ISO/TS 15066 speed and separation monitoring on the
 # predicted tracks, published on DDS (safetrack/safety_command) and, when enabled, on CAN

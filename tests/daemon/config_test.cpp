@@ -118,7 +118,8 @@ TEST(ConfigDefaults, MinimalConfigGetsEveryDefault) {
   EXPECT_TRUE(c.inputs.odometry.enabled);
   EXPECT_EQ(c.inputs.odometry.source, OdometrySource::kSim);
   EXPECT_FALSE(c.inputs.joint_states.enabled);
-  EXPECT_EQ(c.inputs.plan.deadline_ms, 500);
+  EXPECT_EQ(c.inputs.plan.deadline_ms, 1500);
+  EXPECT_EQ(c.inputs.plan.source, OdometrySource::kDds);
   ASSERT_TRUE(c.simulation.has_value());
   EXPECT_EQ(c.simulation->scenario, Scenario::kWalkAround);
   EXPECT_EQ(c.simulation->seed, 1U);
@@ -679,9 +680,9 @@ TEST(ConfigAssumptions, DisabledInputsAreStated) {
 
 // Confirms enabled inputs state no assumption, and simulation and fault injection are stated.
 TEST(ConfigAssumptions, EnabledInputsAndTestModes) {
-  auto r =
-      load(minimal_with("inputs: {joint_states: {enabled: true}, plan: {enabled: true}}\n"
-                        "fault_injection: {fusion_stall_after_s: 3}\n"));
+  auto r = load(minimal_with("urdf: " SAFETRACK_SOURCE_DIR "/config/robot/demo_manipulator.urdf\n"
+                             "inputs: {joint_states: {enabled: true}, plan: {enabled: true}}\n"
+                             "fault_injection: {fusion_stall_after_s: 3}\n"));
   ASSERT_TRUE(r.has_value()) << dump(r.error());
   const auto a = assumptions(*r);
   for (const std::string& line : a) {
@@ -691,6 +692,26 @@ TEST(ConfigAssumptions, EnabledInputsAndTestModes) {
   EXPECT_TRUE(std::any_of(a.begin(), a.end(), [](const std::string& l) {
     return l.rfind("simulated inputs (front, odometry)", 0) == 0;
   }));
+}
+
+// Joint states name the robot model's joints: without a urdf there is nothing to name.
+TEST(ConfigAssumptions, JointStatesRequireTheRobotModel) {
+  auto r = load(minimal_with("inputs: {joint_states: {enabled: true}}\n"));
+  ASSERT_FALSE(r.has_value());
+  ASSERT_EQ(r.error().size(), 1U) << dump(r.error());
+  EXPECT_EQ(r.error()[0].path, "inputs.joint_states.enabled");
+  EXPECT_NE(r.error()[0].message.find("requires urdf"), std::string::npos) << dump(r.error());
+}
+
+// The simulated robot's plan needs the simulator, like simulated odometry.
+TEST(ConfigAssumptions, SimulatedPlanNeedsTheSimulator) {
+  Config c;
+  c.inputs.odometry.source = OdometrySource::kDds;
+  c.sensors.clear();
+  EXPECT_FALSE(needs_simulation(c));
+  c.inputs.plan.enabled = true;
+  c.inputs.plan.source = OdometrySource::kSim;
+  EXPECT_TRUE(needs_simulation(c));
 }
 
 // Confirms needs_simulation() follows the sensors and the odometry source.

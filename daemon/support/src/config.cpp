@@ -188,7 +188,9 @@ bool needs_simulation(const Config& config) {
                                       [](const SensorConfig& s) { return s.simulated(); });
   const bool sim_odometry =
       config.inputs.odometry.enabled && config.inputs.odometry.source == OdometrySource::kSim;
-  return sim_sensor || sim_odometry;
+  const bool sim_plan =
+      config.inputs.plan.enabled && config.inputs.plan.source == OdometrySource::kSim;
+  return sim_sensor || sim_odometry || sim_plan;
 }
 
 ConfigErrors check_consistency(const Config& config, const YamlReader* reader) {
@@ -242,6 +244,11 @@ ConfigErrors check_consistency(const Config& config, const YamlReader* reader) {
           "requires inputs.plan.enabled: true (without the plan input every cycle would be "
           "fail-safe)");
   }
+  if (c.usable({"inputs.joint_states.enabled", "urdf"}) && config.inputs.joint_states.enabled &&
+      config.urdf.empty()) {
+    c.add(ConfigErrorKind::kInconsistent, "inputs.joint_states.enabled",
+          "requires urdf: joint states name the robot model's joints");
+  }
   if (c.usable({"safety.can.max_command_age_ms", "fusion.rate_hz"}) && safety.can.enabled &&
       safety.can.max_command_age_ms <= 1000.0 / f.rate_hz) {
     c.add(ConfigErrorKind::kInconsistent, "safety.can.max_command_age_ms",
@@ -293,6 +300,11 @@ ConfigErrors check_consistency(const Config& config, const YamlReader* reader) {
     if (why.empty() && odo.enabled && odo.source == OdometrySource::kSim &&
         c.usable({"inputs.odometry.enabled", "inputs.odometry.source"})) {
       why = "inputs.odometry.source is sim";
+    }
+    const PlanInputConfig& plan = config.inputs.plan;
+    if (why.empty() && plan.enabled && plan.source == OdometrySource::kSim &&
+        c.usable({"inputs.plan.enabled", "inputs.plan.source"})) {
+      why = "inputs.plan.source is sim";
     }
     if (!why.empty()) {
       c.add(ConfigErrorKind::kMissingRequired, "simulation",
@@ -379,8 +391,11 @@ std::vector<std::string> assumptions(const Config& config) {
               ? fmt::format("sensor {} (kinect): no urdf, no self-filter: the robot's own parts "
                             "in view are obstacles",
                             s.name)
+          : in.joint_states.enabled
+              ? fmt::format("sensor {} (kinect): self-filter follows the joint states input",
+                            s.name)
               : fmt::format("sensor {} (kinect): self-filter with the arm at its home pose (all "
-                            "joints 0), whatever the joint states input",
+                            "joints 0): joint states disabled",
                             s.name));
     }
   }

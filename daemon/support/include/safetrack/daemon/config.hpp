@@ -334,7 +334,9 @@ struct JointStatesInputConfig {
 
   template <typename Archive>
   void serialize(Archive& a) {
-    a("enabled", enabled, kAny, "use joint states; disabled = arm assumed at its home pose");
+    a("enabled", enabled, kAny,
+      "use joint states (topic from the robot, names as in the urdf); disabled = arm assumed at "
+      "its home pose");
     a("deadline_ms", deadline_ms, Bounds{1, 60000},
       "no joint states for this long = stale = fail-safe [ms]");
   }
@@ -342,13 +344,17 @@ struct JointStatesInputConfig {
 
 struct PlanInputConfig {
   bool enabled{false};
-  int deadline_ms{500};
+  OdometrySource source{OdometrySource::kDds};
+  int deadline_ms{1500};
 
   template <typename Archive>
   void serialize(Archive& a) {
     a("enabled", enabled, kAny, "use the motion plan; disabled = current velocity assumed held");
+    a("source", source, kAny,
+      "sim (the simulated robot's scripted motion) or dds (topic from the robot's planner)");
     a("deadline_ms", deadline_ms, Bounds{1, 60000},
-      "no plan for this long = stale = fail-safe [ms]");
+      "a plan not republished for this long is stale and treated as missing (planners "
+      "republish at least once per second) [ms]");
   }
 };
 
