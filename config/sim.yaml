@@ -30,6 +30,7 @@ sensors:
 
 inputs:
   odometry: {enabled: true, source: sim}
+  plan: {enabled: true, source: sim}   # the simulated robot's scripted motion is its plan
 
 simulation:
   scenario: crossing      # the robot drives; a person crosses 0.5 m ahead: SLOW, then STOP

@@ -20,6 +20,7 @@
 #include "safetrack/drivers/kinect/kinect_driver.hpp"
 #include "safetrack/drivers/sick/sick_driver.hpp"
 #include "safetrack/drivers/sim/sim_lidar.hpp"
+#include "safetrack/robot_model/urdf_loader.hpp"
 #include "snapshot.hpp"
 
 namespace safetrack::daemon {
@@ -190,6 +191,14 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
                 driver_error = driver.error();
                 return nullptr;
               }
+              if (config.inputs.joint_states.enabled) {
+                // The self-filter and the close-range distance follow the arm.
+                drivers::JointPositions home;
+                home.count = static_cast<std::uint32_t>((*driver)->model().joint_count());
+                d->joints_to_cameras_.push_back(
+                    std::make_unique<drivers::JointPositionsInput>(home));
+                (*driver)->set_joint_input(d->joints_to_cameras_.back().get());
+              }
               return std::move(*driver);
             },
         },
@@ -250,6 +259,8 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
   if (!safety) return Unexpected{"dds safety command writer: " + safety.error().message};
   d->safety_writer_.emplace(std::move(*safety));
 
+  if (auto inputs = d->configure_inputs(); !inputs) return Unexpected{inputs.error()};
+
   d->predictor_.emplace(config.safety.prediction, GridGeometry::of(config.fusion.grid));
   d->decision_.emplace(config.safety.decision, config.safety.prediction);
   if (config.safety.can.enabled) {
@@ -260,6 +271,160 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
                   config.safety.can.period_ms, config.safety.can.interface);
   }
   return d;
+}
+
+Status<std::string> Daemon::configure_inputs() {
+  const InputsConfig& in = config_.inputs;
+  if (!config_.urdf.empty() && (in.joint_states.enabled || in.plan.enabled)) {
+    auto model = robot::load_urdf_file(config_.urdf.string());
+    if (!model) return Unexpected{"urdf: " + model.error()};
+    if (model->joint_count() > drivers::kMaxJointPositions) {
+      return Unexpected{fmt::format("urdf: {} joints, the joint-state input handles at most {}",
+                                    model->joint_count(), drivers::kMaxJointPositions)};
+    }
+    robot_model_.emplace(std::move(*model));
+  }
+  // The requested deadline must not be shorter than what writers offer by default, or they
+  // would not match (RxO); the config's deadline_ms is enforced by the fusion thread itself.
+  const auto reader_options = [&](int deadline_ms, std::chrono::nanoseconds writer_default) {
+    ipc::dds::ReaderOptions o = ipc::dds::ReaderOptions::for_robot(config_.robot_id);
+    o.deadline =
+        std::max<std::chrono::nanoseconds>(std::chrono::milliseconds(deadline_ms), writer_default);
+    return o;
+  };
+  if (in.odometry.enabled && in.odometry.source == OdometrySource::kDds) {
+    auto r = ipc::dds::OdometryReader::create(
+        *dds_,
+        reader_options(in.odometry.deadline_ms, ipc::dds::OdometryTopic::kQos.writer_deadline));
+    if (!r) return Unexpected{"dds odometry reader: " + r.error().message};
+    odometry_reader_.emplace(std::move(*r));
+  }
+  odometry_in_ = std::make_unique<ipc::LatestValue<OdometryInput>>();
+  drivers::JointPositions home;
+  if (robot_model_) home.count = static_cast<std::uint32_t>(robot_model_->joint_count());
+  if (in.joint_states.enabled) {
+    auto r = ipc::dds::JointStateReader::create(
+        *dds_, reader_options(in.joint_states.deadline_ms,
+                              ipc::dds::JointStateTopic::kQos.writer_deadline));
+    if (!r) return Unexpected{"dds joint state reader: " + r.error().message};
+    joint_reader_.emplace(std::move(*r));
+  }
+  joints_to_fusion_ = std::make_unique<drivers::JointPositionsInput>(home);
+  if (in.plan.enabled && in.plan.source == OdometrySource::kDds) {
+    auto r = ipc::dds::PlanReader::create(
+        *dds_, reader_options(in.plan.deadline_ms, ipc::dds::PlanTopic::kQos.writer_deadline));
+    if (!r) return Unexpected{"dds plan reader: " + r.error().message};
+    plan_reader_.emplace(std::move(*r));
+  }
+  plan_in_ = std::make_unique<ipc::LatestValue<PlanInput>>();
+  return {};
+}
+
+void Daemon::publish_joint_positions(const drivers::JointPositions& positions) {
+  joints_to_fusion_->write_slot() = positions;
+  joints_to_fusion_->publish();
+  for (auto& camera : joints_to_cameras_) {
+    camera->write_slot() = positions;
+    camera->publish();
+  }
+}
+
+void Daemon::inputs_loop() {
+  log_warnings(*log_, apply_thread_policy(ThreadConfig{}, "st-inputs"));
+  // 2 ms: a sample waits at most a tenth of a 50 Hz fusion cycle here.
+  PeriodicTimer timer(std::chrono::milliseconds(2));
+  ipc::dds::OdometryData odometry;
+  ipc::dds::JointStateSample joint_state(ipc::dds::limits::kMaxJoints);
+  ipc::dds::PlanSample plan(kMaxPlanPoints, ipc::dds::limits::kMaxJoints);
+  drivers::JointPositions positions = joints_to_fusion_->read();
+  std::vector<robot::NamedJointPosition> scratch;
+  scratch.reserve(ipc::dds::limits::kMaxJoints);
+  std::string detail;
+  MonoTimeNs last_odometry_ns = 0;
+  MonoTimeNs next_status_ns = 0;
+  RateLimitedLog log(log_, std::chrono::seconds(5));
+
+  const auto reject = [&](InputCounters& c, std::string_view input, InputRejection why,
+                          MonoTimeNs now) {
+    c.rejected.fetch_add(1, std::memory_order_relaxed);
+    c.last_rejection.store(why, std::memory_order_relaxed);
+    log.log(
+        spdlog::level::warn, input,
+        fmt::format("{} rejected: {}{}{} ({} since start)", input, rejection_name(why),
+                    detail.empty() ? "" : ": ", detail, c.rejected.load(std::memory_order_relaxed)),
+        now);
+    detail.clear();
+  };
+  // kNewData: a sample to check; false: nothing (or an error, counted).
+  const auto took = [&](auto result, InputCounters& c, std::string_view input, MonoTimeNs now) {
+    if (!result) {
+      if (result.error().code == ipc::dds::DdsErrc::kSampleTooLarge ||
+          result.error().code == ipc::dds::DdsErrc::kMalformedSample) {
+        detail = result.error().message;
+        reject(c, input, InputRejection::kNotFinite, now);
+      } else {
+        c.dds_errors.fetch_add(1, std::memory_order_relaxed);
+        log.log(spdlog::level::err, std::string(input) + ".dds",
+                fmt::format("{}: DDS take failed: {}", input, result.error().message), now);
+      }
+      return false;
+    }
+    if (*result != ipc::dds::TakeResult::kNewData) return false;
+    c.received.fetch_add(1, std::memory_order_relaxed);
+    return true;
+  };
+
+  while (!stop_requested_.load(std::memory_order_relaxed)) {
+    timer.wait_next();
+    const MonoTimeNs now = mono_now_ns();
+    if (odometry_reader_ &&
+        took(odometry_reader_->try_take_latest(odometry), odometry_counters_, "odometry", now)) {
+      if (const InputRejection why = check_odometry(odometry, now, last_odometry_ns);
+          why != InputRejection::kNone) {
+        reject(odometry_counters_, "odometry", why, now);
+      } else {
+        odometry_in_->write_slot() = {odometry.stamp_ns, odometry.pose_odom, odometry.twist_base};
+        odometry_in_->publish();
+        last_odometry_ns = odometry.stamp_ns;
+      }
+    }
+    if (joint_reader_ &&
+        took(joint_reader_->try_take_latest(joint_state), joint_counters_, "joint states", now)) {
+      drivers::JointPositions next = positions;
+      if (const InputRejection why =
+              to_joint_positions(joint_state, *robot_model_, now, scratch, next, detail);
+          why != InputRejection::kNone) {
+        reject(joint_counters_, "joint states", why, now);
+      } else {
+        positions = next;
+        publish_joint_positions(positions);
+      }
+    }
+    if (plan_reader_ && took(plan_reader_->try_take_latest(plan), plan_counters_, "plan", now)) {
+      // A rejected plan is handed on too: it cancels the previous one (never silently used).
+      PlanInput& slot = plan_in_->write_slot();
+      const InputRejection why =
+          to_plan_input(plan, robot_model_ ? &*robot_model_ : nullptr, now, slot, detail);
+      if (why != InputRejection::kNone) reject(plan_counters_, "plan", why, now);
+      plan_in_->publish();
+    }
+    if (now >= next_status_ns) {
+      // Reader status, for health: a writer with incompatible QoS never delivers anything.
+      const auto poll = [](const auto& reader, InputCounters& c) {
+        if (!reader) return;
+        if (auto st = reader->status()) {
+          c.matched_writers.store(st->matched_writers, std::memory_order_relaxed);
+          c.incompatible_qos.store(st->incompatible_qos, std::memory_order_relaxed);
+          c.missed_deadlines.store(st->missed_deadlines, std::memory_order_relaxed);
+        }
+      };
+      poll(odometry_reader_, odometry_counters_);
+      poll(joint_reader_, joint_counters_);
+      poll(plan_reader_, plan_counters_);
+      next_status_ns = now + 500'000'000;
+    }
+    log.flush(now);
+  }
 }
 
 void Daemon::start() {
@@ -278,6 +443,9 @@ void Daemon::start() {
       log_->error("safety: CAN sender not started: {} (the receiver times out to its safe state)",
                   started.error().message);
     }
+  }
+  if (odometry_reader_ || joint_reader_ || plan_reader_) {
+    inputs_thread_ = std::thread([this] { inputs_loop(); });
   }
   fusion_thread_ = std::thread([this] { fusion_loop(); });
   publisher_thread_ = std::thread([this] { publisher_loop(); });
@@ -325,6 +493,7 @@ void Daemon::sensor_loop(Sensor& sensor) {
     header.point_count = r.point_count;
     header.sensor_index = sensor.index;
     header.kind = sensor.driver->kind();
+    header.close_range_m = r.close_range_min_distance_m;
     std::memcpy(slot.data(), &header, sizeof header);
     ring.commit(batch_bytes(r.point_count), r.stamp_ns);
   }
@@ -345,8 +514,20 @@ void Daemon::fusion_loop() {
   FusionCycle& cycle = *fusion_;
   const double cell = config_.fusion.grid.resolution_m;
   const double origin = -0.5 * cycle.grid().cells_per_side() * cell;
-  const bool sim_odometry = config_.inputs.odometry.enabled && world_.has_value() &&
-                            config_.inputs.odometry.source == OdometrySource::kSim;
+  const InputsConfig& in = config_.inputs;
+  const bool sim_odometry =
+      in.odometry.enabled && world_.has_value() && in.odometry.source == OdometrySource::kSim;
+  const bool dds_odometry = odometry_reader_.has_value();
+  const bool sim_plan =
+      in.plan.enabled && world_.has_value() && in.plan.source == OdometrySource::kSim;
+  const bool joints_enabled = in.joint_states.enabled;
+  const MonoTimeNs odometry_deadline_ns = MonoTimeNs{in.odometry.deadline_ms} * 1'000'000;
+  const MonoTimeNs joints_deadline_ns = MonoTimeNs{in.joint_states.deadline_ms} * 1'000'000;
+  const MonoTimeNs plan_deadline_ns = MonoTimeNs{in.plan.deadline_ms} * 1'000'000;
+  const double step_s = config_.safety.prediction.step_s;
+  // Sized here: the loop only fills it.
+  std::vector<PlannedPose> planned(
+      std::max<std::size_t>(kMaxPlanPoints, decision_->swept_poses().size()));
   const double stall_after_s = config_.fault_injection.fusion_stall_after_s;
   const double jump_after_s = config_.fault_injection.odometry_jump_after_s;
   bool jumped = false;
@@ -386,44 +567,114 @@ void Daemon::fusion_loop() {
         cycle.add_batch(
             h, {reinterpret_cast<const ObstaclePoint*>(bytes.data() + sizeof h), h.point_count});
         ++s.batches;
+        if (h.stamp_ns >= s.last_stamp_ns && h.kind == SensorKind::kDepth3D) {
+          s.close_range_m = static_cast<double>(h.close_range_m);
+        }
         s.last_stamp_ns = std::max(s.last_stamp_ns, h.stamp_ns);
       });
     }
 
+    // Robot motion since the last cycle, its current velocity and its pose in the odom frame.
     Pose2D motion;
+    Pose2D robot_odom;
+    Twist2D velocity;
+    InputsSnapshot inputs;
+    std::uint32_t causes = missed > 0 ? kCauseFusionOverrun : 0U;
+    const double scenario_s = 1e-9 * static_cast<double>(now - epoch_ns_);
     if (sim_odometry) {
-      const Pose2D pose = world_->robot_pose(1e-9 * static_cast<double>(now - epoch_ns_));
-      if (have_pose) motion = relative_motion(last_pose, pose);
-      last_pose = pose;
+      robot_odom = world_->robot_pose(scenario_s);
+      if (have_pose) {
+        motion = relative_motion(last_pose, robot_odom);
+        const double dt = period_s * static_cast<double>(missed + 1);
+        velocity = {motion.x_m / dt, motion.y_m / dt, motion.yaw_rad / dt};
+      }
+      last_pose = robot_odom;
       have_pose = true;
+    } else if (dds_odometry) {
+      odometry_in_->take();
+      const OdometryInput& odo = odometry_in_->read();
+      const MonoTimeNs since = odo.stamp_ns != 0 ? odo.stamp_ns : epoch_ns_;
+      inputs.odometry_age_ms =
+          odo.stamp_ns != 0 ? 1e-6 * static_cast<double>(now - odo.stamp_ns) : ipc::dds::kInfinity;
+      inputs.odometry_stale = now - since > odometry_deadline_ns;
+      if (inputs.odometry_stale) causes |= kCauseOdometryStale;
+      if (odo.stamp_ns != 0) {
+        if (have_pose) motion = relative_motion(last_pose, odo.pose_odom);
+        last_pose = odo.pose_odom;
+        have_pose = true;
+        robot_odom = odo.pose_odom;
+        // A stale velocity is not held: the cause above already makes the output fail-safe.
+        if (!inputs.odometry_stale) velocity = odo.twist_base;
+      }
     }
-    if (jump_after_s > 0.0 && !jumped &&
-        1e-9 * static_cast<double>(now - epoch_ns_) > jump_after_s) {
+    if (jump_after_s > 0.0 && !jumped && scenario_s > jump_after_s) {
       motion.x_m += 5.0;  // fault injection: an odometry jump the tracker must reject
       jumped = true;
     }
     cycle.finish(now, motion);
 
-    // Safety decision: predicted tracks against the robot's motion (the plan input is not wired
-    // yet, so the decision holds the current velocity and the health output says so).
+    if (joints_enabled) {
+      joints_to_fusion_->take();
+      const drivers::JointPositions& joints = joints_to_fusion_->read();
+      const MonoTimeNs since = joints.stamp_ns != 0 ? joints.stamp_ns : epoch_ns_;
+      inputs.joints_age_ms = joints.stamp_ns != 0
+                                 ? 1e-6 * static_cast<double>(now - joints.stamp_ns)
+                                 : ipc::dds::kInfinity;
+      inputs.joints_stale = now - since > joints_deadline_ns;
+      if (inputs.joints_stale) causes |= kCauseJointStateStale;
+    }
+
+    // The plan, in the base frame at this cycle's stamp.
+    SafetyInput safety_in;
+    if (sim_plan) {
+      // The simulated robot's scripted motion over the prediction horizon.
+      const std::size_t n = std::min(planned.size(), decision.swept_poses().size());
+      for (std::size_t k = 0; k < n; ++k) {
+        const double t = static_cast<double>(k) * step_s;
+        planned[k] = {t, relative_motion(robot_odom, world_->robot_pose(scenario_s + t))};
+      }
+      safety_in.plan_available = true;
+      safety_in.plan = {planned.data(), n};
+      inputs.plan_age_ms = 0.0;
+    } else if (plan_reader_) {
+      plan_in_->take();
+      const PlanInput& plan = plan_in_->read();
+      inputs.plan_age_ms = plan.received_ns != 0
+                               ? 1e-6 * static_cast<double>(now - plan.received_ns)
+                               : ipc::dds::kInfinity;
+      inputs.plan_stale = plan.received_ns == 0 || now - plan.received_ns > plan_deadline_ns;
+      inputs.plan_rejected = plan.received_ns != 0 && plan.rejected;
+      inputs.plan_id = plan.plan_id;
+      if (!inputs.plan_stale && !plan.rejected) {
+        const std::size_t n = plan_in_base_frame(plan, robot_odom, now, planned);
+        safety_in.plan_available = true;
+        safety_in.plan = {planned.data(), n};
+      }
+    }
+
+    // Safety decision: predicted tracks against the robot's plan (or its velocity held).
     predictor.predict(cycle.tracker());
-    std::uint32_t causes = missed > 0 ? kCauseFusionOverrun : 0U;
     MonoTimeNs oldest_data_ns = 0;
+    double close_range_m = kNaN;
     for (const auto& s : sensors_) {
-      if (s->config.required && !sensor_fresh(*s, now)) causes |= kCauseRequiredSensorStale;
+      const bool fresh = sensor_fresh(*s, now);
+      if (s->config.required && !fresh) causes |= kCauseRequiredSensorStale;
       if (s->last_stamp_ns != 0 && (oldest_data_ns == 0 || s->last_stamp_ns < oldest_data_ns)) {
         oldest_data_ns = s->last_stamp_ns;
       }
+      if (fresh && !std::isnan(s->close_range_m)) {
+        close_range_m = std::isnan(close_range_m) ? s->close_range_m
+                                                  : std::min(close_range_m, s->close_range_m);
+      }
     }
-    SafetyInput safety_in;
+    inputs.close_range_min_distance_m = close_range_m;
     safety_in.stamp_ns = now;
     safety_in.tracks = predictor.tracks();
     safety_in.fail_safe_causes = causes;
-    if (have_pose) {
-      const double dt = period_s * static_cast<double>(missed + 1);
-      safety_in.velocity = {motion.x_m / dt, motion.y_m / dt, motion.yaw_rad / dt};
-    }
+    safety_in.velocity = velocity;
+    safety_in.close_range_min_distance_m = close_range_m;
     const SafetyOutput& decided = decision.decide(safety_in);
+    inputs.plan_status = decided.plan_status;
     SafetySnapshot safety;
     safety.command = to_dds(decided.command);
     safety.speed_scale = decided.speed_scale;
@@ -452,9 +703,18 @@ void Daemon::fusion_loop() {
     const double cycle_us = 1e-3 * static_cast<double>(done - now);
     time_sum_us += cycle_us;
     time_max_us = std::max(time_max_us, cycle_us);
+    bool degraded = false;
     for (const auto& s : sensors_) {
-      if (s->config.required && !sensor_fresh(*s, now)) healthy = false;
+      const bool fresh = sensor_fresh(*s, now);
+      if (s->config.required && !fresh) healthy = false;
+      if (!s->config.required && !fresh) degraded = true;
     }
+    if (in.plan.enabled && decided.plan_status != PlanStatus::kValid) degraded = true;
+    // FAULT: protection not guaranteed, the command is the fail-safe one.
+    const ipc::dds::HealthState health_state = !healthy || decided.fail_safe_active
+                                                   ? ipc::dds::HealthState::kFault
+                                               : degraded ? ipc::dds::HealthState::kDegraded
+                                                          : ipc::dds::HealthState::kOk;
     if (can_link_) {
       // The CAN sender sends the latest command every period and stops once it is older than
       // max_command_age_ms: a stalled loop trips the receiver.
@@ -468,8 +728,7 @@ void Daemon::fusion_loop() {
       cmd.time_to_collision_s = safety.time_to_collision_s;
       cmd.fault_bits = safety.fault_bits;
       cmd.data_stamp_ns = safety.data_stamp_ns;
-      ipc::can::CanCommand can_cmd = ipc::can::to_can_command(
-          cmd, healthy, healthy ? ipc::dds::HealthState::kOk : ipc::dds::HealthState::kFault);
+      ipc::can::CanCommand can_cmd = ipc::can::to_can_command(cmd, healthy, health_state);
       for (std::size_t i = 0; i < sensors_.size() && i < 8; ++i) {
         can_cmd.status.sensors_configured |= static_cast<std::uint8_t>(1U << i);
         if (sensor_fresh(*sensors_[i], now)) {
@@ -491,6 +750,8 @@ void Daemon::fusion_loop() {
       h.grid_origin_m = origin;
       h.cell_size_m = cell;
       h.safety = safety;
+      h.health = health_state;
+      h.inputs = inputs;
       const TrackerCounters& tc = cycle.tracker().counters();
       h.counters.odometry_resets = tc.odometry_resets;
       h.counters.skipped_stamps = tc.skipped_stamps;
@@ -555,6 +816,7 @@ void Daemon::publisher_loop() {
   std::vector<std::uint64_t> previous_driver_malformed(config_.sensors.size());
   MonoTimeNs last_health_ns = 0;
   bool last_healthy = false;
+  auto last_state = ipc::dds::HealthState::kFault;
   std::uint64_t write_errors = 0;
   auto last_command = ipc::dds::SafetyCommandKind::kProtectiveStop;
   // Tracking-core events (odometry jumps, overflows): named in health for 5 s after the last one.
@@ -577,6 +839,7 @@ void Daemon::publisher_loop() {
       {&PipelineCounters::points_not_finite, "non-finite points dropped"},
   }};
   constexpr MonoTimeNs kEventHoldNs = 5'000'000'000;
+  CanSeen can_seen;
 
   while (!stop_requested_.load(std::memory_order_relaxed)) {
     snapshots_published_.wait(seen, std::memory_order_acquire);
@@ -591,6 +854,7 @@ void Daemon::publisher_loop() {
       tracks.set_stamp(latest.header.stamp_ns, latest.header.cycle);
       tracks.set_grid(
           {latest.header.cell_size_m, latest.header.grid_origin_m, latest.header.grid_origin_m});
+      tracks.set_close_range_min_distance(latest.header.inputs.close_range_min_distance_m);
       for (const Track& t : latest.tracks) {
         ipc::dds::TrackData d;
         d.id = t.id;
@@ -658,10 +922,10 @@ void Daemon::publisher_loop() {
       }
       faults.flush(h.stamp_ns);
       // Health: on change, and periodically.
-      if (h.healthy != last_healthy || h.stamp_ns - last_health_ns >= kHealthPeriodNs) {
+      if (h.health != last_state || h.stamp_ns - last_health_ns >= kHealthPeriodNs) {
         health.clear();
         health.set_stamp(h.stamp_ns);
-        health.set_state(h.healthy ? ipc::dds::HealthState::kOk : ipc::dds::HealthState::kFault);
+        health.set_state(h.health);
         health.set_fusion_timing(
             {h.cycle_time_us, h.cycle_time_max_us, h.cycle_time_mean_us, h.cycle, h.overruns});
         for (std::size_t i = 0; i < latest.sensors.size(); ++i) {
@@ -689,7 +953,12 @@ void Daemon::publisher_loop() {
             (void)health.add_message(fmt::format("{} ({} since start)", e.what, e.seen));
           }
         }
+        add_input_messages(h, health);
+        if (can_link_) add_can_messages(h.stamp_ns, can_seen, health);
         for (const std::string& a : assumptions_) (void)health.add_assumption(a);
+        if (config_.inputs.plan.enabled && h.inputs.plan_status != PlanStatus::kValid) {
+          (void)health.add_assumption("no valid plan: current velocity assumed held");
+        }
         if (!health_writer_->write(health)) ++write_errors;
         if (h.healthy != last_healthy) {
           if (h.healthy) {
@@ -698,7 +967,13 @@ void Daemon::publisher_loop() {
             log_->warn("fusion unhealthy: a required sensor is stale (see health)");
           }
         }
+        if (h.health != last_state) {
+          log_->log(
+              h.health == ipc::dds::HealthState::kOk ? spdlog::level::info : spdlog::level::warn,
+              "health: {}", ipc::dds::to_string(h.health));
+        }
         last_healthy = h.healthy;
+        last_state = h.health;
         last_health_ns = h.stamp_ns;
       }
     });
@@ -727,6 +1002,71 @@ void Daemon::publisher_loop() {
     }
   }
   if (write_errors > 0) log_->warn("publisher: {} DDS write errors", write_errors);
+}
+
+void Daemon::add_input_messages(const SnapshotHeader& h, ipc::dds::HealthSample& health) const {
+  const InputsConfig& in = config_.inputs;
+  const InputsSnapshot& s = h.inputs;
+  const auto age = [](double ms) {
+    return std::isfinite(ms) ? fmt::format("newest {:.0f} ms old", ms) : std::string("none yet");
+  };
+  if (s.odometry_stale) {
+    (void)health.add_message(fmt::format("odometry stale: {} (deadline {} ms): fail-safe",
+                                         age(s.odometry_age_ms), in.odometry.deadline_ms));
+  }
+  if (s.joints_stale) {
+    (void)health.add_message(fmt::format("joint states stale: {} (deadline {} ms): fail-safe",
+                                         age(s.joints_age_ms), in.joint_states.deadline_ms));
+  }
+  const auto rejected = [&](const InputCounters& c, std::string_view input) {
+    const std::uint64_t n = c.rejected.load(std::memory_order_relaxed);
+    if (n == 0) return;
+    (void)health.add_message(
+        fmt::format("{}: {} sample(s) rejected since start, last: {}", input, n,
+                    rejection_name(c.last_rejection.load(std::memory_order_relaxed))));
+  };
+  rejected(odometry_counters_, "odometry");
+  rejected(joint_counters_, "joint states");
+  const auto qos = [&](const InputCounters& c, std::string_view input, std::string_view topic) {
+    const std::uint32_t n = c.incompatible_qos.load(std::memory_order_relaxed);
+    if (n == 0) return;
+    (void)health.add_message(fmt::format(
+        "{}: {} writer(s) of {} with incompatible QoS ignored (see docs/DDS.md)", input, n, topic));
+  };
+  if (odometry_reader_) qos(odometry_counters_, "odometry", ipc::dds::OdometryTopic::kName);
+  if (joint_reader_) qos(joint_counters_, "joint states", ipc::dds::JointStateTopic::kName);
+  if (plan_reader_) qos(plan_counters_, "plan", ipc::dds::PlanTopic::kName);
+  if (in.plan.enabled) {
+    const std::string effect = config_.safety.decision.plan_required
+                                   ? "fail-safe"
+                                   : "treated as missing: current velocity held";
+    if (s.plan_rejected) {
+      (void)health.add_message(fmt::format(
+          "plan {} rejected: {}: {}", s.plan_id,
+          rejection_name(plan_counters_.last_rejection.load(std::memory_order_relaxed)), effect));
+    } else if (s.plan_stale) {
+      (void)health.add_message(fmt::format("plan stale: {} (deadline {} ms): {}",
+                                           age(s.plan_age_ms), in.plan.deadline_ms, effect));
+    } else if (s.plan_status != PlanStatus::kValid) {
+      (void)health.add_message(fmt::format("plan {} not used: {}: {}", s.plan_id,
+                                           plan_status_name(s.plan_status), effect));
+    }
+  }
+}
+
+void Daemon::add_can_messages(MonoTimeNs now_ns, CanSeen& seen,
+                              ipc::dds::HealthSample& health) const {
+  const ipc::can::LinkCounters c = can_link_->counters();
+  // Errors are named for 5 s after the last increase.
+  if (c.error_frames + c.send_errors > seen.errors) {
+    seen.errors = c.error_frames + c.send_errors;
+    seen.until_ns = now_ns + 5'000'000'000;
+  }
+  for (const std::string& m :
+       can_link_messages(config_.safety.can.interface, can_link_->bus_state(),
+                         can_link_->last_decision(), c, now_ns < seen.until_ns)) {
+    (void)health.add_message(m);
+  }
 }
 
 int Daemon::run_until_stopped() {
@@ -782,6 +1122,7 @@ void Daemon::stop() {
   for (auto& s : sensors_) {
     if (s->thread.joinable()) s->thread.join();
   }
+  if (inputs_thread_.joinable()) inputs_thread_.join();
   if (fusion_thread_.joinable()) fusion_thread_.join();
   if (can_link_) can_link_->stop();  // the receiver's timeout takes it to the safe state
   snapshots_published_.fetch_add(1, std::memory_order_release);

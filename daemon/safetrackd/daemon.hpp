@@ -5,12 +5,14 @@
 #include <spdlog/logger.h>
 
 #include <atomic>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "inputs.hpp"
 #include "safetrack/core/expected.hpp"
 #include "safetrack/core/fusion_cycle.hpp"
 #include "safetrack/core/prediction.hpp"
@@ -21,7 +23,9 @@
 #include "safetrack/drivers/sim/sim_world.hpp"
 #include "safetrack/ipc/can/can_safety_link.hpp"
 #include "safetrack/ipc/dds/dds.hpp"
+#include "safetrack/ipc/latest_value.hpp"
 #include "safetrack/ipc/shm_ring.hpp"
+#include "snapshot.hpp"
 
 namespace safetrack::daemon {
 
@@ -60,17 +64,34 @@ class Daemon {
     std::unique_ptr<drivers::SensorDriver> driver;
     std::optional<ipc::ShmRing> ring;
     SensorThreadCounters counters;
-    std::uint64_t malformed{0};   ///< fusion thread only
-    std::uint64_t batches{0};     ///< fusion thread only
-    MonoTimeNs last_stamp_ns{0};  ///< fusion thread only
+    std::uint64_t malformed{0};                                      ///< fusion thread only
+    std::uint64_t batches{0};                                        ///< fusion thread only
+    MonoTimeNs last_stamp_ns{0};                                     ///< fusion thread only
+    double close_range_m{std::numeric_limits<double>::quiet_NaN()};  ///< fusion thread only
+    /// Joint positions for a depth camera's self-filter (null for other sensors).
+    drivers::JointPositionsInput* joint_input{nullptr};
     std::thread thread;
   };
 
   Daemon(const Config& config, std::shared_ptr<spdlog::logger> logger);
+  /// Robot model, DDS input readers and handoffs (part of configure()).
+  Status<std::string> configure_inputs();
   void sensor_loop(Sensor& sensor);
   void fusion_loop();
   void publisher_loop();
+  /// Takes odometry, joint states and plans from DDS and hands the newest of each on.
+  void inputs_loop();
+  /// Publishes joint positions to the fusion thread and every depth camera.
+  void publish_joint_positions(const drivers::JointPositions& positions);
   bool sensor_fresh(const Sensor& sensor, MonoTimeNs now) const;
+  struct CanSeen {
+    std::uint64_t errors{0};  ///< error frames + send errors last reported
+    MonoTimeNs until_ns{0};   ///< report them until then
+  };
+  /// Health messages about the CAN link: bus state, silent cycles, errors (publisher thread).
+  void add_can_messages(MonoTimeNs now_ns, CanSeen& seen, ipc::dds::HealthSample& health) const;
+  /// Health messages about odometry, joint states and the plan.
+  void add_input_messages(const SnapshotHeader& h, ipc::dds::HealthSample& health) const;
 
   Config config_;
   std::shared_ptr<spdlog::logger> log_;
@@ -86,6 +107,19 @@ class Daemon {
   std::optional<Predictor> predictor_;
   std::optional<SafetyDecision> decision_;
   std::unique_ptr<ipc::can::CanSafetyLink> can_link_;  ///< null when safety.can is disabled
+  std::optional<robot::RobotModel> robot_model_;       ///< from config.urdf, if any
+  // DDS inputs (readers exist only for enabled dds inputs) and their handoffs.
+  std::optional<ipc::dds::OdometryReader> odometry_reader_;
+  std::optional<ipc::dds::JointStateReader> joint_reader_;
+  std::optional<ipc::dds::PlanReader> plan_reader_;
+  std::unique_ptr<ipc::LatestValue<OdometryInput>> odometry_in_;    ///< inputs -> fusion
+  std::unique_ptr<ipc::LatestValue<PlanInput>> plan_in_;            ///< inputs -> fusion
+  std::unique_ptr<drivers::JointPositionsInput> joints_to_fusion_;  ///< inputs -> fusion
+  std::vector<std::unique_ptr<drivers::JointPositionsInput>> joints_to_cameras_;
+  InputCounters odometry_counters_;
+  InputCounters joint_counters_;
+  InputCounters plan_counters_;
+  std::thread inputs_thread_;
   std::vector<std::string> assumptions_;
   FusionHeartbeat heartbeat_;
   std::atomic<bool> stop_requested_{false};

@@ -5,10 +5,12 @@
 //   [SnapshotHeader][SensorSnapshot x sensor_count][Track x track_count][GridCell x cell_count]
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <type_traits>
 
 #include "safetrack/core/clustering.hpp"
+#include "safetrack/core/safety_decision.hpp"
 #include "safetrack/core/track.hpp"
 #include "safetrack/core/types.hpp"
 #include "safetrack/ipc/dds/messages.hpp"
@@ -52,6 +54,23 @@ struct PipelineCounters {
   std::uint64_t points_not_finite{0};    ///< NaN/inf points dropped by the grid
 };
 
+inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+/// The robot's inputs as this cycle's decision saw them. Ages are NaN for a disabled input.
+struct InputsSnapshot {
+  double odometry_age_ms{kNaN};  ///< now - newest odometry stamp [ms]
+  double joints_age_ms{kNaN};    ///< now - newest joint state stamp [ms]
+  double plan_age_ms{kNaN};      ///< now - receipt of the newest plan [ms]
+  bool odometry_stale{false};
+  bool joints_stale{false};
+  bool plan_stale{false};
+  bool plan_rejected{false};  ///< the newest plan was malformed (InputCounters say why)
+  PlanStatus plan_status{PlanStatus::kAbsent};  ///< the decision's verdict on the plan it got
+  std::uint64_t plan_id{0};
+  /// Smallest close-range 3D link distance of the fresh depth cameras; NaN: none [m].
+  double close_range_min_distance_m{kNaN};
+};
+
 struct SnapshotHeader {
   MonoTimeNs stamp_ns{0};
   std::uint64_t cycle{0};
@@ -66,8 +85,10 @@ struct SnapshotHeader {
   bool healthy{false};  ///< every required sensor fresh and the loop on time
   double grid_origin_m{0.0};
   double cell_size_m{0.0};
+  ipc::dds::HealthState health{ipc::dds::HealthState::kFault};  ///< overall, for the health topic
   SafetySnapshot safety;
   PipelineCounters counters;
+  InputsSnapshot inputs;
 };
 
 constexpr std::size_t snapshot_bytes(std::size_t sensors, std::size_t tracks, std::size_t cells) {

@@ -36,3 +36,12 @@ endif()
 add_test(NAME systemd_unit_check
          COMMAND ${PROJECT_SOURCE_DIR}/systemd/check-unit.sh ${unit_check_binary})
 set_tests_properties(systemd_unit_check PROPERTIES LABELS systemd TIMEOUT 120)
+
+# The daemon's input checks and health lines (daemon/safetrackd), without a process.
+if(TARGET safetrack_daemon)
+  add_executable(inputs_test inputs_test.cpp)
+  target_link_libraries(inputs_test PRIVATE safetrack_daemon GTest::gtest_main)
+  target_compile_definitions(inputs_test PRIVATE SAFETRACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  safetrack_target_defaults(inputs_test)
+  gtest_discover_tests(inputs_test PROPERTIES LABELS daemon)
+endif()

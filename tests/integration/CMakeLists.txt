@@ -46,3 +46,16 @@ add_dependencies(kinect_pipeline_tests safetrackd safetrack-echo safetrack-faken
                  safetrack-kinect-pump)
 safetrack_target_defaults(kinect_pipeline_tests)
 gtest_discover_tests(kinect_pipeline_tests PROPERTIES LABELS integration_fakenect TIMEOUT 120)
+
+# The robot's inputs (odometry, joint states, plan) published by the test process over DDS to a
+# real safetrackd.
+add_executable(robot_inputs_tests robot_inputs_test.cpp)
+target_link_libraries(robot_inputs_tests PRIVATE
+  safetrack_test_child_process safetrack_ipc_dds GTest::gtest_main)
+target_compile_definitions(robot_inputs_tests PRIVATE
+  SAFETRACKD_PATH="$<TARGET_FILE:safetrackd>"
+  SAFETRACK_DEMO_URDF="${PROJECT_SOURCE_DIR}/config/robot/demo_manipulator.urdf"
+  CYCLONEDDS_LOOPBACK_CONFIG="${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml")
+add_dependencies(robot_inputs_tests safetrackd)
+safetrack_target_defaults(robot_inputs_tests)
+gtest_discover_tests(robot_inputs_tests PROPERTIES LABELS integration_pipeline TIMEOUT 120)

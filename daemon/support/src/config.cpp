@@ -407,6 +407,7 @@ std::vector<std::string> assumptions(const Config& config) {
     if (in.odometry.enabled && in.odometry.source == OdometrySource::kSim) {
       simulated.emplace_back("odometry");
     }
+    if (in.plan.enabled && in.plan.source == OdometrySource::kSim) simulated.emplace_back("plan");
     out.push_back(fmt::format(
         "simulated inputs ({}): scenario {}, seed {}; the output describes a simulated world, "
         "not the robot's surroundings",

@@ -3,6 +3,7 @@
 // are trivially copyable so that they can travel through shared-memory rings unchanged.
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <type_traits>
 
 namespace safetrack {
@@ -44,6 +45,9 @@ struct BatchHeader {
   std::uint16_t sensor_index{0};  ///< index into the configured sensor list
   SensorKind kind{SensorKind::kLidar2D};
   std::uint8_t reserved{0};
+  /// Depth cameras: smallest 3D distance from the arm's links to an obstacle point of this
+  /// frame; NaN: not computed, +inf: nothing within range [m].
+  float close_range_m{std::numeric_limits<float>::quiet_NaN()};
 };
 
 static_assert(std::is_trivially_copyable_v<ObstaclePoint>);
