@@ -7,6 +7,7 @@
 
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <optional>
 #include <set>
 #include <string>
@@ -93,6 +94,8 @@ TEST_F(EndpointsTest, TracksRoundTripKeepsEveryField) {
   TracksSample in(16, 64);
   in.set_stamp(123456789, 42);
   in.set_grid({0.05, -4.0, -3.5});
+  EXPECT_TRUE(std::isnan(in.close_range_min_distance_m()));  // none unless set
+  in.set_close_range_min_distance(0.42);
   const std::array<FootprintCell, 3> fp0{{{1, -2}, {2, -2}, {-32768, 32767}}};
   TrackData t0;
   t0.id = 7;
@@ -123,6 +126,7 @@ TEST_F(EndpointsTest, TracksRoundTripKeepsEveryField) {
   EXPECT_DOUBLE_EQ(out.grid().cell_size_m, 0.05);
   EXPECT_DOUBLE_EQ(out.grid().origin_x_m, -4.0);
   EXPECT_DOUBLE_EQ(out.grid().origin_y_m, -3.5);
+  EXPECT_DOUBLE_EQ(out.close_range_min_distance_m(), 0.42);
   ASSERT_EQ(out.size(), 2U);
   const TrackData r0 = out.track(0);
   EXPECT_EQ(r0.id, 7U);

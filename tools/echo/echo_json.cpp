@@ -49,10 +49,15 @@ json to_json(const dds::TracksSample& s) {
                       {"footprint", std::move(footprint)}});
   }
   const dds::GridGeometry g = s.grid();
-  return {{"topic", dds::TracksTopic::kName}, {"robot_id", str(s.robot_id())},
-          {"stamp_ns", s.stamp_ns()},         {"cycle", s.cycle()},
-          {"cell_size_m", g.cell_size_m},     {"grid_origin_x_m", g.origin_x_m},
-          {"grid_origin_y_m", g.origin_y_m},  {"tracks", std::move(tracks)}};
+  return {{"topic", dds::TracksTopic::kName},
+          {"robot_id", str(s.robot_id())},
+          {"stamp_ns", s.stamp_ns()},
+          {"cycle", s.cycle()},
+          {"cell_size_m", g.cell_size_m},
+          {"grid_origin_x_m", g.origin_x_m},
+          {"grid_origin_y_m", g.origin_y_m},
+          {"close_range_min_distance_m", s.close_range_min_distance_m()},
+          {"tracks", std::move(tracks)}};
 }
 
 json to_json(const dds::SafetyCommandData& s) {

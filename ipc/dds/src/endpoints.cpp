@@ -152,6 +152,7 @@ struct Ops<TracksTopic> {
     st.c.cycle = src.cycle;
     st.c.cell_size_m = src.cell_size_m;
     st.c.grid_origin_x_m = src.grid_origin_x_m;
+    st.c.close_range_min_distance_m = src.close_range_min_distance_m;
     st.c.grid_origin_y_m = src.grid_origin_y_m;
     std::copy_n(src.track_list._buffer, n_tracks, st.tracks.data());
     if (n_cells > 0) {  // an empty sequence may have a null buffer: memcpy(_, nullptr, 0) is UB

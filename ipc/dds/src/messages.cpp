@@ -41,6 +41,14 @@ void TracksSample::set_grid(const GridGeometry& grid) noexcept {
   storage_->c.grid_origin_y_m = grid.origin_y_m;
 }
 
+void TracksSample::set_close_range_min_distance(double distance_m) noexcept {
+  storage_->c.close_range_min_distance_m = distance_m;
+}
+
+double TracksSample::close_range_min_distance_m() const noexcept {
+  return storage_->c.close_range_min_distance_m;
+}
+
 bool TracksSample::add_track(const TrackData& track,
                              std::span<const FootprintCell> footprint) noexcept {
   auto& s = *storage_;

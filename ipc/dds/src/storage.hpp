@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstring>
+#include <limits>
 #include <memory>
 #include <string_view>
 #include <type_traits>
@@ -67,6 +68,7 @@ struct TracksStorage {
     bind_sequence(c.track_list, tracks.data(), tracks.size());
     bind_sequence(c.footprint_cells, reinterpret_cast<safetrack_FootprintCell*>(cells.data()),
                   cells.size());
+    c.close_range_min_distance_m = std::numeric_limits<double>::quiet_NaN();
   }
   safetrack_Tracks c{};
   std::vector<safetrack_Track> tracks;

@@ -116,6 +116,8 @@ class TracksSample {
   void clear() noexcept;
   void set_stamp(MonoTimeNs stamp_ns, std::uint64_t cycle) noexcept;
   void set_grid(const GridGeometry& grid) noexcept;
+  /// Close-range link distance of the depth cameras: NaN none, +inf nothing in range [m].
+  void set_close_range_min_distance(double distance_m) noexcept;
   /// Appends a track and its footprint.
   /// @return false, changing nothing, if the track list or the cell storage is full.
   [[nodiscard]] bool add_track(const TrackData& track,
@@ -129,6 +131,7 @@ class TracksSample {
   MonoTimeNs stamp_ns() const noexcept;
   std::uint64_t cycle() const noexcept;
   GridGeometry grid() const noexcept;
+  double close_range_min_distance_m() const noexcept;  ///< NaN: none (the default)
   /// Track i (precondition: i < size()).
   TrackData track(std::size_t i) const noexcept;
   /// Footprint cells of track i (precondition: i < size()); valid until the sample changes.
