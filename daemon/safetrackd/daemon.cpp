@@ -199,6 +199,7 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
                     std::make_unique<drivers::JointPositionsInput>(home));
                 (*driver)->set_joint_input(d->joints_to_cameras_.back().get());
               }
+              sensor->kinect = driver->get();
               return std::move(*driver);
             },
         },
@@ -478,6 +479,17 @@ void Daemon::sensor_loop(Sensor& sensor) {
     const drivers::DriverCounters dc = sensor.driver->counters();
     sensor.counters.driver_malformed.store(dc.malformed, std::memory_order_relaxed);
     sensor.counters.driver_reconnects.store(dc.reconnects, std::memory_order_relaxed);
+    if (sensor.kinect != nullptr) {
+      const drivers::kinect::KinectDriverCounters& kc = sensor.kinect->kinect_counters();
+      SensorThreadCounters& c = sensor.counters;
+      c.depth_stuck.store(kc.stuck, std::memory_order_relaxed);
+      c.depth_all_invalid.store(kc.all_invalid, std::memory_order_relaxed);
+      c.depth_wrong_size.store(kc.wrong_size, std::memory_order_relaxed);
+      c.depth_lost.store(kc.lost, std::memory_order_relaxed);
+      c.depth_joint_rejected.store(kc.joint_updates_rejected, std::memory_order_relaxed);
+      c.depth_frame_cost_ns.store(kc.last_cost_ns, std::memory_order_relaxed);
+      c.depth_close_range_cost_ns.store(kc.last_close_range_cost_ns, std::memory_order_relaxed);
+    }
     if (r.status == drivers::AcquireResult::Status::kFault) {
       sensor.counters.driver_faults.fetch_add(1, std::memory_order_relaxed);
       continue;
@@ -840,6 +852,12 @@ void Daemon::publisher_loop() {
   }};
   constexpr MonoTimeNs kEventHoldNs = 5'000'000'000;
   CanSeen can_seen;
+  // Bad depth frames: named in health for 5 s after the last one.
+  struct DepthSeen {
+    std::uint64_t problems{0};
+    MonoTimeNs until_ns{0};
+  };
+  std::vector<DepthSeen> depth_seen(sensors_.size());
 
   while (!stop_requested_.load(std::memory_order_relaxed)) {
     snapshots_published_.wait(seen, std::memory_order_acquire);
@@ -902,6 +920,19 @@ void Daemon::publisher_loop() {
           faults.log(spdlog::level::warn, name + ".fault",
                      fmt::format("sensor '{}': driver fault", name), h.stamp_ns);
         }
+        if (sensors_[i]->kinect != nullptr) {
+          const SensorThreadCounters& c = sensors_[i]->counters;
+          const std::uint64_t bad = c.depth_stuck.load(std::memory_order_relaxed) +
+                                    c.depth_all_invalid.load(std::memory_order_relaxed) +
+                                    c.depth_wrong_size.load(std::memory_order_relaxed) +
+                                    c.depth_lost.load(std::memory_order_relaxed) +
+                                    c.depth_joint_rejected.load(std::memory_order_relaxed);
+          if (bad > depth_seen[i].problems) {
+            depth_seen[i].problems = bad;
+            depth_seen[i].until_ns = h.stamp_ns + kEventHoldNs;
+            faults.log(spdlog::level::warn, name + ".depth", depth_problems(i), h.stamp_ns);
+          }
+        }
         if (now_s.status != SensorStatus::kOk) {
           faults.log(spdlog::level::err, name + ".stale",
                      fmt::format("sensor '{}' stale: no batch within {} ms{}", name,
@@ -947,6 +978,9 @@ void Daemon::publisher_loop() {
                                                  config_.sensors[i].name, sd.age_ms,
                                                  s.required ? " (required: fail-safe)" : ""));
           }
+        }
+        for (std::size_t i = 0; i < depth_seen.size(); ++i) {
+          if (depth_seen[i].until_ns > h.stamp_ns) (void)health.add_message(depth_problems(i));
         }
         for (const CoreEvent& e : core_events) {
           if (e.until_ns > h.stamp_ns) {
@@ -1002,6 +1036,18 @@ void Daemon::publisher_loop() {
     }
   }
   if (write_errors > 0) log_->warn("publisher: {} DDS write errors", write_errors);
+}
+
+std::string Daemon::depth_problems(std::size_t sensor) const {
+  const SensorThreadCounters& c = sensors_[sensor]->counters;
+  return fmt::format(
+      "sensor '{}': bad frames since start: {} stuck (hung camera?), {} all-invalid, {} "
+      "wrong-size, {} lost, {} joint updates ignored",
+      config_.sensors[sensor].name, c.depth_stuck.load(std::memory_order_relaxed),
+      c.depth_all_invalid.load(std::memory_order_relaxed),
+      c.depth_wrong_size.load(std::memory_order_relaxed),
+      c.depth_lost.load(std::memory_order_relaxed),
+      c.depth_joint_rejected.load(std::memory_order_relaxed));
 }
 
 void Daemon::add_input_messages(const SnapshotHeader& h, ipc::dds::HealthSample& health) const {

@@ -19,6 +19,7 @@
 #include "safetrack/core/safety_decision.hpp"
 #include "safetrack/daemon/config.hpp"
 #include "safetrack/daemon/watchdog.hpp"
+#include "safetrack/drivers/kinect/kinect_driver.hpp"
 #include "safetrack/drivers/sensor_driver.hpp"
 #include "safetrack/drivers/sim/sim_world.hpp"
 #include "safetrack/ipc/can/can_safety_link.hpp"
@@ -36,6 +37,14 @@ struct SensorThreadCounters {
   std::atomic<std::uint64_t> no_data{0};
   std::atomic<std::uint64_t> driver_malformed{0};   ///< DriverCounters::malformed (telegrams)
   std::atomic<std::uint64_t> driver_reconnects{0};  ///< DriverCounters::reconnects
+  // Depth cameras only (KinectDriverCounters).
+  std::atomic<std::uint64_t> depth_stuck{0};           ///< frames identical to the previous one
+  std::atomic<std::uint64_t> depth_all_invalid{0};     ///< frames without a valid pixel
+  std::atomic<std::uint64_t> depth_wrong_size{0};      ///< frames of another size
+  std::atomic<std::uint64_t> depth_lost{0};            ///< cameras lost (unplug, replay end)
+  std::atomic<std::uint64_t> depth_joint_rejected{0};  ///< joint updates the driver ignored
+  std::atomic<std::uint64_t> depth_frame_cost_ns{0};   ///< self-filter + reduction, last frame
+  std::atomic<std::uint64_t> depth_close_range_cost_ns{0};  ///< close range, last frame
 };
 
 class Daemon {
@@ -68,8 +77,8 @@ class Daemon {
     std::uint64_t batches{0};                                        ///< fusion thread only
     MonoTimeNs last_stamp_ns{0};                                     ///< fusion thread only
     double close_range_m{std::numeric_limits<double>::quiet_NaN()};  ///< fusion thread only
-    /// Joint positions for a depth camera's self-filter (null for other sensors).
-    drivers::JointPositionsInput* joint_input{nullptr};
+    /// The driver as a Kinect, for its own counters (null for other sensors).
+    const drivers::kinect::KinectDriver* kinect{nullptr};
     std::thread thread;
   };
 
@@ -90,6 +99,8 @@ class Daemon {
   };
   /// Health messages about the CAN link: bus state, silent cycles, errors (publisher thread).
   void add_can_messages(MonoTimeNs now_ns, CanSeen& seen, ipc::dds::HealthSample& health) const;
+  /// One line naming a depth camera's bad-frame counts.
+  std::string depth_problems(std::size_t sensor) const;
   /// Health messages about odometry, joint states and the plan.
   void add_input_messages(const SnapshotHeader& h, ipc::dds::HealthSample& health) const;
 

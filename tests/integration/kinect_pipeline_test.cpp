@@ -80,12 +80,15 @@ struct KinectFixture : ::testing::Test {
 
   /// Renders the recording into `replay`: 6 s of frames at 10 Hz, longer than a test reads
   /// (Debian's fakenect does not loop: at the end the driver reopens it, or the pump restarts it).
-  void record(const std::filesystem::path& replay) {
+  /// `noise` "0": every frame the same, as from a hung camera.
+  void record(const std::filesystem::path& replay, const std::string& noise = "") {
     const auto cfg = write_config("record.yaml", "rec", 0, true, replay.string());
-    ChildProcess rec(FAKENECT_RECORD_PATH,
-                     {"--config", cfg.string(), "--seconds", "6", "--box",
-                      std::to_string(kBoxX) + "," + std::to_string(kBoxY) + ",0.3,0.4,0.4,0.6"},
-                     {}, dir, "record");
+    std::vector<std::string> args{
+        "--config",  cfg.string(),
+        "--seconds", "6",
+        "--box",     std::to_string(kBoxX) + "," + std::to_string(kBoxY) + ",0.3,0.4,0.4,0.6"};
+    if (!noise.empty()) args.insert(args.end(), {"--noise", noise});
+    ChildProcess rec(FAKENECT_RECORD_PATH, args, {}, dir, "record");
     const auto code = rec.wait_for_exit(60s);
     ASSERT_TRUE(code.has_value()) << "safetrack-fakenect-record did not finish";
     ASSERT_EQ(*code, 0) << rec.stderr_text();
@@ -222,6 +225,37 @@ TEST_F(KinectFixture, WithoutUrdfTheArmIsTracked) {
   ASSERT_EQ(seen.samples, 40);
   expect_box_tracked(seen);
   EXPECT_GT(seen.with_arm, 30) << "the unfiltered arm is not tracked";
+}
+
+// A hung camera repeats its last frame: the repeats are counted and named in health, no batch
+// is made of them, so the camera goes stale within its deadline and the output fails safe.
+TEST_F(KinectFixture, StuckFramesAreNamedAndTheCameraGoesStale) {
+  const auto replay = dir / "replay";
+  ASSERT_NO_FATAL_FAILURE(record(replay, "0"));
+  const int domain = unique_domain(4);
+  const std::string robot = "it_kinect_stuck_" + std::to_string(getpid());
+  const auto cfg = write_config("daemon.yaml", robot, domain, true, "");
+  ChildProcess daemon(SAFETRACKD_PATH, {"--config", cfg.string()}, env(replay), dir,
+                      "safetrackd-" + robot);
+  ChildProcess echo(SAFETRACK_ECHO_PATH,
+                    {"--topic", "health", "--robot-id", robot, "--domain", std::to_string(domain),
+                     "--count", "8", "--timeout-s", "40"},
+                    env({}), dir, "echo-" + robot);
+  ASSERT_TRUE(echo.wait_for_exit(50s).has_value());
+  daemon.send_signal(SIGTERM);
+  ASSERT_TRUE(daemon.wait_for_exit(10s).has_value());
+  std::istringstream in(echo.stdout_text());
+  std::vector<nlohmann::json> samples;
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty()) samples.push_back(nlohmann::json::parse(line));
+  }
+  ASSERT_EQ(samples.size(), 8U) << echo.stderr_text();
+  const auto& last = samples.back();
+  EXPECT_NE(last.at("messages").dump().find("stuck (hung camera?)"), std::string::npos)
+      << last.dump();
+  EXPECT_EQ(last.at("state"), "fault") << last.dump();
+  EXPECT_EQ(last.at("sensors").at(0).at("state"), "stale") << last.dump();
+  EXPECT_GT(last.at("sensors").at(0).at("malformed").get<std::uint64_t>(), 0U) << last.dump();
 }
 
 }  // namespace
