@@ -105,6 +105,38 @@ TEST(KinectFakenectTest, ReplayedFramesReachTheSelfFilter) {
   EXPECT_EQ(errors, 1);
 }
 
+// Selection by serial goes through freenect_open_device_by_camera_serial; Debian's fakenect
+// accepts any serial for its one replayed device, so this shows the call path and the frames,
+// not the choice between two cameras (that needs two real Kinects). An index beyond the device
+// count is an error that names the index.
+TEST(KinectFakenectTest, OpensBySerialAndRefusesAMissingIndex) {
+  const demo::DemoScene a = demo::make_demo_scene(0.0015, 7);
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("safetrack_fakenect_serial_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  const std::vector<std::vector<std::uint16_t>> frames{a.depth};
+  ASSERT_TRUE(write_fakenect_recording(dir.string(), frames, 0.01, 5000, 1000).has_value());
+  ::setenv("FAKENECT_PATH", dir.string().c_str(), 1);
+  auto by_serial = KinectCamera::open_by_serial("A00365A10630110A");
+  if (!by_serial) {
+    std::filesystem::remove_all(dir);
+    GTEST_SKIP() << "no Kinect and not under fakenect (" << by_serial.error() << ")";
+  }
+  std::vector<std::uint16_t> depth(a.depth.size());
+  std::uint32_t ts = 0;
+  KinectCamera::Poll poll = KinectCamera::Poll::kNoFrame;
+  for (int i = 0; i < 10 && poll == KinectCamera::Poll::kNoFrame; ++i) {
+    poll = (*by_serial)->poll(100, depth, ts);
+  }
+  EXPECT_EQ(poll, KinectCamera::Poll::kFrame);
+  EXPECT_EQ(ts, 5000U);
+  by_serial->reset();
+  auto missing = KinectCamera::open(3);
+  std::filesystem::remove_all(dir);
+  ASSERT_FALSE(missing.has_value());
+  EXPECT_NE(missing.error().find("Kinect 3"), std::string::npos) << missing.error();
+}
+
 TEST(KinectFakenectTest, DriverFollowsTheJointInputOnReplayedFrames) {
   namespace k = drivers::kinect;
   const k::KinectParams params = k::scene::scene_params();  // replay_path "": libfreenect here
