@@ -1,6 +1,7 @@
 // The safety scenarios through the whole in-process pipeline (tools/safety-eval): lidars at their
 // rates, odometry with noise, FusionCycle, Predictor, SafetyDecision, scored against the
-// simulator's ground truth. Open loop: the simulated robot does not obey the commands.
+// simulator's ground truth. Open loop (the robot does not obey the commands) unless a test says
+// closed loop (SafetyRunParams::closed_loop: the simulated robot obeys, braking like the robot).
 // Shortened scenario durations keep the whole file to a few seconds of pipeline time.
 #include "safetrack/safety_eval/safety_eval.hpp"
 
@@ -11,6 +12,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 
 namespace safetrack::safety_eval {
 namespace {
@@ -18,6 +20,7 @@ namespace {
 SafetyReport run(std::string_view scenario, double duration_s, bool assume_stationary,
                  SafetyRunParams p = {}) {
   p.duration_s = duration_s;
+  p.keep_trace = true;
   p.decision.assume_stationary = assume_stationary;
   auto r = run_safety_scenario(scenario, p);
   EXPECT_TRUE(r.has_value()) << scenario;
@@ -153,6 +156,78 @@ TEST(SafetyEval, NoStopInTheClutterAisle) {
   EXPECT_EQ(r.stop_cycles, 0U);
   EXPECT_FALSE(r.first_stop_s.has_value());
   EXPECT_GT(r.min_object_separation_m, 0.9);
+}
+
+SafetyRunParams closed_loop() {
+  SafetyRunParams p;
+  p.closed_loop = true;
+  return p;
+}
+
+// Closed loop, crossing: the obeying robot comes to a standstill before the person and never
+// touches them; it keeps more separation than the scripted robot of the open-loop run, which
+// drives on to 0.16 m.
+TEST(SafetyEval, ClosedLoopCrossingStopsBeforeThePerson) {
+  for (const bool stationary : {false, true}) {
+    SCOPED_TRACE(stationary ? "assume_stationary" : "prediction");
+    const SafetyReport open = run("crossing", kCrossingS, stationary);
+    const SafetyReport closed = run("crossing", kCrossingS, stationary, closed_loop());
+    EXPECT_FALSE(open.closed_loop);
+    ASSERT_TRUE(closed.closed_loop);
+    ASSERT_TRUE(closed.has_person);
+    ASSERT_TRUE(closed.first_person_stop_s.has_value());
+    // The robot did stand still (actual scale 0) with the person still beside its path.
+    const auto standing =
+        std::find_if(closed.trace.begin(), closed.trace.end(),
+                     [](const CycleRecord& c) { return c.true_speed_scale == 0.0; });
+    ASSERT_NE(standing, closed.trace.end());
+    EXPECT_LT(standing->t_s, open.min_person_separation_t_s);
+    EXPECT_FALSE(closed.contact);
+    EXPECT_GT(closed.min_person_separation_m, 0.0);
+    EXPECT_GT(closed.min_person_separation_m, open.min_person_separation_m);
+    EXPECT_EQ(closed.sp_violation_run_cycles, 0U);
+    // It lost ground to the stop: less path than the scripted 0.5 m/s * 8 s.
+    EXPECT_LT(closed.robot_path_m, open.robot_path_m);
+    EXPECT_NEAR(open.robot_path_m, 0.5 * kCrossingS, 1e-9);
+  }
+}
+
+// Closed loop, nobody near: no SLOW or STOP, so the robot is never held up and ends exactly
+// where the open-loop (scripted) robot does.
+TEST(SafetyEval, ClosedLoopNobodyNearNeverHoldsTheRobotUp) {
+  for (const bool stationary : {false, true}) {
+    SCOPED_TRACE(stationary ? "assume_stationary" : "prediction");
+    for (const auto& [scenario, duration] :
+         {std::pair<std::string_view, double>{"walk_past", 12.0}, {"static_only", 5.0}}) {
+      SCOPED_TRACE(std::string(scenario));
+      const SafetyReport open = run(scenario, duration, stationary);
+      const SafetyReport closed = run(scenario, duration, stationary, closed_loop());
+      EXPECT_EQ(closed.stop_cycles, 0U);
+      EXPECT_EQ(closed.slow_cycles, 0U);
+      EXPECT_NEAR(closed.robot_progress_s, open.robot_progress_s, 1e-9);
+      EXPECT_NEAR(closed.robot_progress_s, closed.duration_s, 1e-9);
+      EXPECT_NEAR(closed.robot_path_m, open.robot_path_m, 1e-9);
+      EXPECT_FALSE(closed.contact);
+    }
+  }
+}
+
+// Closed loop with the human speed floor below the walking speed (a sensitivity study, not ISO):
+// prediction reacts to the crossing person no later than holding them in place, keeps at least
+// as much separation, and never runs below S_p.
+TEST(SafetyEval, ClosedLoopPredictionKeepsAtLeastTheStationarySeparation) {
+  SafetyRunParams p = closed_loop();
+  p.decision.human_speed_floor_mps = 0.5;
+  const SafetyReport predicted = run("crossing", kCrossingS, false, p);
+  const SafetyReport held = run("crossing", kCrossingS, true, p);
+  const std::optional<double> reacted = first_person_reaction(predicted);
+  ASSERT_TRUE(reacted.has_value());
+  if (const std::optional<double> held_reacted = first_person_reaction(held)) {
+    EXPECT_LE(*reacted, *held_reacted);
+  }
+  EXPECT_GE(predicted.min_person_separation_m, held.min_person_separation_m);
+  EXPECT_EQ(predicted.sp_violation_run_cycles, 0U);
+  EXPECT_FALSE(predicted.contact);
 }
 
 }  // namespace

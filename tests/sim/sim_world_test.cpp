@@ -155,3 +155,140 @@ TEST(SimLidar, RangesAgreeWithPoints) {
 
 }  // namespace
 }  // namespace safetrack::sim
+
+namespace safetrack::sim {
+namespace {
+
+// Closed loop: the robot advanced at full speed is where the scripted robot is at that time, at
+// every time in between too (scans and odometry ask for those), straight and turning.
+TEST(SimWorldClosedLoop, FullSpeedFollowsTheTimeBasedPose) {
+  for (const Twist2D twist : {Twist2D{0.5, 0.0, 0.0}, Twist2D{0.8, 0.1, 0.3}}) {
+    const RobotMotion motion{Pose2D{-3.0, 1.0, 0.4}, twist};
+    const SimWorld scripted(motion, {}, {});
+    SimWorld world(motion, {}, {});
+    EXPECT_FALSE(world.closed_loop());
+    world.enable_closed_loop(RobotBrakingParams{0.05, 1.0});
+    ASSERT_TRUE(world.closed_loop());
+    // Ahead of the advanced time the pose is extrapolated with the commands given so far.
+    const Pose2D ahead = world.robot_pose(0.031);
+    for (int k = 1; k <= 200; ++k) {
+      const double t = 0.05 * k;
+      world.advance_robot(t - world.robot_time_s(), 1.0);
+      EXPECT_NEAR(world.robot_time_s(), t, 1e-12);
+      for (const double q : {t - 0.037, t}) {
+        const Pose2D a = world.robot_pose(q);
+        const Pose2D b = scripted.robot_pose(q);
+        EXPECT_NEAR(a.x_m, b.x_m, 1e-9) << "t=" << q;
+        EXPECT_NEAR(a.y_m, b.y_m, 1e-9) << "t=" << q;
+        EXPECT_NEAR(a.yaw_rad, b.yaw_rad, 1e-9) << "t=" << q;
+        EXPECT_NEAR(world.robot_progress_s(q), q, 1e-9);
+        EXPECT_EQ(world.robot_speed_scale(q), 1.0);
+        EXPECT_EQ(world.robot_twist(q).vx_mps, twist.vx_mps);
+      }
+    }
+    EXPECT_NEAR(world.robot_pose(0.031).x_m, ahead.x_m, 1e-12);
+  }
+}
+
+// A stop command at speed v: the robot goes on at v for the reaction time T, then brakes at a,
+// so it stops after exactly v T + v^2 / (2 a) (ISO/TS 15066's stopping distance), and holds.
+TEST(SimWorldClosedLoop, StopBrakesWithinTheStoppingDistanceAndHolds) {
+  constexpr double kV = 0.5;
+  constexpr double kReaction = 0.05;
+  constexpr double kDecel = 1.0;
+  const RobotMotion motion{Pose2D{-3.0, 0.0, 0.0}, Twist2D{kV, 0.0, 0.0}};
+  SimWorld world(motion, {}, {});
+  world.enable_closed_loop(RobotBrakingParams{kReaction, kDecel});
+  world.advance_robot(2.0, 1.0);
+  const double x_command = world.robot_pose(2.0).x_m;
+  EXPECT_NEAR(x_command, -2.0, 1e-12);
+  for (int k = 1; k <= 60; ++k) world.advance_robot(0.05, 0.0);
+  ASSERT_NEAR(world.robot_time_s(), 5.0, 1e-9);
+  const double stopping = kV * kReaction + kV * kV / (2.0 * kDecel);  // 0.15 m
+  const double x_stop = world.robot_pose(5.0).x_m;
+  EXPECT_LE(x_stop - x_command, stopping + 1e-9);
+  EXPECT_GE(x_stop - x_command, stopping - 1e-9);  // and the brakes are no better than a
+  // Full speed during the reaction time, half speed half-way through braking, stopped after
+  // T + v / a = 0.55 s, and held there.
+  EXPECT_EQ(world.robot_speed_scale(2.04), 1.0);
+  EXPECT_NEAR(world.robot_speed_scale(2.05 + 0.25), 0.5, 1e-9);
+  EXPECT_NEAR(world.robot_twist(2.3).vx_mps, 0.25, 1e-9);
+  for (const double t : {2.56, 3.0, 4.0, 5.0}) {
+    EXPECT_EQ(world.robot_speed_scale(t), 0.0) << "t=" << t;
+    EXPECT_NEAR(world.robot_pose(t).x_m, x_stop, 1e-12) << "t=" << t;
+    EXPECT_EQ(world.robot_twist(t).vx_mps, 0.0);
+  }
+  // Extrapolated beyond the advanced time with the stop in force: still there.
+  EXPECT_NEAR(world.robot_pose(9.0).x_m, x_stop, 1e-12);
+  EXPECT_NEAR(world.robot_progress_s(5.0), 2.0 + (x_stop - x_command) / kV, 1e-9);
+}
+
+// SLOW: the robot brakes to the scaled speed and drives on at it; RUN again resumes full speed
+// at once (after the reaction time). Without a braking limit a stop is immediate.
+TEST(SimWorldClosedLoop, SlowThenRunAndInstantBrakes) {
+  const RobotMotion motion{Pose2D{}, Twist2D{0.5, 0.0, 0.0}};
+  SimWorld world(motion, {}, {});
+  world.enable_closed_loop(RobotBrakingParams{0.1, 1.0});
+  world.advance_robot(1.0, 0.4);  // at 1.1 s the scale starts to fall, 0.6 takes 0.3 s
+  EXPECT_NEAR(world.robot_speed_scale(1.0), 0.4, 1e-12);
+  EXPECT_NEAR(world.robot_speed_scale(0.1 + 0.15), 0.7, 1e-12);
+  world.advance_robot(1.0, 0.4);
+  EXPECT_NEAR(world.robot_twist(2.0).vx_mps, 0.2, 1e-12);
+  const double p = world.robot_progress_s(2.0);
+  world.advance_robot(1.0, 1.0);
+  EXPECT_NEAR(world.robot_progress_s(3.0), p + 0.1 * 0.4 + 0.9, 1e-9);
+  EXPECT_EQ(world.robot_speed_scale(2.2), 1.0);
+
+  SimWorld instant(motion, {}, {});
+  instant.enable_closed_loop(RobotBrakingParams{});
+  instant.advance_robot(1.0, 1.0);
+  instant.advance_robot(1.0, 0.0);
+  EXPECT_NEAR(instant.robot_pose(2.0).x_m, 0.5, 1e-12);
+  EXPECT_NEAR(instant.robot_pose(1.0).x_m, 0.5, 1e-12);
+}
+
+// Open loop (the default) ignores advance_robot: the robot stays a pure function of time.
+TEST(SimWorldClosedLoop, OpenLoopIgnoresAdvance) {
+  const RobotMotion motion{Pose2D{}, Twist2D{0.5, 0.0, 0.0}};
+  SimWorld world(motion, {}, {});
+  world.advance_robot(1.0, 0.0);
+  EXPECT_EQ(world.robot_time_s(), 0.0);
+  EXPECT_EQ(world.robot_pose(4.0).x_m, 2.0);
+  EXPECT_EQ(world.robot_progress_s(4.0), 4.0);
+  EXPECT_EQ(world.robot_speed_scale(4.0), 1.0);
+}
+
+// The lidar scans from the closed-loop pose: a robot stopped at once at its start sees what a
+// standing robot there sees, not what the scripted robot 1.5 m further on would.
+TEST(SimWorldClosedLoop, LidarScansFromTheClosedLoopPose) {
+  Shape post;
+  post.kind = Shape::Kind::kCircle;
+  post.cx_m = 4.0;
+  post.cy_m = 0.5;
+  post.radius_m = 0.3;
+  post.z_max_m = 1.0;
+  const std::vector<StaticObject> statics{StaticObject{7, "post", {post}}};
+  SimWorld stopped(RobotMotion{Pose2D{}, Twist2D{0.5, 0.0, 0.0}}, statics, {});
+  stopped.enable_closed_loop(RobotBrakingParams{});
+  stopped.advance_robot(3.0, 0.0);
+  SimWorld standing(RobotMotion{}, statics, {});
+  SimLidarParams params;
+  params.range_noise_m = 0.0;
+  params.beams = 271;
+  SimLidar a(stopped, LidarMount{}, params, 0, 1);
+  SimLidar b(standing, LidarMount{}, params, 0, 1);
+  std::vector<ObstaclePoint> pa(400);
+  std::vector<ObstaclePoint> pb(400);
+  bool truncated = false;
+  const std::size_t na = a.scan(3.0, pa, &truncated);
+  const std::size_t nb = b.scan(3.0, pb, &truncated);
+  ASSERT_GT(na, 3U);
+  ASSERT_EQ(na, nb);
+  for (std::size_t i = 0; i < na; ++i) {
+    EXPECT_FLOAT_EQ(pa[i].x_m, pb[i].x_m);
+    EXPECT_FLOAT_EQ(pa[i].y_m, pb[i].y_m);
+  }
+}
+
+}  // namespace
+}  // namespace safetrack::sim

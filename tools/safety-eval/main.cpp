@@ -4,9 +4,10 @@
 //
 //   safetrack-safety-eval [--scenario NAME ...] [--method both|prediction|stationary]
 //                         [--duration-s 0 (scenario default)] [--seed 1] [--no-odometry-noise]
-//                         [--human-speed-floor-mps 1.6] [--json] [--trace]
+//                         [--human-speed-floor-mps 1.6] [--closed-loop] [--json] [--trace]
 //
-// Open loop: the command is applied to nothing, the simulated robot keeps its scripted motion.
+// Open loop (default): the command is applied to nothing, the simulated robot keeps its scripted
+// motion. --closed-loop: the simulated robot obeys every command (safety_eval.hpp).
 // Exit codes: 0 = evaluated; 2 = usage or input error.
 #include <CLI/CLI.hpp>
 
@@ -29,7 +30,7 @@ constexpr int kExitError = 2;
 int main(int argc, char** argv) {
   CLI::App app{
       "safetrack-safety-eval: safety commands of the in-process pipeline on the simulated "
-      "scenarios, scored against ground truth (open loop)"};
+      "scenarios, scored against ground truth (open loop, or --closed-loop)"};
   std::vector<std::string> scenarios;
   std::string method = "both";
   double duration_s = 0.0;
@@ -37,6 +38,7 @@ int main(int argc, char** argv) {
   bool no_odometry_noise = false;
   bool json = false;
   bool trace = false;
+  bool closed_loop = false;
   double human_speed_floor_mps = safetrack::SafetyDecisionParams{}.human_speed_floor_mps;
   app.add_option("--scenario", scenarios,
                  "scenario(s) to run (default: crossing handover walk_past clutter static_only)");
@@ -51,6 +53,9 @@ int main(int argc, char** argv) {
                  "not ISO) [m/s]")
       ->check(CLI::Range(0.0, 10.0));
   app.add_flag("--no-odometry-noise", no_odometry_noise, "odometry is the true pose");
+  app.add_flag("--closed-loop", closed_loop,
+               "the simulated robot obeys the commands (braking at the decision's deceleration "
+               "after its reaction time); default: open loop");
   app.add_flag("--json", json, "print JSON instead of the table");
   app.add_flag("--trace", trace, "print every cycle of every run (to stderr), then the table");
   CLI11_PARSE(app, argc, argv);
@@ -63,6 +68,7 @@ int main(int argc, char** argv) {
   params.seed = seed;
   params.rig.odometry_noise = !no_odometry_noise;
   params.keep_trace = trace;
+  params.closed_loop = closed_loop;
   params.decision.human_speed_floor_mps = human_speed_floor_mps;
   std::vector<bool> runs;
   if (method != "stationary") runs.push_back(false);

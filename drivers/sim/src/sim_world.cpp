@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <numbers>
 
@@ -445,6 +446,12 @@ SimWorld::SimWorld(RobotMotion robot, std::vector<StaticObject> statics,
       vehicles_(std::move(vehicles)) {}
 
 Pose2D SimWorld::robot_pose(double t_s) const {
+  if (!closed_) return robot_pose_at_progress(t_s);
+  return robot_pose_at_progress(robot_progress_s(t_s));
+}
+
+Pose2D SimWorld::robot_pose_at_progress(double progress_s) const {
+  const double t_s = progress_s;  // progress is scripted time
   const Pose2D& p0 = robot_.start;
   const Twist2D& v = robot_.twist;
   if (std::abs(v.wz_radps) < 1e-9) {
@@ -463,8 +470,94 @@ Pose2D SimWorld::robot_pose(double t_s) const {
   return {p0.x_m + v.vx_mps * dx + v.vy_mps * ex, p0.y_m + v.vx_mps * dy + v.vy_mps * ey, yaw};
 }
 
-Twist2D SimWorld::robot_twist(double /*t_s*/) const {
-  return robot_.twist;
+Twist2D SimWorld::robot_twist(double t_s) const {
+  if (!closed_) return robot_.twist;
+  const double k = robot_speed_scale(t_s);
+  return {k * robot_.twist.vx_mps, k * robot_.twist.vy_mps, k * robot_.twist.wz_radps};
+}
+
+void SimWorld::enable_closed_loop(const RobotBrakingParams& braking) {
+  ClosedLoop c;
+  c.braking = braking;
+  // The brakes limit the path speed v = s * v_script: ds/dt >= -a / v_script.
+  const double v = std::hypot(robot_.twist.vx_mps, robot_.twist.vy_mps);
+  c.max_scale_rate = braking.decel_mps2 > 0.0 && v > 1e-9 ? braking.decel_mps2 / v : 0.0;
+  closed_ = std::move(c);
+}
+
+void SimWorld::advance_robot(double dt_s, double speed_scale) {
+  if (!closed_ || !(dt_s >= 0.0)) return;
+  // NaN commands the fail-safe stop.
+  const double s = std::isnan(speed_scale) ? 0.0 : std::clamp(speed_scale, 0.0, 1.0);
+  RobotState& st = closed_->state;
+  const double last = st.pending.empty() ? st.target : st.pending.back().second;
+  if (s != last) st.pending.emplace_back(st.t_s + closed_->braking.reaction_time_s, s);
+  integrate(st, closed_->max_scale_rate, st.t_s + dt_s, &closed_->history);
+}
+
+double SimWorld::robot_time_s() const {
+  return closed_ ? closed_->state.t_s : 0.0;
+}
+
+void SimWorld::integrate(RobotState& st, double max_scale_rate, double t_end_s,
+                         std::vector<Segment>* record) {
+  for (;;) {
+    while (!st.pending.empty() && st.pending.front().first <= st.t_s) {
+      st.target = st.pending.front().second;
+      st.pending.erase(st.pending.begin());
+    }
+    if (st.scale < st.target || !(max_scale_rate > 0.0)) st.scale = st.target;
+    if (!(st.t_s < t_end_s)) return;
+    double end = t_end_s;
+    if (!st.pending.empty()) end = std::min(end, st.pending.front().first);
+    double rate = 0.0;
+    bool reaches_target = false;
+    if (st.scale > st.target) {  // braking at the limit until the target speed
+      rate = -max_scale_rate;
+      const double t_reach = st.t_s + (st.scale - st.target) / max_scale_rate;
+      if (t_reach <= end) {
+        end = t_reach;
+        reaches_target = true;
+      }
+    }
+    if (record != nullptr) {
+      const bool continues = !record->empty() && record->back().rate == 0.0 && rate == 0.0 &&
+                             record->back().scale == st.scale;
+      if (!continues) record->push_back(Segment{st.t_s, st.progress_s, st.scale, rate});
+    }
+    const double d = end - st.t_s;
+    st.progress_s += st.scale * d + 0.5 * rate * d * d;
+    st.scale = reaches_target ? st.target : std::max(st.target, st.scale + rate * d);
+    st.t_s = end;
+  }
+}
+
+SimWorld::Segment SimWorld::segment_at(double t_s) const {
+  // Open loop, and the scripted motion before time 0: progress = t.
+  if (!closed_ || t_s <= 0.0) return Segment{0.0, 0.0, 1.0, 0.0};
+  const ClosedLoop& c = *closed_;
+  if (t_s <= c.state.t_s && !c.history.empty()) {
+    const auto after = std::upper_bound(c.history.begin(), c.history.end(), t_s,
+                                        [](double t, const Segment& g) { return t < g.t0_s; });
+    if (after != c.history.begin()) return *std::prev(after);
+  }
+  // Beyond the recorded motion: on with the commands given so far.
+  RobotState st = c.state;
+  integrate(st, c.max_scale_rate, t_s, nullptr);
+  return Segment{st.t_s, st.progress_s, st.scale, 0.0};
+}
+
+double SimWorld::robot_progress_s(double t_s) const {
+  if (!closed_) return t_s;
+  const Segment g = segment_at(t_s);
+  const double d = t_s - g.t0_s;
+  return g.progress_s + g.scale * d + 0.5 * g.rate * d * d;
+}
+
+double SimWorld::robot_speed_scale(double t_s) const {
+  if (!closed_) return 1.0;
+  const Segment g = segment_at(t_s);
+  return std::max(0.0, g.scale + g.rate * (t_s - g.t0_s));
 }
 
 SimWorld::WalkerState SimWorld::walker_state(const Walker& w, double t_s) const {

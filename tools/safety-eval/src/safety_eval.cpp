@@ -135,7 +135,8 @@ Expected<SafetyReport, std::string> run_safety_scenario(std::string_view scenari
                                                         const SafetyRunParams& params) {
   auto world_or = sim::SimWorld::from_scenario(scenario);
   if (!world_or) return Unexpected{world_or.error()};
-  const sim::SimWorld& world = *world_or;
+  // Mutable for the closed loop: on_cycle advances the robot between run_simulation's cycles.
+  sim::SimWorld world = std::move(*world_or);
   const eval::SimRig& rig = params.rig;
   if (!(rig.fusion_rate_hz > 0.0)) return Unexpected{std::string("fusion rate must be > 0")};
   const double duration =
@@ -157,6 +158,11 @@ Expected<SafetyReport, std::string> run_safety_scenario(std::string_view scenari
   // Truth.
   const SafetyDecisionParams& reference = params.reference ? *params.reference : params.decision;
   const RobotFootprintParams& fp = reference.footprint;
+  if (params.closed_loop) {
+    // The simulated robot brakes as the S_p it is scored with assumes.
+    world.enable_closed_loop(
+        sim::RobotBrakingParams{reference.robot_reaction_time_s, reference.braking_decel_mps2});
+  }
   const double robot_radius = circumradius(fp);
   std::vector<sim::Shape> shapes;
   shapes.reserve(world.max_shapes());
@@ -169,6 +175,7 @@ Expected<SafetyReport, std::string> run_safety_scenario(std::string_view scenari
   SafetyReport report;
   report.scenario = std::string(scenario);
   report.assume_stationary = stationary;
+  report.closed_loop = params.closed_loop;
   const double dt = 1.0 / rig.fusion_rate_hz;
   const auto window = static_cast<std::size_t>(std::max(1, params.velocity_window_cycles));
   std::vector<Pose2D> odom_history;  // the last `window` + 1 odometry poses, oldest first
@@ -187,9 +194,10 @@ Expected<SafetyReport, std::string> run_safety_scenario(std::string_view scenari
 
     predictor.predict(cycle.tracker(), stationary);
     const Pose2D& now = c.true_pose;
+    const double progress = world.robot_progress_s(t);  // t in open loop
     for (std::size_t i = 0; i < plan.size(); ++i) {
       const double tk = step * static_cast<double>(i);
-      plan[i] = PlannedPose{tk, relative_motion(now, world.robot_pose(t + tk))};
+      plan[i] = PlannedPose{tk, relative_motion(now, world.robot_pose_at_progress(progress + tk))};
     }
     SafetyInput in;
     in.stamp_ns = c.stamp_ns;
@@ -221,9 +229,11 @@ Expected<SafetyReport, std::string> run_safety_scenario(std::string_view scenari
     rec.command = out.command;
     rec.speed_scale = out.speed_scale;
     rec.robot_speed_mps = out.robot_speed_mps;
+    rec.true_speed_scale = world.robot_speed_scale(t);
     double margin = std::numeric_limits<double>::infinity();
     for (const auto& [id, p] : people) {
       report.has_person = true;
+      if (p.separation_m <= 0.0) report.contact = true;
       if (p.separation_m < report.min_person_separation_m) {
         report.min_person_separation_m = p.separation_m;
         report.min_person_separation_t_s = t;
@@ -294,11 +304,22 @@ Expected<SafetyReport, std::string> run_safety_scenario(std::string_view scenari
       }
     }
     if (params.keep_trace) report.trace.push_back(rec);
+    if (params.closed_loop) {
+      // The command drives the robot until the next cycle, whose scans see it there.
+      const double scale = out.command == SafetyCommand::kRun    ? 1.0
+                           : out.command == SafetyCommand::kSlow ? out.speed_scale
+                                                                 : 0.0;
+      const double t_next = static_cast<double>(c.index + 1) * dt;
+      world.advance_robot(std::max(0.0, t_next - world.robot_time_s()), scale);
+    }
   };
   const auto cycles = eval::run_simulation(
       world, eval::SimulationParams{duration, params.seed, rig}, pipeline, on_cycle);
   if (!cycles) return Unexpected{cycles.error()};
   report.duration_s = static_cast<double>(report.cycles) * dt;
+  report.robot_progress_s = world.robot_progress_s(report.duration_s);
+  const Twist2D& script = world.robot_motion().twist;
+  report.robot_path_m = report.robot_progress_s * std::hypot(script.vx_mps, script.vy_mps);
   return report;
 }
 
@@ -316,10 +337,11 @@ std::string metres(double v) {
 
 std::string format_table(std::span<const SafetyReport> reports) {
   std::string out = fmt::format(
-      "{:<12} {:<11} {:<5} {:>7} {:>7} {:>8} {:>8} {:>7} {:>6} {:>7} {:>7} {:>8} {:>9} {:>5} "
-      "{:>5} {:>5}  {}\n",
+      "{:<12} {:<11} {:<6} {:>7} {:>7} {:>8} {:>8} {:>7} {:>6} {:>7} {:>7} {:>8} {:>9} {:>5} "
+      "{:>5} {:>5} {:>7} {:>6}  {}\n",
       "scenario", "method", "loop", "SLOW_s", "STOP_s", "pSLOW_s", "pSTOP_s", "minsep", "at_s",
-      "min_obj", "Sp_viol", "viol@RUN", "RUNmargin", "RUN", "SLOW", "STOP", "goal");
+      "min_obj", "Sp_viol", "viol@RUN", "RUNmargin", "RUN", "SLOW", "STOP", "contact", "path_m",
+      "goal");
   for (const SafetyReport& r : reports) {
     std::string goal;
     if (r.has_person) {
@@ -330,39 +352,44 @@ std::string format_table(std::span<const SafetyReport> reports) {
       if (!goal.empty()) goal += "; ";
       goal += r.stop_cycles == 0 ? "ok: no STOP" : "FAIL: STOP with nobody near";
     }
+    if (r.contact) goal += (goal.empty() ? "" : "; ") + std::string("FAIL: contact");
     out += fmt::format(
-        "{:<12} {:<11} {:<5} {:>7} {:>7} {:>8} {:>8} {:>7} {:>6} {:>7} {:>7} {:>8} {:>9} {:>5} "
-        "{:>5} {:>5}  {}\n",
+        "{:<12} {:<11} {:<6} {:>7} {:>7} {:>8} {:>8} {:>7} {:>6} {:>7} {:>7} {:>8} {:>9} {:>5} "
+        "{:>5} {:>5} {:>7} {:>6.2f}  {}\n",
         r.scenario, r.assume_stationary ? "stationary" : "prediction",
         r.closed_loop ? "closed" : "open", opt_s(r.first_slow_s), opt_s(r.first_stop_s),
         opt_s(r.first_person_slow_s), opt_s(r.first_person_stop_s),
         metres(r.min_person_separation_m),
         r.has_person ? fmt::format("{:.2f}", r.min_person_separation_t_s) : std::string("-"),
         metres(r.min_object_separation_m), r.sp_violation_cycles, r.sp_violation_run_cycles,
-        metres(r.min_run_margin_m), r.run_cycles, r.slow_cycles, r.stop_cycles, goal);
+        metres(r.min_run_margin_m), r.run_cycles, r.slow_cycles, r.stop_cycles,
+        r.has_person ? (r.contact ? "yes" : "no") : "-", r.robot_path_m, goal);
   }
   out +=
       "open loop: the command is applied to nothing, the simulated robot keeps its scripted "
-      "motion.\n"
+      "motion; closed loop: the robot obeys each command (after its reaction time, braking at "
+      "its deceleration).\n"
       "SLOW_s/STOP_s: scenario time of the first SLOW / PROTECTIVE_STOP output; pSLOW_s/pSTOP_s: "
       "the same, set by a track on a person (within 0.5 m of its truth); minsep: smallest "
       "true separation footprint-person [m] (at_s: when); min_obj: to any object [m]; Sp_viol: "
       "cycles with separation < S_p(true v_r, true v_h); viol@RUN: of those, with the command "
-      "RUN; RUNmargin: smallest separation - S_p while RUN [m]; RUN/SLOW/STOP: cycles.\n";
+      "RUN; RUNmargin: smallest separation - S_p while RUN [m]; RUN/SLOW/STOP: cycles; contact: "
+      "the footprint touched a person; path_m: distance the robot travelled along its path [m].\n";
   return out;
 }
 
 std::string format_trace(const SafetyReport& r) {
   std::string out = fmt::format(
-      "# {} {}: t_s command scale v_r | reason: track state moving "
+      "# {} {} {} loop: t_s command scale v_r true_scale | reason: track state moving "
       "person speed x y radius D0 d_eq S_p | truth: person_sep S_p_true | tracks moving\n",
-      r.scenario, r.assume_stationary ? "stationary" : "prediction");
+      r.scenario, r.assume_stationary ? "stationary" : "prediction",
+      r.closed_loop ? "closed" : "open");
   for (const CycleRecord& c : r.trace) {
     const auto name = c.command == SafetyCommand::kRun    ? "RUN"
                       : c.command == SafetyCommand::kSlow ? "SLOW"
                                                           : "STOP";
-    out += fmt::format("{:6.2f} {:<4} {:4.2f} {:4.2f} |", c.t_s, name, c.speed_scale,
-                       c.robot_speed_mps);
+    out += fmt::format("{:6.2f} {:<4} {:4.2f} {:4.2f} {:4.2f} |", c.t_s, name, c.speed_scale,
+                       c.robot_speed_mps, c.true_speed_scale);
     if (c.has_reason) {
       out += fmt::format(
           " {:4} {} {:d} {:d} {:4.2f} {:6.2f} {:6.2f} r{:4.2f} {:5.2f} {:5.2f} {:5.2f} |",
@@ -389,6 +416,9 @@ std::string format_json(std::span<const SafetyReport> reports, const SafetyRunPa
                     {"assume_stationary", r.assume_stationary},
                     {"closed_loop", r.closed_loop},
                     {"duration_s", r.duration_s},
+                    {"robot_progress_s", r.robot_progress_s},
+                    {"robot_path_m", r.robot_path_m},
+                    {"contact", r.contact},
                     {"cycles", r.cycles},
                     {"run_cycles", r.run_cycles},
                     {"slow_cycles", r.slow_cycles},
@@ -421,7 +451,7 @@ std::string format_json(std::span<const SafetyReport> reports, const SafetyRunPa
                       {"robot_reaction_time_s", d.robot_reaction_time_s},
                       {"braking_decel_mps2", d.braking_decel_mps2},
                       {"release_hold_s", d.release_hold_s},
-                      {"loop", "open"}};
+                      {"loop", params.closed_loop ? "closed" : "open"}};
   return json{{"settings", settings}, {"scenarios", std::move(rows)}}.dump(2);
 }
 

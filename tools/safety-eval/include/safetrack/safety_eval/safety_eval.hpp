@@ -19,10 +19,17 @@
 //    fastest footprint point) and the person's true speed v_h. A cycle with separation < S_p is a
 //    violation; one whose command is RUN a RUN violation (the goal: none).
 //
-// OPEN LOOP: the command is applied to nothing. The simulated robot keeps its scripted motion
-// (SimWorld's robot is a pure function of time), so after a SLOW or STOP the true separation
-// keeps shrinking as if the robot had not obeyed; the reported times of the first SLOW/STOP and
-// the RUN violations are what matters, the minimum separation is that of the scripted run.
+// OPEN LOOP (default): the command is applied to nothing. The simulated robot keeps its scripted
+// motion, so after a SLOW or STOP the true separation keeps shrinking as if the robot had not
+// obeyed; the reported times of the first SLOW/STOP and the RUN violations are what matters, the
+// minimum separation is that of the scripted run.
+// CLOSED LOOP (SafetyRunParams::closed_loop): the world runs with SimWorld::enable_closed_loop,
+// braking like the reference robot (its robot_reaction_time_s and braking_decel_mps2). After each
+// cycle at t the command (RUN 1, SLOW its scale, PROTECTIVE_STOP 0) is given to the robot and it
+// is advanced to the next cycle's time, so the next scans, the odometry (and with it v_r) and the
+// truth follow the obeying robot; the minimum separation is the one it reaches. The plan is the
+// scripted path from the robot's progress on, at the scripted speed (what a planner that does not
+// know of the override would publish).
 #include <cstdint>
 #include <limits>
 #include <optional>
@@ -52,7 +59,8 @@ struct CycleRecord {
   double t_s{0.0};
   SafetyCommand command{SafetyCommand::kRun};  ///< output (after hysteresis)
   double speed_scale{1.0};
-  double robot_speed_mps{0.0};  ///< v_r the decision used (from odometry)
+  double robot_speed_mps{0.0};   ///< v_r the decision used (from odometry)
+  double true_speed_scale{1.0};  ///< the simulated robot's actual scale (1 in open loop)
   bool has_reason{false};
   std::uint64_t reason_track{0};
   bool reason_moving{false};
@@ -86,14 +94,19 @@ struct SafetyRunParams {
   /// the decision's. Lets a weakened decision be scored against the real robot's numbers.
   std::optional<SafetyDecisionParams> reference{};
   double plan_extra_s{0.5};  ///< the plan reaches this far beyond the horizon [s]
+  bool closed_loop{false};   ///< the robot obeys the commands (see above)
   bool keep_trace{false};    ///< fill SafetyReport::trace
 };
 
 struct SafetyReport {
   std::string scenario;
   bool assume_stationary{false};
-  bool closed_loop{false};  ///< always false: the command is applied to nothing
+  bool closed_loop{false};  ///< the robot obeyed the commands
   double duration_s{0.0};   ///< scenario time simulated [s]
+  /// The robot's path parameter at the end (scripted time; = duration_s in open loop) [s], and
+  /// the distance it travelled along its path [m].
+  double robot_progress_s{0.0};
+  double robot_path_m{0.0};
   std::uint64_t cycles{0};
   std::uint64_t run_cycles{0};
   std::uint64_t slow_cycles{0};
@@ -104,6 +117,8 @@ struct SafetyReport {
   /// Smallest true separation footprint <-> person over the run, and when [m], [s].
   double min_person_separation_m{std::numeric_limits<double>::infinity()};
   double min_person_separation_t_s{0.0};
+  /// The footprint touched a person (true separation 0 in some cycle).
+  bool contact{false};
   /// Smallest true separation footprint <-> any object (furniture too) [m].
   double min_object_separation_m{std::numeric_limits<double>::infinity()};
   std::uint64_t sp_violation_cycles{0};        ///< separation < S_p, whatever the command

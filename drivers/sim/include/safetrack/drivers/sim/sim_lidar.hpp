@@ -4,7 +4,9 @@
 // Realism: occlusion (the nearest hit along each beam), Gaussian range noise, and optionally beam
 // divergence (a beam's footprint widens with range: it is cast as sub-rays across its divergence
 // angle and returns the nearest hit, so thin objects near a beam's edge and depth edges show up
-// as a real spot would). Noise is deterministic for a seed.
+// as a real spot would). Noise is deterministic for a seed. The mounting pose follows
+// world.robot_pose(t): in a closed-loop world (SimWorld::enable_closed_loop) the robot where its
+// commands have taken it, so advance the world to a scan's time before scanning.
 #include <random>
 #include <vector>
 

@@ -3,7 +3,8 @@
 // integrated in small steps. Each step's true motion (translation and rotation) gets Gaussian
 // errors whose variance grows with the distance travelled and the angle turned (a random walk),
 // so the drift after a path does not depend on the step size. A robot standing still does not
-// drift. Deterministic for a seed.
+// drift. Deterministic for a seed. It follows world.robot_pose(t), so in a closed-loop world the
+// robot's closed-loop motion (ask for times the world has been advanced to).
 #include <cstdint>
 #include <random>
 

@@ -19,9 +19,11 @@
 //   walk_past     the robot drives; a person walks past on a parallel line 2.5 m to the side
 //   clutter       the robot drives slowly down an aisle of furniture 1 m clear on both sides
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "safetrack/core/expected.hpp"
@@ -99,6 +101,15 @@ struct RobotMotion {
   Twist2D twist;
 };
 
+/// How the closed-loop robot obeys a speed command: the robot of ISO/TS 15066's stopping
+/// distance v T_r + v^2 / (2 a).
+struct RobotBrakingParams {
+  double reaction_time_s{0.0};  ///< a command takes effect this long after it is given [s]
+  /// Largest deceleration along the path; <= 0: a lower speed is reached at once [m/s^2].
+  /// Speeding up is always immediate (the scripted motion is the top speed).
+  double decel_mps2{0.0};
+};
+
 class SimWorld {
  public:
   /// Names accepted by from_scenario(), the one list the config validation uses too.
@@ -110,8 +121,38 @@ class SimWorld {
   SimWorld(RobotMotion robot, std::vector<StaticObject> statics, std::vector<Walker> walkers,
            std::vector<Vehicle> vehicles = {});
 
-  Pose2D robot_pose(double t_s) const;    ///< T_world_base at time t
-  Twist2D robot_twist(double t_s) const;  ///< in the base frame
+  /// T_world_base at time t: the scripted pose robot_pose_at_progress(t), or in closed-loop
+  /// mode the pose at the robot's progress at t (robot_progress_s(t)).
+  Pose2D robot_pose(double t_s) const;
+  /// In the base frame: the scripted twist, in closed-loop mode times the speed scale at t.
+  Twist2D robot_twist(double t_s) const;
+  /// The scripted path: the pose the scripted robot has at time `progress_s` (a pure function,
+  /// whatever the mode). The path parameter "progress" is scripted time: the closed-loop robot
+  /// at progress p is where the scripted one is at time p.
+  Pose2D robot_pose_at_progress(double progress_s) const;
+  const RobotMotion& robot_motion() const { return robot_; }
+
+  // Closed loop. The robot's progress along its scripted path advances by dt * s, s being its
+  // actual speed scale in [0, 1]; a commanded scale takes effect braking.reaction_time_s after
+  // it is given, and s falls at most at braking.decel_mps2 / (the scripted linear speed) per
+  // second (a standing or purely turning script has no braking limit). People and objects keep
+  // moving by scenario time. robot_pose(t) and robot_twist(t) (and so SimLidar and SimOdometry,
+  // which ask for them) then follow the closed-loop robot: for t up to robot_time_s() from the
+  // recorded motion, beyond it extrapolated with the commands given so far. Not thread-safe:
+  // advance only while nothing else queries the world.
+
+  /// Switches closed loop on, robot at progress 0, scale 1, time 0 (forgets any earlier run).
+  void enable_closed_loop(const RobotBrakingParams& braking);
+  bool closed_loop() const { return closed_.has_value(); }
+  /// Commands `speed_scale` (clamped to [0, 1]) at robot_time_s() and advances the robot by
+  /// dt_s >= 0 of scenario time. Does nothing unless closed loop is on.
+  void advance_robot(double dt_s, double speed_scale);
+  /// Scenario time the closed-loop robot has been advanced to (0 in open loop) [s].
+  double robot_time_s() const;
+  /// Path parameter at time t: t in open loop [s].
+  double robot_progress_s(double t_s) const;
+  /// Actual speed scale at time t: 1 in open loop.
+  double robot_speed_scale(double t_s) const;
   /// All shapes at time t in the world frame, appended to `out` (cleared first).
   void shapes_at(double t_s, std::vector<Shape>& out) const;
   /// Every object's ground truth at time t, in the world frame: a static object at the mean of
@@ -131,7 +172,32 @@ class SimWorld {
                                 bool loop, double t_s);
   WalkerState walker_state(const Walker& w, double t_s) const;
 
+  /// The closed-loop robot at one instant.
+  struct RobotState {
+    double t_s{0.0};
+    double progress_s{0.0};
+    double scale{1.0};                               ///< actual
+    double target{1.0};                              ///< the command in effect
+    std::vector<std::pair<double, double>> pending;  ///< (effective time, scale), in time order
+  };
+  /// A piece of the recorded motion from t0_s on: scale(t) = scale + rate (t - t0).
+  struct Segment {
+    double t0_s, progress_s, scale, rate;
+  };
+  struct ClosedLoop {
+    RobotBrakingParams braking;
+    double max_scale_rate{0.0};  ///< braking limit on d(scale)/dt; <= 0: none [1/s]
+    RobotState state;
+    std::vector<Segment> history;  ///< covers [0, state.t_s]
+  };
+  /// Integrates `st` to t_end_s (appending the pieces to `record` when given).
+  static void integrate(RobotState& st, double max_scale_rate, double t_end_s,
+                        std::vector<Segment>* record);
+  /// The recorded (or extrapolated) piece of motion that covers time t.
+  Segment segment_at(double t_s) const;
+
   RobotMotion robot_;
+  std::optional<ClosedLoop> closed_;
   std::vector<StaticObject> statics_;
   std::vector<Walker> walkers_;
   std::vector<Vehicle> vehicles_;
