@@ -287,6 +287,9 @@ safety:
       rear_m: 0.4  # robot base origin to the footprint's rear, [-10, 10] m
       left_m: 0.3  # robot base origin to the footprint's left, [-10, 10] m
       right_m: 0.3  # robot base origin to the footprint's right, [-10, 10] m
+  arm:                    # the arm's links (urdf) swept with the footprint, as discs from above
+    enabled: true         # false: the footprint alone
+    padding_m: 0.05       # the discs are grown by this, [0, 1] m
   can:
     enabled: false  # send the cyclic safety frame on CAN
     interface: "can0"  # SocketCAN interface name (e.g. can0)

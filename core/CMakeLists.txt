@@ -12,6 +12,7 @@ add_library(safetrack_core
   src/prediction.cpp
   src/safety_decision.cpp
   src/robot_model.cpp
+  src/arm_envelope.cpp
   src/track_alignment.cpp
 )
 target_include_directories(safetrack_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

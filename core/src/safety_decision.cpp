@@ -225,7 +225,7 @@ void SafetyDecision::sweep(const SafetyInput& input, bool use_plan) {
       const Pose2D& a = poses_[j - 1];
       const Pose2D& b = poses_[j];
       motion = std::max(motion, std::hypot(b.x_m - a.x_m, b.y_m - a.y_m) +
-                                    circumradius_m_ * std::abs(wrap_angle(b.yaw_rad - a.yaw_rad)));
+                                    reach_m_ * std::abs(wrap_angle(b.yaw_rad - a.yaw_rad)));
     }
     sample_margin_[k] = k == 0 ? 0.0 : 0.5 * motion;
   }
@@ -234,11 +234,14 @@ void SafetyDecision::sweep(const SafetyInput& input, bool use_plan) {
 double SafetyDecision::distance_to_footprint(std::size_t k, const Eigen::Vector2d& point) const {
   // Into the footprint's frame at pose k.
   const Eigen::Vector2d q = to_footprint_[k] * (point - origin_[k]);
+  double arm = kInf;
+  for (const RobotDisc& d : arm_)
+    arm = std::min(arm, std::max(0.0, (q - d.centre).norm() - d.radius_m));
   if (rectangle_) {
     const RobotFootprintParams& f = params_.footprint;
     const double dx = std::max({-f.rear_m - q.x(), 0.0, q.x() - f.front_m});
     const double dy = std::max({-f.right_m - q.y(), 0.0, q.y() - f.left_m});
-    return std::hypot(dx, dy);
+    return std::min(arm, std::hypot(dx, dy));
   }
   bool inside = false;
   double d = kInf;
@@ -252,7 +255,7 @@ double SafetyDecision::distance_to_footprint(std::size_t k, const Eigen::Vector2
     }
     d = std::min(d, point_segment_distance(q, a, b));
   }
-  return inside ? 0.0 : d;
+  return inside ? 0.0 : std::min(arm, d);
 }
 
 ObstacleAssessment SafetyDecision::assess(const PredictedTrack& track, double robot_speed) const {
@@ -281,7 +284,7 @@ ObstacleAssessment SafetyDecision::assess(const PredictedTrack& track, double ro
     const double margin = k == 0 ? 0.0 : sample_margin_[k] + obstacle_margin;
     // Cheap lower bound from the centres; skip the cells when this step cannot matter.
     const double centre = (s.position - origin_[k]).norm();
-    const double lower = centre - track.shape_extent_m - s.radius_m - circumradius_m_ - margin;
+    const double lower = centre - track.shape_extent_m - s.radius_m - reach_m_ - margin;
     if (k > 0 && lower > 0.0 && lower >= a.min_distance_m &&
         lower + closing * t >= a.equivalent_separation_m) {
       continue;
@@ -361,6 +364,11 @@ const SafetyOutput& SafetyDecision::decide(const SafetyInput& input) {
   out = SafetyOutput{};
   assessments_.clear();
 
+  // The arm, held at its current pose along the sweep, may reach beyond the footprint.
+  arm_ = input.arm_discs;
+  reach_m_ = circumradius_m_;
+  for (const RobotDisc& d : arm_) reach_m_ = std::max(reach_m_, d.centre.norm() + d.radius_m);
+
   out.plan_status = input.plan_available ? validate_plan(params_, input.plan) : PlanStatus::kAbsent;
   out.velocity_held = out.plan_status != PlanStatus::kValid;
   out.fail_safe_causes = input.fail_safe_causes;
@@ -378,7 +386,7 @@ const SafetyOutput& SafetyDecision::decide(const SafetyInput& input) {
   swept.velocity = velocity;
   sweep(swept, !out.velocity_held);
   out.robot_speed_mps =
-      std::hypot(velocity.vx_mps, velocity.vy_mps) + std::abs(velocity.wz_radps) * circumradius_m_;
+      std::hypot(velocity.vx_mps, velocity.vy_mps) + std::abs(velocity.wz_radps) * reach_m_;
 
   Decided decided;
   const auto consider = [&](const ObstacleAssessment& a) {

@@ -276,7 +276,7 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
 
 Status<std::string> Daemon::configure_inputs() {
   const InputsConfig& in = config_.inputs;
-  if (!config_.urdf.empty() && (in.joint_states.enabled || in.plan.enabled)) {
+  if (!config_.urdf.empty()) {
     auto model = robot::load_urdf_file(config_.urdf.string());
     if (!model) return Unexpected{"urdf: " + model.error()};
     if (model->joint_count() > drivers::kMaxJointPositions) {
@@ -284,6 +284,8 @@ Status<std::string> Daemon::configure_inputs() {
                                     model->joint_count(), drivers::kMaxJointPositions)};
     }
     robot_model_.emplace(std::move(*model));
+    arm_envelope_.emplace(*robot_model_, config_.safety.arm);
+    arm_discs_.resize(arm_envelope_->disc_count());
   }
   // The requested deadline must not be shorter than what writers offer by default, or they
   // would not match (RxO); the config's deadline_ms is enforced by the fusion thread itself.
@@ -537,6 +539,7 @@ void Daemon::fusion_loop() {
   const MonoTimeNs joints_deadline_ns = MonoTimeNs{in.joint_states.deadline_ms} * 1'000'000;
   const MonoTimeNs plan_deadline_ns = MonoTimeNs{in.plan.deadline_ms} * 1'000'000;
   const double step_s = config_.safety.prediction.step_s;
+  bool arm_ready = false;  ///< arm_discs_ hold the current joint positions
   // Sized here: the loop only fills it.
   std::vector<PlannedPose> planned(
       std::max<std::size_t>(kMaxPlanPoints, decision_->swept_poses().size()));
@@ -625,8 +628,9 @@ void Daemon::fusion_loop() {
     }
     cycle.finish(now, motion);
 
+    bool joints_changed = false;
     if (joints_enabled) {
-      joints_to_fusion_->take();
+      joints_changed = joints_to_fusion_->take();
       const drivers::JointPositions& joints = joints_to_fusion_->read();
       const MonoTimeNs since = joints.stamp_ns != 0 ? joints.stamp_ns : epoch_ns_;
       inputs.joints_age_ms = joints.stamp_ns != 0
@@ -680,6 +684,12 @@ void Daemon::fusion_loop() {
       }
     }
     inputs.close_range_min_distance_m = close_range_m;
+    if (arm_envelope_ && (joints_changed || !arm_ready)) {
+      const drivers::JointPositions& joints = joints_to_fusion_->read();
+      arm_ready = arm_envelope_->compute(
+          std::span<const double>(joints.by_joint_index.data(), joints.count), arm_discs_);
+    }
+    if (arm_ready) safety_in.arm_discs = arm_discs_;
     safety_in.stamp_ns = now;
     safety_in.tracks = predictor.tracks();
     safety_in.fail_safe_causes = causes;

@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <optional>
 #include <span>
 #include <vector>
@@ -440,6 +441,72 @@ TEST(SafetyDecision, NoAllocationPerCycleAfterWarmUp) {
     const std::vector<int> v(16);
     EXPECT_GE(counter.allocations(), 1U) << v.size();  // the counter does see allocations
   }
+}
+
+}  // namespace
+}  // namespace safetrack
+
+namespace safetrack {
+namespace {
+
+// One revolute joint about z at the base origin carrying a 1 m x 0.2 m x 0.2 m box whose centre
+// is 0.5 m along the link's x: an arm that swings in the plane.
+robot::RobotModel swinging_arm() {
+  robot::Link base{"base", {}};
+  robot::Link arm{"arm", {}};
+  robot::CollisionShape box;
+  box.origin.translation() = Eigen::Vector3d(0.5, 0.0, 0.0);
+  box.geometry = robot::BoxShape{Eigen::Vector3d(1.0, 0.2, 0.2)};
+  arm.collisions.push_back(box);
+  robot::Joint j;
+  j.name = "swing";
+  j.type = robot::JointType::kContinuous;
+  j.parent_link = "base";
+  j.child_link = "arm";
+  j.axis = Eigen::Vector3d::UnitZ();
+  auto m = robot::RobotModel::create("swinging", {base, arm}, {j});
+  EXPECT_TRUE(m) << (m ? "" : m.error());
+  return std::move(*m);
+}
+
+TEST(ArmEnvelope, DiscBoundsTheMovedLinkAtItsJointPosition) {
+  const robot::RobotModel model = swinging_arm();
+  ArmEnvelope envelope(model, ArmEnvelopeParams{true, 0.05});
+  ASSERT_EQ(envelope.disc_count(), 1U);  // the base does not move: no disc of its own
+  std::array<RobotDisc, 1> discs;
+  const std::array<double, 1> swung{std::numbers::pi / 2};
+  ASSERT_TRUE(envelope.compute(swung, discs));
+  EXPECT_NEAR(discs[0].centre.x(), 0.0, 1e-12);
+  EXPECT_NEAR(discs[0].centre.y(), 0.5, 1e-12);
+  EXPECT_NEAR(discs[0].radius_m, std::hypot(0.5, 0.1) + 0.05, 1e-12);
+  const std::array<double, 2> wrong_size{0.0, 0.0};
+  EXPECT_FALSE(envelope.compute(wrong_size, discs));
+  ArmEnvelope disabled(model, ArmEnvelopeParams{false, 0.05});
+  EXPECT_EQ(disabled.disc_count(), 0U);
+}
+
+// An arm reaching 0.5 m beyond the front edge brings a standing obstacle 0.5 m closer: the
+// decision that was RUN without the arm stops the robot with it.
+TEST(SafetyDecision, ArmBeyondTheFootprintIsPartOfTheRobot) {
+  Scene scene;
+  const double front = decision_params().footprint.front_m;
+  scene.person(front + 0.9, 0.0, 0.0, 0.0, /*moving=*/false);
+  SafetyInput in;
+  in.stamp_ns = 0;
+  in.tracks = scene.predictor.tracks();
+  const SafetyOutput& without = scene.decision.decide(in);
+  ASSERT_FALSE(without.obstacles.empty());
+  const double d_without = without.obstacles[0].current_distance_m;
+  EXPECT_EQ(without.decided_command, SafetyCommand::kRun);
+
+  const std::array<RobotDisc, 1> arm{{{Eigen::Vector2d(front + 0.3, 0.0), 0.2}}};
+  in.arm_discs = arm;
+  scene.decision.reset();
+  const SafetyOutput& with = scene.decision.decide(in);
+  ASSERT_FALSE(with.obstacles.empty());
+  // (the cell centre sits off the axis by up to half a cell, which the round disc feels)
+  EXPECT_NEAR(with.obstacles[0].current_distance_m, d_without - 0.5, 0.01);
+  EXPECT_EQ(with.decided_command, SafetyCommand::kProtectiveStop);
 }
 
 }  // namespace

@@ -62,6 +62,7 @@
 #include <utility>
 #include <vector>
 
+#include "safetrack/core/arm_envelope.hpp"
 #include "safetrack/core/param_archive.hpp"
 #include "safetrack/core/prediction.hpp"
 #include "safetrack/core/types.hpp"
@@ -207,6 +208,9 @@ struct SafetyInput {
   /// Smallest 3D distance from the robot (arm included) to any obstacle at close range, from the
   /// depth cameras; NaN: none. Decided on like a stationary obstacle at that separation [m].
   double close_range_min_distance_m{std::numeric_limits<double>::quiet_NaN()};
+  /// The arm's outline now (ArmEnvelope), base frame; held at this pose along the sweep and part
+  /// of the robot for every distance. Empty: the footprint alone.
+  std::span<const RobotDisc> arm_discs;
 };
 
 /// What the decision found for one obstacle.
@@ -283,16 +287,19 @@ class SafetyDecision {
   void sweep(const SafetyInput& input, bool use_plan);
   ObstacleAssessment assess(const PredictedTrack& track, double robot_speed) const;
   void decide_command(ObstacleAssessment& a, double robot_speed) const;
-  /// Distance of a base-frame point to the footprint at sweep pose k (0 inside).
+  /// Distance of a base-frame point to the robot (footprint and arm discs) at sweep pose k (0
+  /// inside).
   double distance_to_footprint(std::size_t k, const Eigen::Vector2d& point) const;
   Decided apply_hysteresis(const Decided& candidate, MonoTimeNs stamp_ns);
 
   SafetyDecisionParams params_;
   double step_s_{0.1};
   std::vector<Eigen::Vector2d> polygon_;
-  double circumradius_m_{0.0};
-  bool rectangle_{true};       ///< footprint from params.footprint: closed-form distance
-  std::vector<Pose2D> poses_;  ///< robot at t_k
+  double circumradius_m_{0.0};      ///< of the footprint
+  double reach_m_{0.0};             ///< of footprint and arm, this cycle
+  std::span<const RobotDisc> arm_;  ///< this cycle's arm discs
+  bool rectangle_{true};            ///< footprint from params.footprint: closed-form distance
+  std::vector<Pose2D> poses_;       ///< robot at t_k
   std::vector<Eigen::Matrix2d> to_footprint_;  ///< R(yaw_k)^T
   std::vector<Eigen::Vector2d> origin_;        ///< (x_k, y_k)
   std::vector<double> sample_margin_;          ///< robot part of the sampling margin at t_k [m]

@@ -26,6 +26,7 @@
 #include "safetrack/core/fusion_grid.hpp"
 #include "safetrack/core/param_archive.hpp"
 #include "safetrack/core/prediction.hpp"
+#include "safetrack/core/arm_envelope.hpp"
 #include "safetrack/core/safety_decision.hpp"
 #include "safetrack/core/types.hpp"
 #include "safetrack/daemon/config_archive.hpp"
@@ -408,12 +409,14 @@ struct FaultInjectionConfig {
 struct SafetyConfig {
   PredictionParams prediction;
   SafetyDecisionParams decision{without_required_plan()};
+  ArmEnvelopeParams arm;  ///< used when a urdf is given
   ipc::can::CanParams can;
 
   template <typename Archive>
   void serialize(Archive& a) {
     a.nested("prediction", prediction);
     a.nested("decision", decision);
+    a.nested("arm", arm);
     a.nested("can", can);
   }
 

@@ -1,0 +1,53 @@
+#include "safetrack/core/arm_envelope.hpp"
+
+#include <algorithm>
+
+namespace safetrack {
+
+ArmEnvelope::ArmEnvelope(const robot::RobotModel& model, const ArmEnvelopeParams& params)
+    : model_(&model), padding_m_(params.padding_m), link_poses_(model.link_count()) {
+  // A link moves if a movable joint lies between it and the root.
+  std::vector<bool> moves(model.link_count(), false);
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (std::size_t j = 0; j < model.joint_count(); ++j) {
+      const std::size_t child = model.joint_child(j);
+      const bool m =
+          moves[model.joint_parent(j)] || model.joints()[j].type != robot::JointType::kFixed;
+      if (m && !moves[child]) {
+        moves[child] = true;
+        changed = true;
+      }
+    }
+  }
+  if (!params.enabled) return;
+  for (std::size_t l = 0; l < model.link_count(); ++l) {
+    if (!moves[l]) continue;
+    for (const robot::CollisionShape& c : model.links()[l].collisions) {
+      const auto [lo, hi] = robot::shape_bounds(c.geometry);
+      shapes_.push_back({l, c.origin, lo, hi});
+    }
+  }
+}
+
+bool ArmEnvelope::compute(std::span<const double> positions, std::span<RobotDisc> out) {
+  if (out.size() != shapes_.size() || positions.size() != model_->joint_count()) return false;
+  if (!model_->forward_kinematics(positions, link_poses_)) return false;
+  for (std::size_t i = 0; i < shapes_.size(); ++i) {
+    const Shape& s = shapes_[i];
+    const Eigen::Isometry3d pose = link_poses_[s.link] * s.origin;
+    // The box's corners seen from above: centre and farthest corner give the disc.
+    const Eigen::Vector3d centre = pose * (0.5 * (s.min + s.max));
+    double radius = 0.0;
+    for (int corner = 0; corner < 8; ++corner) {
+      const Eigen::Vector3d p((corner & 1) ? s.max.x() : s.min.x(),
+                              (corner & 2) ? s.max.y() : s.min.y(),
+                              (corner & 4) ? s.max.z() : s.min.z());
+      radius = std::max(radius, ((pose * p).head<2>() - centre.head<2>()).norm());
+    }
+    out[i] = {centre.head<2>(), radius + padding_m_};
+  }
+  return true;
+}
+
+}  // namespace safetrack
