@@ -75,10 +75,21 @@ struct RobotInputsFixture : ::testing::Test {
     return {{"CYCLONEDDS_URI", std::string("file://") + CYCLONEDDS_LOOPBACK_CONFIG}};
   }
 
+  /// Starts the daemon and waits for its first safety command (a sanitizer build takes seconds
+  /// to start), so that the observation windows below measure a running daemon.
   void start_daemon(const std::filesystem::path& config) {
     daemon.emplace(SAFETRACKD_PATH, std::vector<std::string>{"--config", config.string()},
                    dds_env(), dir, "safetrackd");
+    for (int i = 0; i < 600 && observe(100ms).empty(); ++i) {
+    }
   }
+
+  /// Stops the publisher threads when a test body ends, before its samples and writers go
+  /// (declare it after them).
+  struct PublishersStop {
+    RobotInputsFixture* fixture;
+    ~PublishersStop() { fixture->stop_publishing(); }
+  };
 
   /// Calls `publish` every `period` on a thread of its own until stop_publishing().
   void publish_every(std::chrono::milliseconds period, std::function<void()> publish) {
@@ -176,6 +187,7 @@ TEST_F(RobotInputsFixture, OdometryOverDdsAndItsLossFailsSafe) {
   auto writer = dds::OdometryWriter::create(*context, dds::WriterOptions::for_robot(robot));
   ASSERT_TRUE(writer) << writer.error().message;
   std::mutex m;
+  const PublishersStop stop_guard{this};
   publish_every(20ms, [&] {
     std::lock_guard lock(m);
     (void)writer->write(odometry_now());
@@ -204,6 +216,7 @@ TEST_F(RobotInputsFixture, JointStatesUnknownNameIsRejectedAndLossFailsSafe) {
   ASSERT_TRUE(writer) << writer.error().message;
   dds::JointStateSample sample;
   std::atomic<bool> with_unknown{false};
+  const PublishersStop stop_guard{this};
   publish_every(20ms, [&] {
     sample.clear();
     sample.set_stamp(now_ns());
@@ -262,6 +275,7 @@ TEST_F(RobotInputsFixture, MalformedPlanIsRejectedAndTreatedAsMissing) {
   dds::PlanSample plan(64, 8);
   std::atomic<PlanFault> fault{PlanFault::kNone};
   std::atomic<std::uint64_t> id{1};
+  const PublishersStop stop_guard{this};
   publish_every(100ms, [&] {
     fill_plan(plan, fault.load(), id.load());
     (void)writer->write(plan);
