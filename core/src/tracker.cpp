@@ -325,13 +325,18 @@ void Tracker::predict_tracks(double dt_s, const Pose2D& motion, bool odometry_re
     Internal& in = internal_[i];
     const Eigen::Vector2d p_prev = in.kf.x.head<2>();
     if (dt_s > 0.0) {
-      // A coasting track is predicted with the model the Predictor uses for it: constant
-      // velocity if it moves; held in place if not (its velocity uncertainty, unconverged or
+      // A coasting track is predicted with constant velocity if it moves, or if its velocity is
+      // a walk that is still well determined (converged, faster than moving_enter_mps: a person
+      // whose moving evidence is not complete yet, just born or just out of a composite; the
+      // flag is last cycle's, and coasting grows the velocity uncertainty until it is not
+      // converged any more); held in place otherwise (its velocity uncertainty, unconverged or
       // the filter's steady state, is not integrated into its position while nobody measures
-      // it; the decision's human speed floor covers an obstacle that starts to walk). A
-      // measured track is always predicted with constant velocity: its measurements tell.
+      // it; the decision's human speed floor covers an obstacle that starts to walk). A measured
+      // track is always predicted with constant velocity: its measurements tell.
       const Track& t = tracks_[i];
-      const bool standing = t.state == TrackState::kCoasting && !t.is_moving;
+      const bool walking =
+          t.velocity_converged && in.kf.x.tail<2>().norm() > params_.moving_enter_mps;
+      const bool standing = t.state == TrackState::kCoasting && !t.is_moving && !walking;
       const KalmanStatus st = standing
                                   ? cv_predict_standing(in.kf, dt_s, params_.filter.accel_psd_m2ps3)
                                   : cv_predict(in.kf, dt_s, params_.filter.accel_psd_m2ps3);

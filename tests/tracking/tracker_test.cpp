@@ -469,6 +469,45 @@ TEST_F(TrackerFixture, CoastingStandingTrackGetsNoSpuriousVelocity) {
   }
 }
 
+// A walking person whose track is not classified moving yet (its moving evidence, 0.4 m from
+// where it was born, is not complete: just born, or just out of a composite with the person
+// beside them) but whose velocity has converged to a walk: hidden for a moment (occluded by the
+// other person), the track coasts on its velocity while that is still converged, and the person
+// is found again by the same track. Held in place like standing furniture, it stayed behind
+// while the person walked on and re-association failed (walk_together: 55 more misses, one more
+// ID switch). (Once coasting has grown the velocity uncertainty past "converged", it is held.)
+TEST_F(TrackerFixture, CoastingTrackWithAWalkingVelocityCoastsOnIt) {
+  const double v = 1.0;  // [m/s]; 0.05 m per cycle
+  auto x_at = [&](int k) { return -2.0 + v * 0.05 * k; };
+  int k = 0;
+  for (; k < 8; ++k) cycle({square_at(x_at(k), 1.0, 3)});
+  ASSERT_EQ(tracker_->tracks().size(), 1U);
+  const Track seen = tracker_->tracks()[0];
+  ASSERT_EQ(seen.state, TrackState::kConfirmed);
+  ASSERT_TRUE(seen.velocity_converged);
+  ASSERT_FALSE(seen.is_moving) << "the moving evidence is not complete yet";
+  ASSERT_GT(seen.vx_mps, 0.6);
+  double previous_x = seen.x_m;
+  for (int miss = 1; miss <= 3; ++miss, ++k) {
+    cycle({});
+    ASSERT_EQ(tracker_->tracks().size(), 1U) << "miss " << miss;
+    const Track& t = tracker_->tracks()[0];
+    EXPECT_EQ(t.state, TrackState::kCoasting);
+    EXPECT_FALSE(t.is_moving);
+    EXPECT_NEAR(t.x_m, previous_x + seen.vx_mps * 0.05, 0.005) << "on its velocity, miss " << miss;
+    EXPECT_NEAR(t.y_m, seen.y_m, 0.01) << "miss " << miss;
+    previous_x = t.x_m;
+  }
+  for (int again = 0; again < 5; ++again, ++k) {
+    cycle({square_at(x_at(k), 1.0, 3)});
+    const Track* t = nearest(x_at(k) + 0.1, 1.1);
+    ASSERT_NE(t, nullptr);
+    EXPECT_EQ(t->id, seen.id) << "found again by the same track, cycle " << again;
+    EXPECT_EQ(t->state, TrackState::kConfirmed) << "cycle " << again;
+    EXPECT_EQ(tracker_->tracks().size(), 1U) << "cycle " << again;
+  }
+}
+
 // More objects than max_tracks: the extra ones are counted as overflow every cycle, never a
 // crash; too many extra hypotheses and candidates are counted too.
 TEST_F(TrackerFixture, OverflowIsCountedNeverACrash) {

@@ -12,7 +12,8 @@
 //   stationary   p_k = p_0, P_k = P_0 (is_moving false: the tracker says it stands; the human
 //                speed floor of the decision covers a person who starts to walk; a coasting
 //                stationary track is held in place by the tracker too, so P_0 does not grow
-//                with its velocity uncertainty while it is not measured, tracker.hpp)
+//                with its velocity uncertainty while it is not measured, unless its velocity
+//                is a converged walk, tracker.hpp)
 // Enlarged shape at t_k: every footprint cell centre moved by p_k - p_0, each cell a disc of
 // radius_m = enlargement_sigmas * sqrt(largest eigenvalue of the position block of P_k) + half
 // the cell diagonal (a disc that covers the square cell). The cells are kept as offsets from the

@@ -12,7 +12,8 @@
 //      position covariance grown by the largest plausible motion (odometry_resets)
 //   3. predict every track (CV model) and move it into the current frame (state, covariance and
 //      shape: its last cells moved by its predicted displacement and the robot's motion); a
-//      coasting track that is not moving is held in place instead (below)
+//      coasting track that is not moving is held in place instead, unless its velocity is a
+//      converged walk (below)
 //   4. hypotheses: clusters + composites + splits (hypotheses.hpp)
 //   5. association: feature distance, k-d tree candidates, greedy exclusive (association.hpp)
 //   6. measurement: the hypothesis centroid, or the shape aligner's position if one is set;
@@ -49,7 +50,15 @@
 // measurement with a spurious velocity. A standing obstacle that starts to walk is covered by the
 // decision's human speed floor, as for a measured one; once measured again it is a tracked
 // obstacle at once. The first missed cycle is still predicted with CV (the prediction precedes
-// the association that finds it missed).
+// the association that finds it missed). Exception: a track that is not moving but whose
+// velocity is converged (velocity_converged, as of the previous cycle) and faster than
+// moving_enter_mps coasts on it (CV): a walking person whose moving evidence is not complete
+// yet (just born, or just out of a composite with the person beside them) and who is hidden for
+// a moment. Held in place, such a track stayed behind the walking person and re-association
+// failed (walk_together). Coasting grows the velocity uncertainty by the process noise, so the
+// exception lasts a few cycles (a walk converged at 0.3 m/s sigma: about 6) before the track is
+// held; an unconverged velocity (a new track's prior) or a slow one is held from the first
+// missed cycle on, as for furniture.
 // Moving: velocity converged (largest velocity sigma <= velocity_converged_sigma_mps) and
 // speed > moving_enter_mps and speed > moving_sigma_factor * sigma(speed), and (evidence) the
 // track's position has moved by at least moving_min_displacement_m from where it was
