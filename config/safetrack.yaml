@@ -271,6 +271,7 @@ safety:
     sensing_uncertainty_m: 0.05  # position uncertainty of the sensing Z_d, [0, 5] m
     robot_uncertainty_m: 0.05  # position uncertainty of the robot Z_r, [0, 5] m
     min_speed_scale: 0.1  # a speed scale below this is a protective stop instead, [0, 1] 1
+    reference_speed_mps: 0  # SLOW scale = v_max / max(current speed, this); set the robot's top speed, [0, 20] m/s
     release_hold_s: 0.5  # a less restrictive command is output only after this ..., [0, 60] s
     fail_safe_command: protective_stop  # command forced by any fail-safe cause, run, slow, protective_stop
     fail_safe_speed_scale: 0.2  # speed scale when fail_safe_command is slow, [0, 1] 1

@@ -305,13 +305,20 @@ ObstacleAssessment SafetyDecision::assess(const PredictedTrack& track, double ro
 
 void SafetyDecision::decide_command(ObstacleAssessment& a, double robot_speed) const {
   a.required_separation_m = protective_separation_m(params_, robot_speed, a.human_speed_mps);
-  if (a.equivalent_separation_m >= a.required_separation_m) {
+  // The scale's reference: the current speed, or the configured one if higher, so that the
+  // controller applying it to its commanded speed stays below `allowed` after slowing down. RUN
+  // lets the robot reach the reference speed, so RUN needs S_p at that speed.
+  const double reference = std::max(robot_speed, params_.reference_speed_mps);
+  const double run_separation = reference > robot_speed
+                                    ? protective_separation_m(params_, reference, a.human_speed_mps)
+                                    : a.required_separation_m;
+  if (a.equivalent_separation_m >= run_separation) {
     a.command = SafetyCommand::kRun;
     a.speed_scale = 1.0;
     return;
   }
   const double allowed = max_robot_speed_mps(params_, a.equivalent_separation_m, a.human_speed_mps);
-  const double scale = robot_speed > 0.0 ? std::clamp(allowed / robot_speed, 0.0, 1.0) : 0.0;
+  const double scale = reference > 0.0 ? std::clamp(allowed / reference, 0.0, 1.0) : 0.0;
   if (scale >= params_.min_speed_scale && scale > 0.0) {
     a.command = SafetyCommand::kSlow;
     a.speed_scale = scale;

@@ -511,3 +511,47 @@ TEST(SafetyDecision, ArmBeyondTheFootprintIsPartOfTheRobot) {
 
 }  // namespace
 }  // namespace safetrack
+
+namespace safetrack {
+namespace {
+
+// A robot that has already slowed down: relative to its current speed the scale grows again
+// (0.2 m/s allowed 0.06 m/s gives 0.3), which a controller scaling its 0.5 m/s command would
+// turn into 0.15 m/s; relative to reference_speed_mps = 0.5 the scale keeps s * 0.5 = v_r,max.
+TEST(SafetyDecision, ReferenceSpeedKeepsTheScaleRelativeToTheTopSpeed) {
+  SafetyDecisionParams p = decision_params();
+  p.min_speed_scale = 0.01;
+  struct Result {
+    SafetyCommand command;
+    double scale;
+    double separation;
+  };
+  const auto decide_at = [&](double x, double reference) {
+    p.reference_speed_mps = reference;
+    Scene scene(p);
+    scene.person(x, 0.0, 0.0, 0.0, /*moving=*/false);
+    SafetyInput in;
+    in.tracks = scene.predictor.tracks();
+    in.velocity = {0.2, 0.0, 0.0};  // already slowed down from 0.5 m/s
+    const SafetyOutput& out = scene.decision.decide(in);
+    return Result{out.decided_command, out.decided_speed_scale,
+                  out.obstacles.empty() ? 0.0 : out.obstacles[0].equivalent_separation_m};
+  };
+  // The nearest obstacle position at which the slowed robot is told SLOW.
+  double x = p.footprint.front_m + 0.2;
+  while (x < 5.0 && decide_at(x, 0.0).command != SafetyCommand::kSlow) x += 0.01;
+  const Result current = decide_at(x, 0.0);
+  const Result top = decide_at(x, 0.5);
+  ASSERT_EQ(current.command, SafetyCommand::kSlow) << x;
+  ASSERT_EQ(top.command, SafetyCommand::kSlow) << x;
+  EXPECT_DOUBLE_EQ(current.separation, top.separation);
+  const double allowed = max_robot_speed_mps(p, top.separation, p.human_speed_floor_mps);
+  ASSERT_LT(allowed, 0.2);
+  EXPECT_NEAR(current.scale, allowed / 0.2, 1e-9);
+  EXPECT_NEAR(top.scale, allowed / 0.5, 1e-9);
+  EXPECT_LE(top.scale * 0.5, allowed + 1e-12);  // the commanded 0.5 m/s, scaled, stays within
+  EXPECT_GT(current.scale * 0.5, allowed);      // what the current-speed scale would allow
+}
+
+}  // namespace
+}  // namespace safetrack

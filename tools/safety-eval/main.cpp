@@ -52,6 +52,11 @@ int main(int argc, char** argv) {
                  "decision's human speed floor (ISO/TS 15066: 1.6; lower is a sensitivity study, "
                  "not ISO) [m/s]")
       ->check(CLI::Range(0.0, 10.0));
+  double reference_speed_mps = 0.0;
+  app.add_option("--reference-speed-mps", reference_speed_mps,
+                 "decision's reference speed of the SLOW scale (0: the current speed; the robot's "
+                 "top speed for a controller that scales its commanded speed) [m/s]")
+      ->check(CLI::Range(0.0, 20.0));
   app.add_flag("--no-odometry-noise", no_odometry_noise, "odometry is the true pose");
   app.add_flag("--closed-loop", closed_loop,
                "the simulated robot obeys the commands (braking at the decision's deceleration "
@@ -70,6 +75,7 @@ int main(int argc, char** argv) {
   params.keep_trace = trace;
   params.closed_loop = closed_loop;
   params.decision.human_speed_floor_mps = human_speed_floor_mps;
+  params.decision.reference_speed_mps = reference_speed_mps;
   std::vector<bool> runs;
   if (method != "stationary") runs.push_back(false);
   if (method != "prediction") runs.push_back(true);

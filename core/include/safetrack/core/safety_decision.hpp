@@ -32,7 +32,10 @@
 //   v_h = the floor: the classical comparison.
 //
 // Command per obstacle: d_eq >= S_p(v_r): scale 1. Otherwise the largest scale s with
-// S_p(s v_r) <= d_eq, s = v_r,max(d_eq) / v_r; s >= min_speed_scale: SLOW(s); else (also for a
+// S_p(s v_r) <= d_eq, s = v_r,max(d_eq) / v_ref, v_ref = max(v_r, reference_speed_mps) (a robot
+// already slowed keeps the scale relative to its top speed, not to its slowed speed; RUN then
+// needs d_eq >= S_p(v_ref), the speed RUN lets it reach);
+// s >= min_speed_scale: SLOW(s); else (also for a
 // standing robot with d_eq < S_p(0)) PROTECTIVE_STOP. The cycle's command is the most restrictive
 // over all obstacles, its reason the obstacle that set it.
 //
@@ -133,6 +136,7 @@ struct SafetyDecisionParams {
   double sensing_uncertainty_m{0.05};  ///< Z_d [m]
   double robot_uncertainty_m{0.05};    ///< Z_r [m]
   double min_speed_scale{0.1};         ///< a lower scale becomes PROTECTIVE_STOP [1]
+  double reference_speed_mps{0.0};     ///< SLOW scale = v_r,max / max(v_r, this) [m/s]
   double release_hold_s{0.5};          ///< a less restrictive command waits this long [s]
   SafetyCommand fail_safe_command{SafetyCommand::kProtectiveStop};
   double fail_safe_speed_scale{0.2};     ///< scale of a SLOW fail_safe_command [1]
@@ -165,6 +169,10 @@ struct SafetyDecisionParams {
       "position uncertainty of the robot Z_r [m]");
     a("min_speed_scale", min_speed_scale, Bounds{0.0, 1.0},
       "a speed scale below this is a protective stop instead [1]");
+    a("reference_speed_mps", reference_speed_mps, Bounds{0.0, 20.0},
+      "the SLOW scale is v_r,max / max(current speed, this): set it to the robot's top speed "
+      "when the controller applies the scale to its commanded speed; 0 = relative to the "
+      "current speed (docs/CAN.md) [m/s]");
     a("release_hold_s", release_hold_s, Bounds{0.0, 60.0},
       "a less restrictive command is output only after this long of less restrictive "
       "decisions [s]");
