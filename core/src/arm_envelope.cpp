@@ -6,21 +6,8 @@ namespace safetrack {
 
 ArmEnvelope::ArmEnvelope(const robot::RobotModel& model, const ArmEnvelopeParams& params)
     : model_(&model), padding_m_(params.padding_m), link_poses_(model.link_count()) {
-  // A link moves if a movable joint lies between it and the root.
-  std::vector<bool> moves(model.link_count(), false);
-  for (bool changed = true; changed;) {
-    changed = false;
-    for (std::size_t j = 0; j < model.joint_count(); ++j) {
-      const std::size_t child = model.joint_child(j);
-      const bool m =
-          moves[model.joint_parent(j)] || model.joints()[j].type != robot::JointType::kFixed;
-      if (m && !moves[child]) {
-        moves[child] = true;
-        changed = true;
-      }
-    }
-  }
   if (!params.enabled) return;
+  const std::vector<bool> moves = model.links_moved_by_joints();
   for (std::size_t l = 0; l < model.link_count(); ++l) {
     if (!moves[l]) continue;
     for (const robot::CollisionShape& c : model.links()[l].collisions) {

@@ -188,6 +188,14 @@ std::size_t RobotModel::movable_joint_count() const {
       joints_.begin(), joints_.end(), [](const Joint& j) { return j.type != JointType::kFixed; }));
 }
 
+std::vector<bool> RobotModel::links_moved_by_joints() const {
+  std::vector<bool> moved(links_.size(), false);
+  for (const std::size_t j : joint_order_) {  // parents first
+    moved[joint_child_[j]] = moved[joint_parent_[j]] || joints_[j].type != JointType::kFixed;
+  }
+  return moved;
+}
+
 Status<std::string> RobotModel::set_positions(std::span<const NamedJointPosition> named,
                                               std::span<double> positions) const {
   using U = Unexpected<std::string>;

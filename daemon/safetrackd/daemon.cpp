@@ -60,6 +60,11 @@ ipc::dds::SensorState to_dds(SensorStatus s) {
   return ipc::dds::SensorState::kFaulted;
 }
 
+/// now - stamp [ms]; +inf for stamp 0 (nothing yet).
+double age_ms(MonoTimeNs stamp_ns, MonoTimeNs now) {
+  return stamp_ns != 0 ? 1e-6 * static_cast<double>(now - stamp_ns) : ipc::dds::kInfinity;
+}
+
 /// Signals are taken synchronously by the main thread; every other thread has them blocked.
 sigset_t stop_signals() {
   sigset_t set;
@@ -149,6 +154,9 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
                     enum_name(config.simulation->scenario), d->epoch_ns_));
   }
 
+  // Loaded once: the Kinect drivers get copies, the input thread and the decision use it.
+  if (auto model = d->load_robot_model(); !model) return Unexpected{model.error()};
+
   std::uint64_t seed = config.simulation ? config.simulation->seed : 1;
   for (std::size_t i = 0; i < config.sensors.size(); ++i) {
     const SensorConfig& sc = config.sensors[i];
@@ -185,8 +193,10 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
             // Loads the robot model (self-filter at the home pose); the camera or the replay
             // pump is opened by the first acquire().
             [&](const KinectConfig& kinect) -> std::unique_ptr<drivers::SensorDriver> {
-              auto driver =
-                  drivers::kinect::KinectDriver::create(kinect, mount, config.urdf, sc.rate_hz);
+              auto driver = d->robot_model_ ? drivers::kinect::KinectDriver::create(
+                                                  kinect, mount, *d->robot_model_, sc.rate_hz)
+                                            : drivers::kinect::KinectDriver::create(
+                                                  kinect, mount, config.urdf, sc.rate_hz);
               if (!driver) {
                 driver_error = driver.error();
                 return nullptr;
@@ -274,19 +284,22 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
   return d;
 }
 
+Status<std::string> Daemon::load_robot_model() {
+  if (config_.urdf.empty()) return {};
+  auto model = robot::load_urdf_file(config_.urdf.string());
+  if (!model) return Unexpected{"urdf: " + model.error()};
+  if (model->joint_count() > drivers::kMaxJointPositions) {
+    return Unexpected{fmt::format("urdf: {} joints, the joint-state input handles at most {}",
+                                  model->joint_count(), drivers::kMaxJointPositions)};
+  }
+  robot_model_.emplace(std::move(*model));
+  arm_envelope_.emplace(*robot_model_, config_.safety.arm);
+  arm_discs_.resize(arm_envelope_->disc_count());
+  return {};
+}
+
 Status<std::string> Daemon::configure_inputs() {
   const InputsConfig& in = config_.inputs;
-  if (!config_.urdf.empty()) {
-    auto model = robot::load_urdf_file(config_.urdf.string());
-    if (!model) return Unexpected{"urdf: " + model.error()};
-    if (model->joint_count() > drivers::kMaxJointPositions) {
-      return Unexpected{fmt::format("urdf: {} joints, the joint-state input handles at most {}",
-                                    model->joint_count(), drivers::kMaxJointPositions)};
-    }
-    robot_model_.emplace(std::move(*model));
-    arm_envelope_.emplace(*robot_model_, config_.safety.arm);
-    arm_discs_.resize(arm_envelope_->disc_count());
-  }
   // The requested deadline must not be shorter than what writers offer by default, or they
   // would not match (RxO); the config's deadline_ms is enforced by the fusion thread itself.
   const auto reader_options = [&](int deadline_ms, std::chrono::nanoseconds writer_default) {
@@ -364,7 +377,7 @@ void Daemon::inputs_loop() {
       if (result.error().code == ipc::dds::DdsErrc::kSampleTooLarge ||
           result.error().code == ipc::dds::DdsErrc::kMalformedSample) {
         detail = result.error().message;
-        reject(c, input, InputRejection::kNotFinite, now);
+        reject(c, input, InputRejection::kMalformed, now);
       } else {
         c.dds_errors.fetch_add(1, std::memory_order_relaxed);
         log.log(spdlog::level::err, std::string(input) + ".dds",
@@ -513,11 +526,13 @@ void Daemon::sensor_loop(Sensor& sensor) {
   }
 }
 
+bool Daemon::stale(MonoTimeNs stamp_ns, MonoTimeNs now, MonoTimeNs deadline_ns) const {
+  // Before the first sample the deadline counts from the daemon's start.
+  return now - (stamp_ns != 0 ? stamp_ns : epoch_ns_) > deadline_ns;
+}
+
 bool Daemon::sensor_fresh(const Sensor& sensor, MonoTimeNs now) const {
-  const MonoTimeNs deadline_ns = static_cast<MonoTimeNs>(sensor.config.deadline_ms) * 1'000'000;
-  // Before the first batch the sensor counts from the daemon's start.
-  const MonoTimeNs since = sensor.last_stamp_ns != 0 ? sensor.last_stamp_ns : epoch_ns_;
-  return now - since <= deadline_ns;
+  return !stale(sensor.last_stamp_ns, now, MonoTimeNs{sensor.config.deadline_ms} * 1'000'000);
 }
 
 void Daemon::fusion_loop() {
@@ -608,10 +623,8 @@ void Daemon::fusion_loop() {
     } else if (dds_odometry) {
       odometry_in_->take();
       const OdometryInput& odo = odometry_in_->read();
-      const MonoTimeNs since = odo.stamp_ns != 0 ? odo.stamp_ns : epoch_ns_;
-      inputs.odometry_age_ms =
-          odo.stamp_ns != 0 ? 1e-6 * static_cast<double>(now - odo.stamp_ns) : ipc::dds::kInfinity;
-      inputs.odometry_stale = now - since > odometry_deadline_ns;
+      inputs.odometry_age_ms = age_ms(odo.stamp_ns, now);
+      inputs.odometry_stale = stale(odo.stamp_ns, now, odometry_deadline_ns);
       if (inputs.odometry_stale) causes |= kCauseOdometryStale;
       if (odo.stamp_ns != 0) {
         if (have_pose) motion = relative_motion(last_pose, odo.pose_odom);
@@ -632,11 +645,8 @@ void Daemon::fusion_loop() {
     if (joints_enabled) {
       joints_changed = joints_to_fusion_->take();
       const drivers::JointPositions& joints = joints_to_fusion_->read();
-      const MonoTimeNs since = joints.stamp_ns != 0 ? joints.stamp_ns : epoch_ns_;
-      inputs.joints_age_ms = joints.stamp_ns != 0
-                                 ? 1e-6 * static_cast<double>(now - joints.stamp_ns)
-                                 : ipc::dds::kInfinity;
-      inputs.joints_stale = now - since > joints_deadline_ns;
+      inputs.joints_age_ms = age_ms(joints.stamp_ns, now);
+      inputs.joints_stale = stale(joints.stamp_ns, now, joints_deadline_ns);
       if (inputs.joints_stale) causes |= kCauseJointStateStale;
     }
 
@@ -655,9 +665,7 @@ void Daemon::fusion_loop() {
     } else if (plan_reader_) {
       plan_in_->take();
       const PlanInput& plan = plan_in_->read();
-      inputs.plan_age_ms = plan.received_ns != 0
-                               ? 1e-6 * static_cast<double>(now - plan.received_ns)
-                               : ipc::dds::kInfinity;
+      inputs.plan_age_ms = age_ms(plan.received_ns, now);
       inputs.plan_stale = plan.received_ns == 0 || now - plan.received_ns > plan_deadline_ns;
       inputs.plan_rejected = plan.received_ns != 0 && plan.rejected;
       inputs.plan_id = plan.plan_id;
@@ -974,9 +982,7 @@ void Daemon::publisher_loop() {
           ipc::dds::SensorHealthData sd;
           sd.name = config_.sensors[i].name;
           sd.state = to_dds(s.status);
-          sd.age_ms = s.last_stamp_ns == 0
-                          ? ipc::dds::kInfinity
-                          : 1e-6 * static_cast<double>(h.stamp_ns - s.last_stamp_ns);
+          sd.age_ms = age_ms(s.last_stamp_ns, h.stamp_ns);
           sd.batches = s.batches;
           sd.drops = s.ring_drops;
           const SensorThreadCounters& tc = sensors_[i]->counters;

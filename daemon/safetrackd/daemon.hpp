@@ -83,7 +83,9 @@ class Daemon {
   };
 
   Daemon(const Config& config, std::shared_ptr<spdlog::logger> logger);
-  /// Robot model, DDS input readers and handoffs (part of configure()).
+  /// The robot model and the arm envelope from config.urdf, if any (part of configure()).
+  Status<std::string> load_robot_model();
+  /// DDS input readers and handoffs (part of configure()).
   Status<std::string> configure_inputs();
   void sensor_loop(Sensor& sensor);
   void fusion_loop();
@@ -92,6 +94,9 @@ class Daemon {
   void inputs_loop();
   /// Publishes joint positions to the fusion thread and every depth camera.
   void publish_joint_positions(const drivers::JointPositions& positions);
+  /// Data stamped `stamp_ns` (0: none yet, counted from the daemon's start) is stale after
+  /// `deadline_ns`.
+  bool stale(MonoTimeNs stamp_ns, MonoTimeNs now, MonoTimeNs deadline_ns) const;
   bool sensor_fresh(const Sensor& sensor, MonoTimeNs now) const;
   struct CanSeen {
     std::uint64_t errors{0};  ///< error frames + send errors last reported

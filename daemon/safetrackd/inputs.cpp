@@ -32,6 +32,8 @@ std::string_view rejection_name(InputRejection why) {
       return "a point's joint positions do not match joint_names";
     case InputRejection::kTooManyPoints:
       return "too many points";
+    case InputRejection::kMalformed:
+      return "malformed message (sizes)";
   }
   return "unknown";
 }

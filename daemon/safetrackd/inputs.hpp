@@ -59,6 +59,7 @@ enum class InputRejection : std::uint8_t {
   kJointOutOfLimits,    ///< position outside the joint's limits
   kJointCountMismatch,  ///< names and positions of different lengths
   kTooManyPoints,       ///< plan longer than kMaxPlanPoints
+  kMalformed,           ///< breaks the message contract (sizes), refused by the DDS reader
 };
 std::string_view rejection_name(InputRejection why);
 

@@ -52,18 +52,10 @@ std::vector<std::string> split_link_list(std::string_view text) {
 /// Links with collision geometry that some movable joint between them and the root moves: the
 /// arm (and pan/tilt mounts), not the base and what is fixed to it.
 std::vector<std::string> moved_links_with_geometry(const robot::RobotModel& model) {
-  constexpr std::size_t kNone = static_cast<std::size_t>(-1);
-  std::vector<std::size_t> parent_joint(model.link_count(), kNone);
-  for (std::size_t j = 0; j < model.joint_count(); ++j) parent_joint[model.joint_child(j)] = j;
+  const std::vector<bool> moved = model.links_moved_by_joints();
   std::vector<std::string> names;
   for (std::size_t l = 0; l < model.link_count(); ++l) {
-    if (model.links()[l].collisions.empty()) continue;
-    bool moved = false;
-    for (std::size_t j = parent_joint[l]; j != kNone && !moved;
-         j = parent_joint[model.joint_parent(j)]) {
-      moved = model.joints()[j].type != robot::JointType::kFixed;
-    }
-    if (moved) names.push_back(model.links()[l].name);
+    if (moved[l] && !model.links()[l].collisions.empty()) names.push_back(model.links()[l].name);
   }
   return names;
 }

@@ -117,6 +117,9 @@ class RobotModel {
   std::size_t joint_child(std::size_t j) const { return joint_child_[j]; }
   /// Number of joints that move (revolute, continuous, prismatic).
   std::size_t movable_joint_count() const;
+  /// By link index: true if a movable joint lies between the link and the root (the arm and
+  /// the pan/tilt mounts, not the base and what is fixed to it).
+  std::vector<bool> links_moved_by_joints() const;
 
   /// Joint positions by joint index, every joint 0 (fixed joints ignore their entry).
   std::vector<double> zero_positions() const { return std::vector<double>(joints_.size(), 0.0); }

@@ -20,13 +20,13 @@
 #include <variant>
 #include <vector>
 
+#include "safetrack/core/arm_envelope.hpp"
 #include "safetrack/core/clustering.hpp"
 #include "safetrack/core/expected.hpp"
 #include "safetrack/core/fusion_cycle.hpp"
 #include "safetrack/core/fusion_grid.hpp"
 #include "safetrack/core/param_archive.hpp"
 #include "safetrack/core/prediction.hpp"
-#include "safetrack/core/arm_envelope.hpp"
 #include "safetrack/core/safety_decision.hpp"
 #include "safetrack/core/types.hpp"
 #include "safetrack/daemon/config_archive.hpp"
