@@ -10,7 +10,10 @@
 // exchange; T is never allocated after construction (T's own buffers are reused).
 //
 // A ring (ShmRing) would keep every sample; here an older sample is worth nothing once a newer
-// one exists, and a plan of 1024 points should not be copied twice per handoff.
+// one exists, and a plan of 1024 points should not be copied twice per handoff. That is also why
+// this is not ipc::can::LatestValue (the CAN link's seqlock slot): a seqlock read copies the
+// whole value through the stack and may give up under contention, fine for the small CAN
+// command, not for a 32 KiB plan; here the reader holds its slot in place and never fails.
 #include <array>
 #include <atomic>
 #include <cstdint>

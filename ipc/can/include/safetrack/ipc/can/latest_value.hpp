@@ -6,6 +6,9 @@
 // The payload is copied through relaxed std::atomic words, with the fences of Boehm, "Can
 // seqlocks get along with programming language memory models?" (MSPC 2012), so that the code
 // is free of data races on every architecture and under ThreadSanitizer.
+//
+// For large values with one producer and one consumer (the robot's inputs, handed to the fusion
+// thread) see ipc::LatestValue in ipc/shm: a triple buffer that hands slots over in place.
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
