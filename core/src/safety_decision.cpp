@@ -79,6 +79,18 @@ std::string_view fail_safe_cause_name(std::uint32_t cause_bit) {
       return "missing_plan";
     case kCauseInvalidCalibration:
       return "invalid_calibration";
+    case kCauseStartup:
+      return "startup";
+    case kCauseLatencyExceeded:
+      return "latency_exceeded";
+    case kCauseCapacityOverflow:
+      return "capacity_overflow";
+    case kCauseNonFinite:
+      return "non_finite";
+    case kCauseInputConflict:
+      return "input_conflict";
+    case kCauseRequiredSensorBlind:
+      return "required_sensor_blind";
     default:
       return "unknown";
   }

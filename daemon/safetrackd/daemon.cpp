@@ -90,32 +90,42 @@ ipc::dds::SafetyCommandKind to_dds(SafetyCommand c) {
   return ipc::dds::SafetyCommandKind::kProtectiveStop;
 }
 
+/// Each fail-safe cause and the DDS/CAN reason it is reported as, in the order a safety engineer
+/// reads them (the first active one is the command's main reason).
+constexpr std::array<std::pair<std::uint32_t, ipc::dds::SafetyReason>, 13> kCauseReasons{{
+    {kCauseStartup, ipc::dds::SafetyReason::kStartup},
+    {kCauseRequiredSensorStale, ipc::dds::SafetyReason::kSensorStale},
+    {kCauseRequiredSensorFaulted, ipc::dds::SafetyReason::kSensorFault},
+    {kCauseRequiredSensorBlind, ipc::dds::SafetyReason::kSensorFault},
+    {kCauseOdometryStale, ipc::dds::SafetyReason::kInputStale},
+    {kCauseJointStateStale, ipc::dds::SafetyReason::kInputStale},
+    {kCauseInputConflict, ipc::dds::SafetyReason::kInputConflict},
+    {kCauseFusionOverrun, ipc::dds::SafetyReason::kFusionOverrun},
+    {kCauseLatencyExceeded, ipc::dds::SafetyReason::kLatencyExceeded},
+    {kCauseCapacityOverflow, ipc::dds::SafetyReason::kCapacityOverflow},
+    {kCauseNonFinite, ipc::dds::SafetyReason::kInternalFault},
+    {kCauseInvalidCalibration, ipc::dds::SafetyReason::kCalibrationInvalid},
+    {kCauseMissingPlan, ipc::dds::SafetyReason::kPlanInvalid},
+}};
+
 /// The DDS/CAN reason bits of the decision's fail-safe causes.
 std::uint32_t fault_bits_of(std::uint32_t causes) {
-  using ipc::dds::fault_bit;
-  using R = ipc::dds::SafetyReason;
   std::uint32_t bits = 0;
-  if (causes & (kCauseRequiredSensorStale | kCauseRequiredSensorFaulted)) {
-    bits |= fault_bit(R::kSensorStale);
+  for (const auto& [cause, reason] : kCauseReasons) {
+    if (causes & cause) bits |= ipc::dds::fault_bit(reason);
   }
-  if (causes & (kCauseOdometryStale | kCauseJointStateStale)) bits |= fault_bit(R::kInputStale);
-  if (causes & kCauseFusionOverrun) bits |= fault_bit(R::kFusionOverrun);
-  if (causes & kCauseMissingPlan) bits |= fault_bit(R::kPlanInvalid);
-  if (causes & kCauseInvalidCalibration) bits |= fault_bit(R::kCalibrationInvalid);
-  if (causes & ~kKnownFailSafeCauses) bits |= fault_bit(R::kInternalFault);
+  if (causes & ~kKnownFailSafeCauses)
+    bits |= ipc::dds::fault_bit(ipc::dds::SafetyReason::kInternalFault);
   return bits;
 }
 
-/// The main reason of a decision, in the order a safety engineer reads them: faults first.
+/// The main reason of a decision: faults first.
 ipc::dds::SafetyReason main_reason(const SafetyOutput& out) {
   using R = ipc::dds::SafetyReason;
-  const std::uint32_t c = out.fail_safe_causes;
   if (out.fail_safe_active) {
-    if (c & (kCauseRequiredSensorStale | kCauseRequiredSensorFaulted)) return R::kSensorStale;
-    if (c & (kCauseOdometryStale | kCauseJointStateStale)) return R::kInputStale;
-    if (c & kCauseFusionOverrun) return R::kFusionOverrun;
-    if (c & kCauseInvalidCalibration) return R::kCalibrationInvalid;
-    if (c & kCauseMissingPlan) return R::kPlanInvalid;
+    for (const auto& [cause, reason] : kCauseReasons) {
+      if (out.fail_safe_causes & cause) return reason;
+    }
     return R::kInternalFault;
   }
   if (out.command == SafetyCommand::kRun || !out.has_reason) return R::kNone;

@@ -290,7 +290,7 @@ TEST(SafetyDecision, ReleaseGoesToTheMostRestrictiveCommandOfTheHold) {
 }
 
 TEST(SafetyDecision, EveryFailSafeCauseForcesTheSafeCommandAndIsNamed) {
-  for (std::uint32_t bit = 1; bit <= (1U << 7); bit <<= 1) {
+  for (std::uint32_t bit = 1; bit <= (1U << 13); bit <<= 1) {
     Scene scene;
     const SafetyOutput& out = scene.run(0, bit);
     EXPECT_EQ(out.decided_command, SafetyCommand::kRun) << bit;

@@ -136,7 +136,9 @@ FrameBytes encode_safety(const SafetyFrameData& data, std::uint8_t counter,
   }
   const bool stop = command == static_cast<std::uint8_t>(SafetyCommandKind::kProtectiveStop);
   f[1] = static_cast<std::uint8_t>((counter % kCounterModulo) | (command << kCommandShift));
-  if (data.fault_bits & (std::uint32_t{1} << kInternalFaultReasonBit)) f[1] |= kInternalFaultBit;
+  // Reasons from internal_fault (9) on have no bit of their own in the safety frame: they all set
+  // internal_fault, and the status frame names the main one.
+  if (data.fault_bits >> kInternalFaultReasonBit) f[1] |= kInternalFaultBit;
   f[2] = stop ? 0 : encode_speed_scale(data.speed_scale);
   put_u16(f, 3, encode_distance_cm(data.min_distance_m));
   f[5] = encode_ttc(data.time_to_collision_s);

@@ -385,6 +385,10 @@ std::string_view to_string(SensorState value) noexcept {
       return "faulted";
     case SensorState::kDisabled:
       return "disabled";
+    case SensorState::kWaiting:
+      return "waiting";
+    case SensorState::kBlind:
+      return "blind";
   }
   return "unknown";
 }
@@ -397,7 +401,8 @@ static_assert(static_cast<int>(SafetyReason::kStationaryObstacle) ==
               safetrack_REASON_STATIONARY_OBSTACLE);
 static_assert(static_cast<int>(SafetyReason::kPlanInvalid) == safetrack_REASON_PLAN_INVALID);
 static_assert(static_cast<int>(SafetyReason::kInternalFault) == safetrack_REASON_INTERNAL_FAULT);
+static_assert(static_cast<int>(SafetyReason::kInputConflict) == safetrack_REASON_INPUT_CONFLICT);
 static_assert(static_cast<int>(HealthState::kFault) == safetrack_HEALTH_FAULT);
-static_assert(static_cast<int>(SensorState::kDisabled) == safetrack_SENSOR_DISABLED);
+static_assert(static_cast<int>(SensorState::kBlind) == safetrack_SENSOR_BLIND);
 
 }  // namespace safetrack::ipc::dds

@@ -93,8 +93,14 @@ enum FailSafeCause : std::uint32_t {
   kCauseFusionOverrun = 1U << 4,
   kCauseMissingPlan = 1U << 5,  ///< also set by the decision for an absent or rejected plan
   kCauseInvalidCalibration = 1U << 6,
+  kCauseStartup = 1U << 7,               ///< a required sensor or enabled input not seen yet
+  kCauseLatencyExceeded = 1U << 8,       ///< data behind the decision older than reaction_time_s
+  kCauseCapacityOverflow = 1U << 9,      ///< clusters/tracks/hypotheses/candidates overflowed
+  kCauseNonFinite = 1U << 10,            ///< a non-finite value on the way to the decision
+  kCauseInputConflict = 1U << 11,        ///< several writers of one of this robot's inputs
+  kCauseRequiredSensorBlind = 1U << 12,  ///< a required sensor delivers too little to trust
 };
-inline constexpr std::uint32_t kKnownFailSafeCauses = (1U << 7) - 1U;
+inline constexpr std::uint32_t kKnownFailSafeCauses = (1U << 13) - 1U;
 
 /// Name of one cause bit, e.g. "odometry_stale"; "unknown" for other bits.
 std::string_view fail_safe_cause_name(std::uint32_t cause_bit);

@@ -160,6 +160,10 @@ enum class SafetyReason : std::uint8_t {
   kPlanInvalid = 7,
   kStartup = 8,
   kInternalFault = 9,
+  kLatencyExceeded = 10,
+  kCapacityOverflow = 11,
+  kSensorFault = 12,
+  kInputConflict = 13,
 };
 
 /// Bit of `reason` in SafetyCommandData::fault_bits.
@@ -187,7 +191,14 @@ struct SafetyCommandData {
 // ----------------------------------------------------------------------------------------------
 
 enum class HealthState : std::uint8_t { kOk = 0, kDegraded = 1, kFault = 2 };
-enum class SensorState : std::uint8_t { kOk = 0, kStale = 1, kFaulted = 2, kDisabled = 3 };
+enum class SensorState : std::uint8_t {
+  kOk = 0,
+  kStale = 1,
+  kFaulted = 2,
+  kDisabled = 3,
+  kWaiting = 4,  ///< no valid batch since start
+  kBlind = 5,    ///< data, but too little to be trusted
+};
 
 /// One sensor entry. When read back, `name` views the sample's storage (valid while it lives
 /// unchanged); when added, a name longer than limits::kNameMaxLength is truncated.
@@ -366,6 +377,14 @@ constexpr std::string_view to_string(SafetyReason value) noexcept {
       return "startup";
     case SafetyReason::kInternalFault:
       return "internal_fault";
+    case SafetyReason::kLatencyExceeded:
+      return "latency_exceeded";
+    case SafetyReason::kCapacityOverflow:
+      return "capacity_overflow";
+    case SafetyReason::kSensorFault:
+      return "sensor_fault";
+    case SafetyReason::kInputConflict:
+      return "input_conflict";
   }
   return "unknown";
 }
