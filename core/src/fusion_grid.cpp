@@ -8,17 +8,20 @@ namespace safetrack {
 FusionGrid::FusionGrid(const GridParams& params)
     : params_(params),
       cells_per_side_(static_cast<int>(std::ceil(params.size_m / params.resolution_m))),
-      origin_m_(-0.5 * cells_per_side_ * params.resolution_m) {
+      origin_m_(-0.5 * cells_per_side_ * params.resolution_m),
+      cell_disc_radius_m_(0.5 * std::sqrt(2.0) * params.resolution_m) {
   const auto total = static_cast<std::size_t>(cells_per_side_) * cells_per_side_;
   cell_of_.assign(total, -1);
   occupied_.reserve(total);
   features_.reserve(total);
+  centres_.reserve(total);
 }
 
 void FusionGrid::clear() {
   for (const std::int32_t cell : occupied_) cell_of_[static_cast<std::size_t>(cell)] = -1;
   occupied_.clear();
   features_.clear();
+  centres_.clear();
 }
 
 void FusionGrid::insert(std::uint16_t sensor_index, std::span<const ObstaclePoint> points) {
@@ -46,6 +49,8 @@ void FusionGrid::insert(std::uint16_t sensor_index, std::span<const ObstaclePoin
       cell_of_[linear] = slot;
       occupied_.push_back(static_cast<std::int32_t>(linear));  // within reserved capacity
       features_.push_back(CellFeatures{});
+      centres_.emplace_back(cell_center_x(static_cast<int>(fx)),
+                            cell_center_y(static_cast<int>(fy)));
       features_.back().min_z_m = p.z_m;
       features_.back().max_z_m = p.z_m;
     }

@@ -22,6 +22,7 @@ CvMatrix piecewise_acceleration_noise(double dt_s, double accel_sigma_mps2) {
   return Q;
 }
 
+// Square root of the largest eigenvalue: the largest standard deviation of a 2D block.
 double position_sigma(const Eigen::Matrix2d& covariance) {
   return std::sqrt(std::max(0.0, largest_eigenvalue(covariance)));
 }
@@ -55,13 +56,16 @@ bool Predictor::add(const Track& track, std::span<const GridCell> footprint,
   CvMatrix P =
       Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(track.covariance.data());
   P = 0.5 * (P + P.transpose());
-  if (!x.allFinite() || !P.allFinite()) {
-    ++counters_.not_finite;
-    return false;
-  }
-
   PredictedTrack out;
   out.track_id = track.id;
+  if (!x.allFinite() || !P.allFinite()) {
+    ++counters_.not_finite;
+    out.finite = false;  // no steps, no shape: contact for the decision, never dropped
+    tracks_.push_back(out);
+    return false;
+  }
+  out.tracked_velocity = x.tail<2>();
+  out.velocity_sigma_mps = position_sigma(P.bottomRightCorner<2, 2>());
   out.moving = track.is_moving && !assume_stationary;
   out.velocity = out.moving ? Eigen::Vector2d(x.tail<2>()) : Eigen::Vector2d::Zero();
 

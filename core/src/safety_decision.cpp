@@ -270,21 +270,45 @@ double SafetyDecision::distance_to_footprint(std::size_t k, const Eigen::Vector2
   return inside ? 0.0 : std::min(arm, d);
 }
 
+ObstacleAssessment SafetyDecision::contact(double robot_speed, bool non_finite) const {
+  ObstacleAssessment a;
+  a.non_finite = non_finite;
+  a.current_distance_m = a.min_distance_m = a.equivalent_separation_m = 0.0;
+  a.time_to_collision_s = 0.0;
+  a.human_speed_mps = params_.human_speed_floor_mps;
+  decide_command(a, robot_speed);
+  return a;
+}
+
 ObstacleAssessment SafetyDecision::assess(const PredictedTrack& track, double robot_speed) const {
+  const bool finite = track.finite && track.tracked_velocity.allFinite() &&
+                      track.velocity.allFinite() && std::isfinite(track.velocity_sigma_mps) &&
+                      std::isfinite(track.shape_extent_m) &&
+                      std::all_of(track.steps.begin(), track.steps.end(),
+                                  [](const PredictedStep& s) {
+                                    return s.position.allFinite() && std::isfinite(s.radius_m);
+                                  }) &&
+                      std::all_of(track.shape_offsets.begin(), track.shape_offsets.end(),
+                                  [](const Eigen::Vector2d& o) { return o.allFinite(); });
+  if (!finite || track.steps.empty()) {
+    // Nothing known of where it is: never silently ignored, decided as in contact.
+    ObstacleAssessment a = contact(robot_speed, !finite);
+    a.track_id = track.track_id;
+    return a;
+  }
   ObstacleAssessment a;
   a.track_id = track.track_id;
   a.moving = track.moving && !params_.assume_stationary;
-  a.human_speed_mps = a.moving ? std::max(track.velocity.norm(), params_.human_speed_floor_mps)
-                               : params_.human_speed_floor_mps;
+  // An upper confidence bound of the tracked speed, whether or not the tracker calls it moving.
+  const double speed_ucb =
+      track.tracked_velocity.norm() +
+      params_.speed_confidence_sigmas * std::max(0.0, track.velocity_sigma_mps);
+  a.human_speed_mps = params_.assume_stationary
+                          ? params_.human_speed_floor_mps
+                          : std::max({params_.human_speed_floor_mps, speed_ucb,
+                                      a.moving ? track.velocity.norm() : 0.0});
   const double closing = robot_speed + a.human_speed_mps;
   const double obstacle_margin = a.moving ? 0.5 * track.velocity.norm() * step_s_ : 0.0;
-  if (track.steps.empty()) {
-    // Nothing known of where it is: never silently ignored, decided as in contact.
-    a.current_distance_m = a.min_distance_m = a.equivalent_separation_m = 0.0;
-    a.time_to_collision_s = 0.0;
-    decide_command(a, robot_speed);
-    return a;
-  }
   const std::size_t steps = std::min(poses_.size(), track.steps.size());
   a.min_distance_m = kInf;
   a.equivalent_separation_m = kInf;
@@ -311,6 +335,44 @@ ObstacleAssessment SafetyDecision::assess(const PredictedTrack& track, double ro
     a.equivalent_separation_m = std::min(a.equivalent_separation_m, d + closing * t);
     if (d <= 0.0 && !std::isfinite(a.time_to_collision_s)) a.time_to_collision_s = t;
   }
+  decide_command(a, robot_speed);
+  return a;
+}
+
+ObstacleAssessment SafetyDecision::assess_occupancy(const OccupiedCellDiscs& cells,
+                                                    double robot_speed) const {
+  ObstacleAssessment a;
+  a.occupancy = true;
+  a.human_speed_mps = params_.human_speed_floor_mps;
+  a.current_distance_m = a.min_distance_m = kInf;
+  const double closing = robot_speed + a.human_speed_mps;
+  // d_eq at or beyond S_p at the reference speed is RUN whatever its value: the cut-off.
+  const double reference = std::max(robot_speed, params_.reference_speed_mps);
+  const double cutoff = protective_separation_m(params_, reference, a.human_speed_mps);
+  double best = std::isfinite(cutoff) ? cutoff : kInf;
+  // Every sweep pose lies within `sweep_radius` of the robot's origin, footprint and margin
+  // included: a cell farther than that plus the cut-off never matters.
+  double sweep_radius = 0.0;
+  for (std::size_t k = 0; k < poses_.size(); ++k) {
+    sweep_radius = std::max(sweep_radius, origin_[k].norm() + sample_margin_[k]);
+  }
+  sweep_radius += reach_m_ + std::max(0.0, cells.radius_m);
+  for (const Eigen::Vector2d& c : cells.centres) {
+    if (!c.allFinite()) return contact(robot_speed, true);
+    if (c.norm() - sweep_radius >= best) continue;
+    for (std::size_t k = 0; k < poses_.size(); ++k) {
+      const double t = static_cast<double>(k) * step_s_;
+      const double margin = sample_margin_[k] + cells.radius_m;
+      // Cheap lower bound from the step's origin before the exact distance.
+      if (k > 0 && (c - origin_[k]).norm() - reach_m_ - margin + closing * t >= best) continue;
+      const double d = std::max(0.0, distance_to_footprint(k, c) - margin);
+      if (k == 0) a.current_distance_m = std::min(a.current_distance_m, d);
+      a.min_distance_m = std::min(a.min_distance_m, d);
+      if (d <= 0.0) a.time_to_collision_s = std::min(a.time_to_collision_s, t);
+      best = std::min(best, d + closing * t);
+    }
+  }
+  a.equivalent_separation_m = best;
   decide_command(a, robot_speed);
   return a;
 }
@@ -383,8 +445,18 @@ const SafetyOutput& SafetyDecision::decide(const SafetyInput& input) {
   out = SafetyOutput{};
   assessments_.clear();
 
-  // The arm, held at its current pose along the sweep, may reach beyond the footprint.
+  // Non-finite values on the robot's side: each is a contact (below) and the cause kNonFinite.
+  bool robot_non_finite = false;
+  // The arm, held at its current pose along the sweep, may reach beyond the footprint. Non-finite
+  // discs would poison every distance: left out of the geometry, decided as contact instead.
   arm_ = input.arm_discs;
+  const auto finite_disc = [](const RobotDisc& d) {
+    return d.centre.allFinite() && std::isfinite(d.radius_m);
+  };
+  if (!std::all_of(arm_.begin(), arm_.end(), finite_disc)) {
+    robot_non_finite = true;
+    arm_ = {};
+  }
   reach_m_ = circumradius_m_;
   for (const RobotDisc& d : arm_) reach_m_ = std::max(reach_m_, d.centre.norm() + d.radius_m);
 
@@ -392,6 +464,7 @@ const SafetyOutput& SafetyDecision::decide(const SafetyInput& input) {
   out.velocity_held = out.plan_status != PlanStatus::kValid;
   out.fail_safe_causes = input.fail_safe_causes;
   if (out.velocity_held && params_.plan_required) out.fail_safe_causes |= kCauseMissingPlan;
+  if (out.plan_status == PlanStatus::kNotFinite) robot_non_finite = true;
 
   Twist2D velocity = input.velocity;
   const bool velocity_finite = std::isfinite(velocity.vx_mps) && std::isfinite(velocity.vy_mps) &&
@@ -400,6 +473,7 @@ const SafetyOutput& SafetyDecision::decide(const SafetyInput& input) {
     // Nothing to sweep with: stand still for the geometry, and fail safe as for stale odometry.
     velocity = Twist2D{};
     out.fail_safe_causes |= kCauseOdometryStale;
+    robot_non_finite = true;
   }
   SafetyInput swept = input;
   swept.velocity = velocity;
@@ -430,17 +504,34 @@ const SafetyOutput& SafetyDecision::decide(const SafetyInput& input) {
       ++out.obstacles_not_reported;
     }
   };
-  for (const PredictedTrack& track : input.tracks) consider(assess(track, out.robot_speed_mps));
-  if (!std::isnan(input.close_range_min_distance_m)) {
+  bool non_finite = false;
+  const auto consider_checked = [&](const ObstacleAssessment& a) {
+    non_finite = non_finite || a.non_finite;
+    consider(a);
+  };
+  if (robot_non_finite) consider_checked(contact(out.robot_speed_mps, true));
+  for (const PredictedTrack& track : input.tracks) {
+    consider_checked(assess(track, out.robot_speed_mps));
+  }
+  if (!input.occupied.centres.empty()) {
+    consider_checked(assess_occupancy(input.occupied, out.robot_speed_mps));
+  }
+  const CloseRangeInput& close = input.close_range;
+  if (close.available && !(std::isnan(close.min_distance_m) || close.min_distance_m == -kInf)) {
     ObstacleAssessment a;
     a.close_range = true;
-    const double d = std::max(0.0, input.close_range_min_distance_m);
+    const double d = std::max(0.0, close.min_distance_m);
     a.current_distance_m = a.min_distance_m = a.equivalent_separation_m = d;
     a.time_to_collision_s = d <= 0.0 ? 0.0 : kInf;
     a.human_speed_mps = params_.human_speed_floor_mps;
     decide_command(a, out.robot_speed_mps);
-    consider(a);
+    consider_checked(a);
+  } else if (close.available) {
+    ObstacleAssessment a = contact(out.robot_speed_mps, true);
+    a.close_range = true;
+    consider_checked(a);
   }
+  if (non_finite) out.fail_safe_causes |= kCauseNonFinite;
   out.decided_command = decided.command;
   out.decided_speed_scale = decided.scale;
 

@@ -710,9 +710,10 @@ void Daemon::fusion_loop() {
     if (arm_ready) safety_in.arm_discs = arm_discs_;
     safety_in.stamp_ns = now;
     safety_in.tracks = predictor.tracks();
+    safety_in.occupied = cycle.occupied_discs();
     safety_in.fail_safe_causes = causes;
     safety_in.velocity = velocity;
-    safety_in.close_range_min_distance_m = close_range_m;
+    safety_in.close_range = {!std::isnan(close_range_m), close_range_m};  // NaN: none computed
     const SafetyOutput& decided = decision.decide(safety_in);
     inputs.plan_status = decided.plan_status;
     SafetySnapshot safety;

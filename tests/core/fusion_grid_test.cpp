@@ -62,6 +62,36 @@ TEST(FusionGrid, ClearEmptiesTheGrid) {
   EXPECT_EQ(grid.features(4, 4), nullptr);
 }
 
+// The occupied cells as discs for the decision's backstop: one centre per occupied cell, in
+// occupied_cells() order, each disc covering its square cell; clear() empties them, and the
+// storage is the grid's own (the same buffer from cycle to cycle: nothing allocated).
+TEST(FusionGrid, OccupiedDiscsCoverEveryOccupiedCell) {
+  FusionGrid grid(small_grid());
+  const std::vector<ObstaclePoint> pts{{0.1F, 0.1F, 0.3F}, {0.4F, 0.2F, 0.3F}, {1.1F, -1.9F, 0.3F}};
+  grid.insert(0, pts);
+  const OccupiedCellDiscs discs = grid.occupied_discs();
+  ASSERT_EQ(discs.centres.size(), grid.occupied_cells().size());
+  ASSERT_EQ(discs.centres.size(), 2U);
+  EXPECT_DOUBLE_EQ(discs.radius_m, 0.5 * std::sqrt(2.0) * 0.5);
+  for (std::size_t i = 0; i < discs.centres.size(); ++i) {
+    const int linear = grid.occupied_cells()[i];
+    EXPECT_DOUBLE_EQ(discs.centres[i].x(), grid.cell_center_x(linear % grid.cells_per_side()));
+    EXPECT_DOUBLE_EQ(discs.centres[i].y(), grid.cell_center_y(linear / grid.cells_per_side()));
+  }
+  for (const ObstaclePoint& p : pts) {
+    bool covered = false;
+    for (const Eigen::Vector2d& c : discs.centres) {
+      covered = covered || std::hypot(p.x_m - c.x(), p.y_m - c.y()) <= discs.radius_m;
+    }
+    EXPECT_TRUE(covered) << p.x_m << " " << p.y_m;
+  }
+  const Eigen::Vector2d* storage = discs.centres.data();
+  grid.clear();
+  EXPECT_TRUE(grid.occupied_discs().centres.empty());
+  grid.insert(1, pts);
+  EXPECT_EQ(grid.occupied_discs().centres.data(), storage);
+}
+
 // Two sensors seeing the same cell keep separate counts.
 TEST(FusionGrid, KeepsPointCountsPerSensor) {
   FusionGrid grid(small_grid());

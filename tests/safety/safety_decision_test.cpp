@@ -33,7 +33,8 @@ PredictionParams prediction_params() {
 }
 
 SafetyDecisionParams decision_params() {
-  SafetyDecisionParams p;  // defaults: T_r 0.15 s, a 1 m/s^2, C_tot 0.2 m, floor 1.6 m/s
+  SafetyDecisionParams p;        // defaults: T_r 0.15 s, a 1 m/s^2, floor 1.6 m/s
+  p.intrusion_distance_m = 0.1;  // C_tot 0.2 m: the hand-computed figures below
   p.release_hold_s = 0.5;
   return p;
 }
@@ -55,7 +56,7 @@ struct Scene {
         plan(straight_plan()) {}
 
   const SafetyOutput& run(MonoTimeNs stamp, std::uint32_t causes = 0,
-                          double close_range = std::numeric_limits<double>::quiet_NaN()) {
+                          std::optional<double> close_range = std::nullopt) {
     SafetyInput in;
     in.stamp_ns = stamp;
     in.tracks = predictor.tracks();
@@ -63,7 +64,8 @@ struct Scene {
     in.plan = plan;
     in.velocity = {kRobotSpeed, 0.0, 0.0};
     in.fail_safe_causes = causes;
-    in.close_range_min_distance_m = close_range;
+    if (close_range) in.close_range = {true, *close_range};
+    in.occupied = {cells, cell_radius_m};
     return decision.decide(in);
   }
 
@@ -75,6 +77,8 @@ struct Scene {
   Predictor predictor;
   SafetyDecision decision;
   std::vector<PlannedPose> plan;
+  std::vector<Eigen::Vector2d> cells;  ///< raw occupied cell centres, base frame
+  double cell_radius_m{0.0};
 };
 
 // A person walking in the world while the robot drives at kRobotSpeed along x (it does not obey

@@ -6,6 +6,7 @@
 
 #include "safetrack/core/clustering.hpp"
 #include "safetrack/core/hypotheses.hpp"
+#include "safetrack/core/prediction.hpp"
 #include "safetrack/core/track.hpp"
 
 namespace safetrack::test {
@@ -29,6 +30,14 @@ inline Track make_track(std::uint64_t id, double x, double y, double vx, double 
   t.covariance[0] = t.covariance[5] = position_sigma * position_sigma;
   t.covariance[10] = t.covariance[15] = velocity_sigma * velocity_sigma;
   return t;
+}
+
+/// Default prediction with room for a few small tracks.
+inline PredictionParams few_tracks() {
+  PredictionParams p;
+  p.max_tracks = 8;
+  p.max_shape_cells = 64;
+  return p;
 }
 
 /// The grid cell that contains (x, y).

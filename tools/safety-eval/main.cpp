@@ -5,6 +5,8 @@
 //   safetrack-safety-eval [--scenario NAME ...] [--method both|prediction|stationary]
 //                         [--duration-s 0 (scenario default)] [--seed 1] [--no-odometry-noise]
 //                         [--human-speed-floor-mps 1.6] [--closed-loop] [--json] [--trace]
+//                         [--no-occupancy-backstop] [--speed-confidence-sigmas 2]
+//                         [--intrusion-distance-m C]
 //
 // Open loop (default): the command is applied to nothing, the simulated robot keeps its scripted
 // motion. --closed-loop: the simulated robot obeys every command (safety_eval.hpp).
@@ -57,6 +59,19 @@ int main(int argc, char** argv) {
                  "decision's reference speed of the SLOW scale (0: the current speed; the robot's "
                  "top speed for a controller that scales its commanded speed) [m/s]")
       ->check(CLI::Range(0.0, 20.0));
+  bool no_occupancy_backstop = false;
+  app.add_flag("--no-occupancy-backstop", no_occupancy_backstop,
+               "decide on the tracks alone, without the grid's raw occupied cells (comparison)");
+  double speed_confidence_sigmas = safetrack::SafetyDecisionParams{}.speed_confidence_sigmas;
+  app.add_option("--speed-confidence-sigmas", speed_confidence_sigmas,
+                 "decision's v_h >= tracked speed + this many velocity sigmas (0: the tracked "
+                 "speed of moving tracks only, as before) [1]")
+      ->check(CLI::Range(0.0, 10.0));
+  double intrusion_distance_m = -1.0;
+  app.add_option("--intrusion-distance-m", intrusion_distance_m,
+                 "decision's intrusion distance C (default: ISO 13855 from the rig's lidar "
+                 "heights) [m]")
+      ->check(CLI::Range(0.0, 5.0));
   app.add_flag("--no-odometry-noise", no_odometry_noise, "odometry is the true pose");
   app.add_flag("--closed-loop", closed_loop,
                "the simulated robot obeys the commands (braking at the decision's deceleration "
@@ -76,6 +91,9 @@ int main(int argc, char** argv) {
   params.closed_loop = closed_loop;
   params.decision.human_speed_floor_mps = human_speed_floor_mps;
   params.decision.reference_speed_mps = reference_speed_mps;
+  params.decision.speed_confidence_sigmas = speed_confidence_sigmas;
+  if (intrusion_distance_m >= 0.0) params.decision.intrusion_distance_m = intrusion_distance_m;
+  params.occupancy_backstop = !no_occupancy_backstop;
   std::vector<bool> runs;
   if (method != "stationary") runs.push_back(false);
   if (method != "prediction") runs.push_back(true);

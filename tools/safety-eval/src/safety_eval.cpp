@@ -202,6 +202,7 @@ Expected<SafetyReport, std::string> run_safety_scenario(std::string_view scenari
     SafetyInput in;
     in.stamp_ns = c.stamp_ns;
     in.tracks = predictor.tracks();
+    if (params.occupancy_backstop) in.occupied = cycle.occupied_discs();
     in.plan_available = true;
     in.plan = plan;
     in.velocity = velocity;

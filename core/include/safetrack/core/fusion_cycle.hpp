@@ -69,6 +69,8 @@ class FusionCycle {
   std::span<const Track> tracks() const { return tracker_.tracks(); }
   std::span<const GridCell> footprint(const Track& t) const { return tracker_.footprint(t); }
   const FusionGrid& grid() const { return grid_; }
+  /// This cycle's occupied cells, for the decision's raw-occupancy backstop (SafetyInput).
+  OccupiedCellDiscs occupied_discs() const { return grid_.occupied_discs(); }
   const Clustering& clustering() const { return clustering_; }
   const Tracker& tracker() const { return tracker_; }
   const FusionCycleStats& stats() const { return stats_; }

@@ -1,6 +1,7 @@
 #pragma once
 // Robot-centred 2D fusion grid with per-cell features (points per sensor, height band).
 // Origin at the robot base, x forward, y left; cell (0,0) is the corner at (-size/2, -size/2).
+#include <Eigen/Core>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -35,6 +36,14 @@ struct CellFeatures {
   float max_z_m{0.0F};
 };
 
+/// The occupied cells of one cycle as discs for the safety decision's raw-occupancy backstop:
+/// each cell's centre in the robot frame, each disc of radius_m covering its square cell (half
+/// the diagonal), so every point that fell into the cell lies within its disc.
+struct OccupiedCellDiscs {
+  std::span<const Eigen::Vector2d> centres;
+  double radius_m{0.0};
+};
+
 /// Counts of what a grid rejected, for health output.
 struct GridCounters {
   std::uint64_t accepted{0};
@@ -65,6 +74,9 @@ class FusionGrid {
   /// Occupied cells in insertion order, as linear indices iy * cells_per_side + ix.
   std::span<const std::int32_t> occupied_cells() const { return occupied_; }
   const CellFeatures& features_at_slot(std::size_t slot) const { return features_[slot]; }
+  /// Centres of the occupied cells in occupied_cells() order, kept by insert() (no work here,
+  /// nothing allocated per cycle); valid until the next clear() or insert().
+  OccupiedCellDiscs occupied_discs() const { return {centres_, cell_disc_radius_m_}; }
   /// Centre of a cell in the robot frame.
   double cell_center_x(int ix) const { return origin_m_ + (ix + 0.5) * params_.resolution_m; }
   double cell_center_y(int iy) const { return origin_m_ + (iy + 0.5) * params_.resolution_m; }
@@ -79,9 +91,11 @@ class FusionGrid {
   GridParams params_;
   int cells_per_side_{0};
   double origin_m_{0.0};
-  std::vector<std::int32_t> cell_of_;   ///< per grid cell: slot in features_, or -1
-  std::vector<std::int32_t> occupied_;  ///< linear indices of occupied cells
-  std::vector<CellFeatures> features_;  ///< per occupied cell, same order as occupied_
+  double cell_disc_radius_m_{0.0};
+  std::vector<std::int32_t> cell_of_;     ///< per grid cell: slot in features_, or -1
+  std::vector<std::int32_t> occupied_;    ///< linear indices of occupied cells
+  std::vector<CellFeatures> features_;    ///< per occupied cell, same order as occupied_
+  std::vector<Eigen::Vector2d> centres_;  ///< per occupied cell, same order as occupied_
   GridCounters counters_;
 };
 

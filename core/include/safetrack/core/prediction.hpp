@@ -21,6 +21,9 @@
 // replaced by one disc around the track position whose radius also covers the footprint's extent
 // (conservative, counted as shape_overflow).
 //
+// A track with a non-finite state or covariance is kept without steps (PredictedTrack::finite
+// false): the decision takes it as contact, so a NaN never removes an obstacle.
+//
 // Pure: no clocks, threads, I/O; allocates only in the constructor.
 #include <Eigen/Core>
 #include <cstdint>
@@ -75,8 +78,15 @@ struct PredictedStep {
 /// shape_offsets }, each a disc of steps[k].radius_m. Spans stay valid until the next predict.
 struct PredictedTrack {
   std::uint64_t track_id{0};
+  /// false: its state or covariance is not finite; no steps, no shape: the decision takes it
+  /// as contact (kCauseNonFinite) instead of losing it.
+  bool finite{true};
   bool moving{false};  ///< predicted with its velocity (false: held in place)
   Eigen::Vector2d velocity{Eigen::Vector2d::Zero()};  ///< used for the prediction [m/s]
+  /// The filter's velocity, also for a track held in place, and the square root of the largest
+  /// eigenvalue of its covariance: the decision's upper confidence bound of the speed.
+  Eigen::Vector2d tracked_velocity{Eigen::Vector2d::Zero()};  ///< [m/s]
+  double velocity_sigma_mps{0.0};                             ///< [m/s]
   std::span<const PredictedStep> steps;
   std::span<const Eigen::Vector2d> shape_offsets;  ///< cell centres minus track position [m]
   double shape_extent_m{0.0};                      ///< largest |offset| [m]
@@ -85,7 +95,7 @@ struct PredictedTrack {
 struct PredictionCounters {
   std::uint64_t track_overflow{0};  ///< tracks not predicted for max_tracks
   std::uint64_t shape_overflow{0};  ///< footprints replaced by a covering disc
-  std::uint64_t not_finite{0};      ///< tracks with a non-finite state or covariance, skipped
+  std::uint64_t not_finite{0};      ///< tracks with a non-finite state or covariance (finite false)
 };
 
 class Predictor {
@@ -98,6 +108,8 @@ class Predictor {
   void clear();
   /// Predicts one track with its footprint cells (Tracker::footprint(t)). With `assume_stationary`
   /// the track is held in place whatever its classification.
+  /// A track whose state or covariance is not finite is kept without steps (finite false,
+  /// counted), so that the decision sees it.
   /// @return false (counted) when max_tracks are already predicted or the state is not finite.
   bool add(const Track& track, std::span<const GridCell> footprint, bool assume_stationary = false);
   /// clear() and add() for every track of the tracker.

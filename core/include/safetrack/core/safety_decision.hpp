@@ -12,10 +12,14 @@
 //   braking_decel_mps2; C = intrusion_distance_m, Z_d = sensing_uncertainty_m, Z_r =
 //   robot_uncertainty_m, C_tot = C + Z_d + Z_r. Solved for the largest robot speed at separation d:
 //   v_r,max(d) = sqrt((a T_r + v_h)^2 + 2 a (d - C_tot - v_h T_r)) - (a T_r + v_h)  (< 0: none).
-//   v_h = max(tracked speed, human_speed_floor_mps) for a moving track; the floor for a stationary
-//   one (it may be a person about to walk), for the close-range distance, and for every obstacle
-//   under assume_stationary. v_r = |(vx, vy)| + |yaw rate| * (the footprint's circumradius): the
-//   fastest point of the footprint, from the current velocity.
+//   v_h = max(human_speed_floor_mps, |v| + speed_confidence_sigmas * sigma_v) for every track,
+//   moving or not: |v| its tracked speed, sigma_v the square root of the largest eigenvalue of its
+//   velocity covariance (an upper confidence bound of its speed: a vehicle at 3 m/s is not held at
+//   the floor until it has been classified moving; a new track's unconverged prior, 1.5 m/s sigma,
+//   raises it too). The floor alone (a standing object may be a person about to walk) for the
+//   close-range distance, the raw occupied cells, and every obstacle under assume_stationary. v_r =
+//   |(vx, vy)| + |yaw rate| * (the footprint's circumradius): the fastest point of the footprint,
+//   from the current velocity.
 //
 // Separation. The robot footprint is swept along the plan, sampled at the prediction's step
 // times t_k (k = 0 is now). D(t_k) is the distance between the footprint at its planned pose and
@@ -30,6 +34,24 @@
 // accelerates or turns toward an obstacle, the growing uncertainty).
 //   assume_stationary: obstacles held at their current position and enlargement (no prediction),
 //   v_h = the floor: the classical comparison.
+//
+// Raw-occupancy backstop. Every occupied grid cell of the cycle (SafetyInput::occupied, the
+// fusion grid's cells as discs) is an obstacle too, stationary at the floor speed, whether or
+// not a track owns it: an object the clustering, tracking or prediction lost (overflow, a
+// non-finite state, a track not yet born) still protects. Tracks only add to it (their velocity
+// and prediction); they never remove a cell. All cells share v_h, so the most restrictive is the
+// one of least d_eq, and they enter the decision as one obstacle (`occupancy`, the nearest
+// cell). Bounded work, no allocation: a cell farther than the sweep's reach plus S_p at the
+// reference speed cannot matter and is skipped after one distance to the robot's origin; the
+// others are compared step by step with a cheap bound first, as the tracks are.
+//
+// Non-finite values fail closed. A track whose state or covariance is not finite (the predictor
+// keeps it, PredictedTrack::finite false), a non-finite predicted position, radius, shape offset,
+// tracked velocity or velocity sigma, a non-finite occupied cell or arm disc, a close-range
+// distance given as NaN or -inf, a non-finite current velocity or plan: each is decided as an
+// obstacle in contact (STOP at any fail_safe_command) and adds the cause kCauseNonFinite. The
+// close-range input says explicitly whether there is a value (CloseRangeInput::available):
+// "no camera / nothing computed" is not a NaN.
 //
 // Command per obstacle: d_eq >= S_p(v_r): scale 1. Otherwise the largest scale s with
 // S_p(s v_r) <= d_eq, s = v_r,max(d_eq) / v_ref, v_ref = max(v_r, reference_speed_mps) (a robot
@@ -46,8 +68,9 @@
 // swept with its current velocity held, the output says so, and with plan_required the cause
 // kMissingPlan is added. After its last pose the robot is held at that pose.
 //
-// Fail-safe. Any set cause (input bits, plus kMissingPlan above, plus kOdometryStale for a
-// non-finite current velocity, then taken as zero) makes the command at least as restrictive as
+// Fail-safe. Any set cause (input bits, plus kMissingPlan above, plus kOdometryStale and
+// kCauseNonFinite for a non-finite current velocity, then taken as zero, plus kCauseNonFinite
+// above) makes the command at least as restrictive as
 // fail_safe_command; the output names the causes.
 //
 // Hysteresis, on the caller's stamps (no clocks here): a more restrictive command (or a lower
@@ -66,6 +89,7 @@
 #include <vector>
 
 #include "safetrack/core/arm_envelope.hpp"
+#include "safetrack/core/fusion_grid.hpp"
 #include "safetrack/core/param_archive.hpp"
 #include "safetrack/core/prediction.hpp"
 #include "safetrack/core/types.hpp"
@@ -154,6 +178,7 @@ struct SafetyDecisionParams {
   double plan_start_tolerance_m{0.3};    ///< plan at t = 0 at most this far from the robot [m]
   double plan_start_tolerance_rad{0.3};  ///< and turned at most this much [rad]
   int max_obstacles{256};                ///< assessments kept per cycle (all are decided on) [1]
+  double speed_confidence_sigmas{2.0};   ///< v_h >= |v| + this many velocity sigmas [1]
   RobotFootprintParams footprint;        ///< rectangle, unless a polygon is given
 
   template <typename Archive>
@@ -201,6 +226,10 @@ struct SafetyDecisionParams {
       "the plan's heading at the cycle stamp may differ this much from the robot's [rad]");
     a("max_obstacles", max_obstacles, Bounds{1, 65535},
       "per-obstacle assessments reported per cycle; all obstacles are decided on [1]");
+    a("speed_confidence_sigmas", speed_confidence_sigmas, Bounds{0.0, 10.0},
+      "every track's human speed v_h is at least its tracked speed plus this many standard "
+      "deviations of its velocity (an upper confidence bound; 2: about 98 % one-sided), moving "
+      "or not [1]");
     a.nested("footprint", footprint);
   }
 };
@@ -212,6 +241,15 @@ struct PlannedPose {
   Pose2D pose;
 };
 
+/// The depth cameras' smallest 3D distance from the robot (arm included) to any obstacle at close
+/// range, decided on like a stationary obstacle at that separation at the floor speed.
+struct CloseRangeInput {
+  bool available{false};  ///< false: no camera, or none computed a value this cycle (ignored)
+  /// When available: the distance [m]; +inf: nothing within the cameras' close range; NaN or
+  /// -inf: non-finite, decided as contact with kCauseNonFinite; negative: contact.
+  double min_distance_m{std::numeric_limits<double>::infinity()};
+};
+
 struct SafetyInput {
   MonoTimeNs stamp_ns{0};
   std::span<const PredictedTrack> tracks;  ///< Predictor::tracks() of this cycle
@@ -219,9 +257,10 @@ struct SafetyInput {
   std::span<const PlannedPose> plan;
   Twist2D velocity;                   ///< the robot's current velocity, base frame
   std::uint32_t fail_safe_causes{0};  ///< FailSafeCause bits from the caller
-  /// Smallest 3D distance from the robot (arm included) to any obstacle at close range, from the
-  /// depth cameras; NaN: none. Decided on like a stationary obstacle at that separation [m].
-  double close_range_min_distance_m{std::numeric_limits<double>::quiet_NaN()};
+  CloseRangeInput close_range;
+  /// This cycle's occupied grid cells (FusionCycle::occupied_discs()), base frame: the
+  /// raw-occupancy backstop. Empty: none (a test of tracks alone).
+  OccupiedCellDiscs occupied;
   /// The arm's outline now (ArmEnvelope), base frame; held at this pose along the sweep and part
   /// of the robot for every distance. Empty: the footprint alone.
   std::span<const RobotDisc> arm_discs;
@@ -231,6 +270,8 @@ struct SafetyInput {
 struct ObstacleAssessment {
   std::uint64_t track_id{0};  ///< 0 for the close-range distance
   bool close_range{false};
+  bool occupancy{false};           ///< the raw occupied cells (the nearest one), track_id 0
+  bool non_finite{false};          ///< a non-finite value, decided as contact
   bool moving{false};              ///< decided on with its prediction
   double current_distance_m{0.0};  ///< D(0) [m]
   double min_distance_m{0.0};      ///< min_k D(t_k) over the horizon [m]
@@ -300,6 +341,10 @@ class SafetyDecision {
 
   void sweep(const SafetyInput& input, bool use_plan);
   ObstacleAssessment assess(const PredictedTrack& track, double robot_speed) const;
+  /// The raw occupied cells as one stationary obstacle at the floor speed (the least d_eq).
+  ObstacleAssessment assess_occupancy(const OccupiedCellDiscs& cells, double robot_speed) const;
+  /// An obstacle in contact at the floor speed (a non-finite value: `non_finite`).
+  ObstacleAssessment contact(double robot_speed, bool non_finite) const;
   void decide_command(ObstacleAssessment& a, double robot_speed) const;
   /// Distance of a base-frame point to the robot (footprint and arm discs) at sweep pose k (0
   /// inside).

@@ -12,6 +12,7 @@
 //               every prediction step, in the current base frame: T_base(t)^-1 T_base(t + t_k);
 //      velocity the odometry's motion over the last cycle divided by its duration (zero at the
 //               first cycle);
+//      occupied the fusion grid's occupied cells (the raw-occupancy backstop, as the daemon);
 //      no fail-safe causes (every simulated sensor is fresh);
 //  - truth: for every person (dynamic ground-truth object) the separation between the robot's
 //    footprint at its true pose and the person's shapes (legs, torso, carried things) in the
@@ -95,7 +96,10 @@ struct SafetyRunParams {
   std::optional<SafetyDecisionParams> reference{};
   double plan_extra_s{0.5};  ///< the plan reaches this far beyond the horizon [s]
   bool closed_loop{false};   ///< the robot obeys the commands (see above)
-  bool keep_trace{false};    ///< fill SafetyReport::trace
+  /// The grid's occupied cells enter the decision (SafetyInput::occupied), as in the daemon;
+  /// false: tracks alone (the decision before the raw-occupancy backstop, for comparison).
+  bool occupancy_backstop{true};
+  bool keep_trace{false};  ///< fill SafetyReport::trace
 };
 
 struct SafetyReport {
