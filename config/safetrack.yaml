@@ -267,7 +267,9 @@ safety:
     reaction_time_s: 0.1  # safetrack's worst-case latency from a measurement to the ..., [0, 5] s
     robot_reaction_time_s: 0.05  # safety controller's time from the stop command to the ..., [0, 5] s
     braking_decel_mps2: 1  # deceleration the robot's brakes guarantee, (0, 50] m/s^2
-    intrusion_distance_m: 0.1  # intrusion distance C, [0, 5] m
+    # intrusion distance C, [0, 5] m. Left out: ISO 13855 for the lowest lidar's mount height H,
+    # max(0.85, 1.2 - 0.4 H) (1.12 m for lidars at 0.2 m); 1.2 m is the floor plane's value.
+    intrusion_distance_m: 1.2
     sensing_uncertainty_m: 0.05  # position uncertainty of the sensing Z_d, [0, 5] m
     robot_uncertainty_m: 0.05  # position uncertainty of the robot Z_r, [0, 5] m
     min_speed_scale: 0.1  # a speed scale below this is a protective stop instead, [0, 1] 1
@@ -283,6 +285,9 @@ safety:
     plan_start_tolerance_m: 0.3  # the plan's pose at the cycle stamp may be this far from ..., [0, 10] m
     plan_start_tolerance_rad: 0.3  # the plan's heading at the cycle stamp may differ this ..., [0, 3.2] rad
     max_obstacles: 256  # per-obstacle assessments reported per cycle, [1, 65535] 1
+    speed_confidence_sigmas: 1.5  # v_h >= tracked speed + this many velocity sigmas, [0, 10] 1
+    depth_intrusion_distance_m: 0.21  # C of a track a depth camera sees full height, [0, 5] m
+    depth_full_view_height_m: 1.2  # height span that counts as the full height, [0, 10] m
     footprint:
       front_m: 0.4  # robot base origin to the footprint's front, [-10, 10] m
       rear_m: 0.4  # robot base origin to the footprint's rear, [-10, 10] m

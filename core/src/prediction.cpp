@@ -58,6 +58,9 @@ bool Predictor::add(const Track& track, std::span<const GridCell> footprint,
   P = 0.5 * (P + P.transpose());
   PredictedTrack out;
   out.track_id = track.id;
+  out.sensor_mask = track.sensor_mask;
+  out.min_z_m = track.min_z_m;
+  out.max_z_m = track.max_z_m;
   if (!x.allFinite() || !P.allFinite()) {
     ++counters_.not_finite;
     out.finite = false;  // no steps, no shape: contact for the decision, never dropped

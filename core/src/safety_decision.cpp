@@ -120,6 +120,20 @@ std::string_view plan_status_name(PlanStatus status) {
   return "unknown";
 }
 
+double iso13855_intrusion_distance_m(double detection_height_m) {
+  // NaN lands on the floor's value, the largest.
+  const double h_mm =
+      std::isnan(detection_height_m) ? 0.0 : std::clamp(detection_height_m * 1000.0, 0.0, 1000.0);
+  return std::max(850.0, 1200.0 - 0.4 * h_mm) / 1000.0;
+}
+
+double standard_intrusion_distance_m(std::span<const double> lidar_heights_m) {
+  if (lidar_heights_m.empty()) return iso13855_intrusion_distance_m(0.0);
+  double c = 0.0;
+  for (const double h : lidar_heights_m) c = std::max(c, iso13855_intrusion_distance_m(h));
+  return c;
+}
+
 double protective_separation_m(const SafetyDecisionParams& p, double robot_speed_mps,
                                double human_speed_mps) {
   const double tr = total_reaction_time(p);
@@ -180,7 +194,9 @@ PlanStatus validate_plan(const SafetyDecisionParams& p, std::span<const PlannedP
 SafetyDecision::SafetyDecision(const SafetyDecisionParams& params,
                                const PredictionParams& prediction,
                                std::span<const Eigen::Vector2d> polygon)
-    : params_(params), step_s_(prediction.step_s) {
+    : params_(params), full_view_params_(params), step_s_(prediction.step_s) {
+  full_view_params_.intrusion_distance_m =
+      std::min(params_.intrusion_distance_m, params_.depth_intrusion_distance_m);
   rectangle_ = polygon.size() < 3;
   if (!rectangle_) {
     polygon_.assign(polygon.begin(), polygon.end());
@@ -335,7 +351,10 @@ ObstacleAssessment SafetyDecision::assess(const PredictedTrack& track, double ro
     a.equivalent_separation_m = std::min(a.equivalent_separation_m, d + closing * t);
     if (d <= 0.0 && !std::isfinite(a.time_to_collision_s)) a.time_to_collision_s = t;
   }
-  decide_command(a, robot_speed);
+  // Seen with its arms by a depth camera: only the reach it cannot resolve remains.
+  const bool full_view = (track.sensor_mask & depth_sensor_mask_) != 0 &&
+                         track.max_z_m - track.min_z_m >= params_.depth_full_view_height_m;
+  decide_command(a, robot_speed, full_view);
   return a;
 }
 
@@ -377,23 +396,26 @@ ObstacleAssessment SafetyDecision::assess_occupancy(const OccupiedCellDiscs& cel
   return a;
 }
 
-void SafetyDecision::decide_command(ObstacleAssessment& a, double robot_speed) const {
-  a.required_separation_m = protective_separation_m(params_, robot_speed, a.human_speed_mps);
+void SafetyDecision::decide_command(ObstacleAssessment& a, double robot_speed,
+                                    bool full_view) const {
+  const SafetyDecisionParams& p = full_view ? full_view_params_ : params_;
+  a.intrusion_distance_m = p.intrusion_distance_m;
+  a.required_separation_m = protective_separation_m(p, robot_speed, a.human_speed_mps);
   // The scale's reference: the current speed, or the configured one if higher, so that the
   // controller applying it to its commanded speed stays below `allowed` after slowing down. RUN
   // lets the robot reach the reference speed, so RUN needs S_p at that speed.
-  const double reference = std::max(robot_speed, params_.reference_speed_mps);
+  const double reference = std::max(robot_speed, p.reference_speed_mps);
   const double run_separation = reference > robot_speed
-                                    ? protective_separation_m(params_, reference, a.human_speed_mps)
+                                    ? protective_separation_m(p, reference, a.human_speed_mps)
                                     : a.required_separation_m;
   if (a.equivalent_separation_m >= run_separation) {
     a.command = SafetyCommand::kRun;
     a.speed_scale = 1.0;
     return;
   }
-  const double allowed = max_robot_speed_mps(params_, a.equivalent_separation_m, a.human_speed_mps);
+  const double allowed = max_robot_speed_mps(p, a.equivalent_separation_m, a.human_speed_mps);
   const double scale = reference > 0.0 ? std::clamp(allowed / reference, 0.0, 1.0) : 0.0;
-  if (scale >= params_.min_speed_scale && scale > 0.0) {
+  if (scale >= p.min_speed_scale && scale > 0.0) {
     a.command = SafetyCommand::kSlow;
     a.speed_scale = scale;
   } else {
@@ -449,6 +471,7 @@ const SafetyOutput& SafetyDecision::decide(const SafetyInput& input) {
   bool robot_non_finite = false;
   // The arm, held at its current pose along the sweep, may reach beyond the footprint. Non-finite
   // discs would poison every distance: left out of the geometry, decided as contact instead.
+  depth_sensor_mask_ = input.depth_sensor_mask;
   arm_ = input.arm_discs;
   const auto finite_disc = [](const RobotDisc& d) {
     return d.centre.allFinite() && std::isfinite(d.radius_m);

@@ -375,3 +375,69 @@ TEST(FailClosed, NeverLessRestrictiveThanTheRawCellOracle) {
 
 }  // namespace
 }  // namespace safetrack
+
+namespace safetrack {
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// Item 7: the intrusion distance C of ISO 13855:2010 6.3.
+
+TEST(IntrusionDistance, Iso13855ForAHorizontalDetectionPlane) {
+  EXPECT_DOUBLE_EQ(iso13855_intrusion_distance_m(0.0), 1.2);
+  EXPECT_NEAR(iso13855_intrusion_distance_m(0.2), 1.12, 1e-12);
+  EXPECT_NEAR(iso13855_intrusion_distance_m(0.875), 0.85, 1e-12);
+  EXPECT_NEAR(iso13855_intrusion_distance_m(0.95), 0.85, 1e-12);  // not less than 850 mm
+  EXPECT_NEAR(iso13855_intrusion_distance_m(3.0), 0.85, 1e-12);
+  EXPECT_DOUBLE_EQ(iso13855_intrusion_distance_m(-0.1), 1.2);  // below the floor: the floor's
+  EXPECT_DOUBLE_EQ(iso13855_intrusion_distance_m(std::nan("")), 1.2);
+  const std::array<double, 2> heights{0.6, 0.15};
+  EXPECT_NEAR(standard_intrusion_distance_m(heights), 1.14, 1e-12);  // the lowest plane's
+  EXPECT_DOUBLE_EQ(standard_intrusion_distance_m({}), 1.2);
+  // The decision's own default is the floor plane's, the largest (detection height unknown).
+  EXPECT_DOUBLE_EQ(SafetyDecisionParams{}.intrusion_distance_m, 1.2);
+}
+
+}  // namespace
+}  // namespace safetrack
+
+namespace safetrack {
+namespace {
+
+// A track a depth camera sees over its full height gets the reach-based C; one seen by lidars
+// only, or by the camera over a short span (a leg), keeps the lidar plane's C.
+TEST(IntrusionDistance, DepthCameraFullViewGetsTheReachBasedC) {
+  SafetyDecisionParams p;  // C = 1.2 m (no lidar height known), depth C 0.21 m
+  p.plan_required = false;
+  constexpr std::uint32_t kLidar = 1U << 0;
+  constexpr std::uint32_t kDepth = 1U << 2;
+  const double x = 0.4 + 1.9;  // S_p(0.3 m/s) with C 1.2 m: 2.11 m; with 0.21 m: 1.12 m
+  const auto decide = [&](std::uint32_t mask, float min_z, float max_z) {
+    SafetyDecision decision(p, test::few_tracks());
+    Predictor predictor(test::few_tracks(), test_grid());
+    Track t = make_track(1, x, 0.0, 0.0, 0.0, false);
+    t.sensor_mask = mask;
+    t.min_z_m = min_z;
+    t.max_z_m = max_z;
+    const std::array<GridCell, 1> cell{cell_at(x, 0.0)};
+    predictor.add(t, cell);
+    SafetyInput in;
+    in.tracks = predictor.tracks();
+    in.velocity = {0.3, 0.0, 0.0};
+    in.depth_sensor_mask = kDepth;
+    const SafetyOutput& out = decision.decide(in);
+    EXPECT_EQ(out.obstacles.size(), 1U);
+    return std::pair{out.decided_command, out.obstacles[0].intrusion_distance_m};
+  };
+  const auto [lidar, lidar_c] = decide(kLidar, 0.2F, 0.2F);
+  EXPECT_NE(lidar, SafetyCommand::kRun);
+  EXPECT_DOUBLE_EQ(lidar_c, 1.2);
+  const auto [full, full_c] = decide(kLidar | kDepth, 0.1F, 1.7F);
+  EXPECT_EQ(full, SafetyCommand::kRun);
+  EXPECT_DOUBLE_EQ(full_c, 0.21);
+  const auto [leg, leg_c] = decide(kDepth, 0.1F, 0.6F);
+  EXPECT_DOUBLE_EQ(leg_c, 1.2);
+  EXPECT_EQ(leg, lidar);
+}
+
+}  // namespace
+}  // namespace safetrack

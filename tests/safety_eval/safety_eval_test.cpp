@@ -17,8 +17,17 @@
 namespace safetrack::safety_eval {
 namespace {
 
+// These tests are about the pipeline (prediction against the stationary comparison, the closed
+// loop), on the scenarios as designed: with C = 0.1 m. ISO 13855's C for the demo robot's floor
+// lidars (1.12 m, the decision's default) stops the robot at the start of crossing and in the
+// 1 m clutter aisle (docs/SAFETY.md); a test that sets C itself keeps its value.
+constexpr double kScenarioIntrusionDistanceM = 0.1;
+
 SafetyReport run(std::string_view scenario, double duration_s, bool assume_stationary,
                  SafetyRunParams p = {}) {
+  if (p.decision.intrusion_distance_m == SafetyDecisionParams{}.intrusion_distance_m) {
+    p.decision.intrusion_distance_m = kScenarioIntrusionDistanceM;
+  }
   p.duration_s = duration_s;
   p.keep_trace = true;
   p.decision.assume_stationary = assume_stationary;
@@ -175,13 +184,18 @@ TEST(SafetyEval, ClosedLoopCrossingStopsBeforeThePerson) {
     EXPECT_FALSE(open.closed_loop);
     ASSERT_TRUE(closed.closed_loop);
     ASSERT_TRUE(closed.has_person);
-    ASSERT_TRUE(closed.first_person_stop_s.has_value());
-    // The robot did stand still (actual scale 0) with the person still beside its path.
-    const auto standing =
-        std::find_if(closed.trace.begin(), closed.trace.end(),
-                     [](const CycleRecord& c) { return c.true_speed_scale == 0.0; });
-    ASSERT_NE(standing, closed.trace.end());
-    EXPECT_LT(standing->t_s, open.min_person_separation_t_s);
+    // With the upper confidence bound of the person's speed (above the floor while the walk's
+    // velocity converges) the predicted run slows the robot early enough that it need not stop.
+    ASSERT_TRUE(closed.first_person_stop_s.has_value() || !stationary);
+    ASSERT_TRUE(first_person_reaction(closed).has_value());
+    if (closed.first_person_stop_s) {
+      // The robot did stand still (actual scale 0) with the person still beside its path.
+      const auto standing =
+          std::find_if(closed.trace.begin(), closed.trace.end(),
+                       [](const CycleRecord& c) { return c.true_speed_scale == 0.0; });
+      ASSERT_NE(standing, closed.trace.end());
+      EXPECT_LT(standing->t_s, open.min_person_separation_t_s);
+    }
     EXPECT_FALSE(closed.contact);
     EXPECT_GT(closed.min_person_separation_m, 0.0);
     EXPECT_GT(closed.min_person_separation_m, open.min_person_separation_m);

@@ -92,7 +92,12 @@ int main(int argc, char** argv) {
   params.decision.human_speed_floor_mps = human_speed_floor_mps;
   params.decision.reference_speed_mps = reference_speed_mps;
   params.decision.speed_confidence_sigmas = speed_confidence_sigmas;
-  if (intrusion_distance_m >= 0.0) params.decision.intrusion_distance_m = intrusion_distance_m;
+  // As the daemon's configuration: ISO 13855 from the lidars' mounting heights unless given.
+  std::vector<double> lidar_heights;
+  for (const auto& lidar : params.rig.lidars) lidar_heights.push_back(lidar.spec.mount.z_m);
+  params.decision.intrusion_distance_m =
+      intrusion_distance_m >= 0.0 ? intrusion_distance_m
+                                  : safetrack::standard_intrusion_distance_m(lidar_heights);
   params.occupancy_backstop = !no_occupancy_backstop;
   std::vector<bool> runs;
   if (method != "stationary") runs.push_back(false);

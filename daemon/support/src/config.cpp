@@ -321,12 +321,23 @@ ConfigErrors check_consistency(const Config& config, const YamlReader* reader) {
   return errors;
 }
 
+double standard_intrusion_distance(const Config& config) {
+  std::vector<double> heights;
+  for (const SensorConfig& s : config.sensors) {
+    if (s.kind() == SensorKind::kLidar2D) heights.push_back(s.mount.z_m);
+  }
+  return standard_intrusion_distance_m(heights);
+}
+
 Expected<Config, ConfigErrors> load_config_from_string(std::string_view yaml,
                                                        const std::filesystem::path& base_dir,
                                                        std::string file_name) {
   YamlReader reader(yaml, base_dir, file_name);
   Config config;
   reader.load(config);
+  if (reader.loaded() && !reader.mark_of("safety.decision.intrusion_distance_m")) {
+    config.safety.decision.intrusion_distance_m = standard_intrusion_distance(config);
+  }
   ConfigErrors errors = reader.errors();
   if (reader.loaded()) {
     ConfigErrors more = check_consistency(config, &reader);

@@ -87,6 +87,9 @@ struct PredictedTrack {
   /// eigenvalue of its covariance: the decision's upper confidence bound of the speed.
   Eigen::Vector2d tracked_velocity{Eigen::Vector2d::Zero()};  ///< [m/s]
   double velocity_sigma_mps{0.0};                             ///< [m/s]
+  std::uint32_t sensor_mask{0};  ///< Track::sensor_mask: the sensors that saw it
+  float min_z_m{0.0F};           ///< its points' height range (Track) [m]
+  float max_z_m{0.0F};
   std::span<const PredictedStep> steps;
   std::span<const Eigen::Vector2d> shape_offsets;  ///< cell centres minus track position [m]
   double shape_extent_m{0.0};                      ///< largest |offset| [m]

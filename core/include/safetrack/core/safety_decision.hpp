@@ -53,6 +53,13 @@
 // close-range input says explicitly whether there is a value (CloseRangeInput::available):
 // "no camera / nothing computed" is not a NaN.
 //
+// Intrusion distance. C = intrusion_distance_m (ISO 13855 for the lidar planes: a person's arm
+// reaches ahead of the legs a floor lidar sees). A track that a depth camera saw
+// (SafetyInput::depth_sensor_mask) over at least depth_full_view_height_m of height is seen
+// with its arms, so only the reach the camera cannot resolve remains: C = min(C,
+// depth_intrusion_distance_m) for that track (ObstacleAssessment::intrusion_distance_m). Raw
+// cells, the close-range distance and everything else keep C.
+//
 // Command per obstacle: d_eq >= S_p(v_r): scale 1. Otherwise the largest scale s with
 // S_p(s v_r) <= d_eq, s = v_r,max(d_eq) / v_ref, v_ref = max(v_r, reference_speed_mps) (a robot
 // already slowed keeps the scale relative to its top speed, not to its slowed speed; RUN then
@@ -162,7 +169,10 @@ struct SafetyDecisionParams {
   double reaction_time_s{0.1};         ///< safetrack's worst-case latency, part of T_r [s]
   double robot_reaction_time_s{0.05};  ///< controller: stop command to braking, part of T_r [s]
   double braking_decel_mps2{1.0};      ///< guaranteed deceleration a of the robot [m/s^2]
-  double intrusion_distance_m{0.1};    ///< C [m]
+  /// C [m]. ISO 13855 for a detection plane at the floor (its largest value): what applies when
+  /// the detection height is unknown. The daemon's configuration replaces it, unless the key is
+  /// set, by standard_intrusion_distance_m() of its lidars' mounting heights.
+  double intrusion_distance_m{1.2};
   double sensing_uncertainty_m{0.05};  ///< Z_d [m]
   double robot_uncertainty_m{0.05};    ///< Z_r [m]
   double min_speed_scale{0.1};         ///< a lower scale becomes PROTECTIVE_STOP [1]
@@ -178,7 +188,11 @@ struct SafetyDecisionParams {
   double plan_start_tolerance_m{0.3};    ///< plan at t = 0 at most this far from the robot [m]
   double plan_start_tolerance_rad{0.3};  ///< and turned at most this much [rad]
   int max_obstacles{256};                ///< assessments kept per cycle (all are decided on) [1]
-  double speed_confidence_sigmas{2.0};   ///< v_h >= |v| + this many velocity sigmas [1]
+  double speed_confidence_sigmas{1.5};   ///< v_h >= |v| + this many velocity sigmas [1]
+  /// C of a track a depth camera sees over its full height: ISO 13855 C = 8 (d - 14) mm for a
+  /// detection capability d = 40 mm (a hand), 0.208 m [m].
+  double depth_intrusion_distance_m{0.21};
+  double depth_full_view_height_m{1.2};  ///< height span of "its full height" [m]
   RobotFootprintParams footprint;        ///< rectangle, unless a polygon is given
 
   template <typename Archive>
@@ -193,7 +207,10 @@ struct SafetyDecisionParams {
     a("braking_decel_mps2", braking_decel_mps2, Bounds{0.0, 50.0, Bounds::kOpenMin},
       "deceleration the robot's brakes guarantee [m/s^2]");
     a("intrusion_distance_m", intrusion_distance_m, Bounds{0.0, 5.0},
-      "intrusion distance C: how far a body part reaches before it is detected [m]");
+      "intrusion distance C: how far a body part reaches beyond where it is detected. Unset: "
+      "ISO 13855:2010 6.3 for the lowest lidar's mounting height H, C = 1.2 m - 0.4 H, at "
+      "least 0.85 m (H clamped to 0..1 m; no lidar: 1.2 m); a smaller value is below the "
+      "standard [m]");
     a("sensing_uncertainty_m", sensing_uncertainty_m, Bounds{0.0, 5.0},
       "position uncertainty of the sensing Z_d [m]");
     a("robot_uncertainty_m", robot_uncertainty_m, Bounds{0.0, 5.0},
@@ -228,8 +245,15 @@ struct SafetyDecisionParams {
       "per-obstacle assessments reported per cycle; all obstacles are decided on [1]");
     a("speed_confidence_sigmas", speed_confidence_sigmas, Bounds{0.0, 10.0},
       "every track's human speed v_h is at least its tracked speed plus this many standard "
-      "deviations of its velocity (an upper confidence bound; 2: about 98 % one-sided), moving "
-      "or not [1]");
+      "deviations of its velocity (an upper confidence bound; 1.5: about 93 % one-sided), "
+      "moving or not [1]");
+    a("depth_intrusion_distance_m", depth_intrusion_distance_m, Bounds{0.0, 5.0},
+      "intrusion distance C of a track a depth camera sees over depth_full_view_height_m of "
+      "height (its arms are seen; ISO 13855 C = 8 (d - 14) mm at d = 40 mm); never above "
+      "intrusion_distance_m [m]");
+    a("depth_full_view_height_m", depth_full_view_height_m, Bounds{0.0, 10.0},
+      "a track seen by a depth camera whose points span at least this height gets "
+      "depth_intrusion_distance_m [m]");
     a.nested("footprint", footprint);
   }
 };
@@ -264,6 +288,9 @@ struct SafetyInput {
   /// The arm's outline now (ArmEnvelope), base frame; held at this pose along the sweep and part
   /// of the robot for every distance. Empty: the footprint alone.
   std::span<const RobotDisc> arm_discs;
+  /// Bit i: sensor i (Track::sensor_mask) is a depth camera, for depth_intrusion_distance_m.
+  /// 0: none (every obstacle keeps intrusion_distance_m).
+  std::uint32_t depth_sensor_mask{0};
 };
 
 /// What the decision found for one obstacle.
@@ -278,6 +305,7 @@ struct ObstacleAssessment {
   double time_to_collision_s{std::numeric_limits<double>::infinity()};  ///< first D <= 0 [s]
   double equivalent_separation_m{0.0};                                  ///< d_eq [m]
   double human_speed_mps{0.0};                                          ///< v_h used [m/s]
+  double intrusion_distance_m{0.0};                                     ///< C used [m]
   double required_separation_m{0.0};  ///< S_p at the current speed [m]
   double speed_scale{1.0};            ///< 1 RUN, 0 STOP
   SafetyCommand command{SafetyCommand::kRun};
@@ -301,6 +329,20 @@ struct SafetyOutput {
   std::uint64_t obstacles_not_reported{0};        ///< beyond max_obstacles (still decided on)
   std::span<const ObstacleAssessment> obstacles;  ///< valid until the next decide()
 };
+
+/// Intrusion distance C of ISO 13855:2010, 6.3 (a detection zone parallel to the direction of
+/// approach, as a horizontal lidar plane is): C = 1200 mm - 0.4 H for the plane at height H above
+/// the floor, not less than 850 mm, i.e. 850 mm from H = 875 mm on. The standard allows H only
+/// within 0..1000 mm (and H >= 15 (d - 50) mm for the detection capability d); H is clamped to
+/// that range, so a plane above 1 m gets the 850 mm minimum, not less (a person may pass under
+/// it: the standard does not cover it). ISO 13855:2024 keeps 1200 mm whatever H; this follows
+/// the 2010 formula the product cites [m].
+double iso13855_intrusion_distance_m(double detection_height_m);
+/// The C every lidar detection is covered by: the largest of iso13855_intrusion_distance_m()
+/// over the planes, that of the lowest plane (an obstacle may be seen by one plane only, the
+/// lowest: a person's feet, while the arm reaches 1.2 m - 0.4 H ahead of them). No plane: 1.2 m
+/// (the plane at the floor). A configured C below this is an unsafe setting [m].
+double standard_intrusion_distance_m(std::span<const double> lidar_heights_m);
 
 /// S_p at robot speed v_r and human speed v_h (formula above) [m].
 double protective_separation_m(const SafetyDecisionParams& p, double robot_speed_mps,
@@ -345,13 +387,16 @@ class SafetyDecision {
   ObstacleAssessment assess_occupancy(const OccupiedCellDiscs& cells, double robot_speed) const;
   /// An obstacle in contact at the floor speed (a non-finite value: `non_finite`).
   ObstacleAssessment contact(double robot_speed, bool non_finite) const;
-  void decide_command(ObstacleAssessment& a, double robot_speed) const;
+  /// With `full_view`, the depth camera's C (see above).
+  void decide_command(ObstacleAssessment& a, double robot_speed, bool full_view = false) const;
   /// Distance of a base-frame point to the robot (footprint and arm discs) at sweep pose k (0
   /// inside).
   double distance_to_footprint(std::size_t k, const Eigen::Vector2d& point) const;
   Decided apply_hysteresis(const Decided& candidate, MonoTimeNs stamp_ns);
 
   SafetyDecisionParams params_;
+  SafetyDecisionParams full_view_params_;  ///< params_ with the depth camera's C
+  std::uint32_t depth_sensor_mask_{0};     ///< this cycle's
   double step_s_{0.1};
   std::vector<Eigen::Vector2d> polygon_;
   double circumradius_m_{0.0};      ///< of the footprint

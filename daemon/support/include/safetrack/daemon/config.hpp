@@ -492,6 +492,11 @@ std::string effective_config_yaml(const Config& config);
 /// e.g. "odometry disabled: robot assumed stationary". Log them at start-up.
 std::vector<std::string> assumptions(const Config& config);
 
+/// ISO 13855 intrusion distance C for the config's lidars (standard_intrusion_distance_m of
+/// their mounting heights): the default of safety.decision.intrusion_distance_m when the key is
+/// not set, and the least C that is not an unsafe setting [m].
+double standard_intrusion_distance(const Config& config);
+
 /// Whether any sensor or input is simulated (then `simulation` is required).
 bool needs_simulation(const Config& config);
 
