@@ -8,6 +8,11 @@
 //
 // Run (Release or RelWithDebInfo, not sanitized):
 //   bench_decision --benchmark_repetitions=5
+//
+// Measured (RelWithDebInfo, a 2-core machine shared with other builds; medians of 5, us per
+// decide(); two runs): 10 objects 10 / 12 (backstop off / on, 40 cells), 100 objects 74-75 / 85
+// (400 cells), 1000 objects 194-195 / 262-358 (256 tracks, 4000 cells). The backstop adds about
+// 0.02-0.04 us per cell; the cycle period is 50 ms.
 #include <benchmark/benchmark.h>
 
 #include <array>
