@@ -27,7 +27,7 @@ function(safetrack_dds_test target)
 endfunction()
 
 safetrack_dds_test(safetrack_dds_endpoints_test endpoints_test.cpp deadline_test.cpp
-                   context_test.cpp)
+                   context_test.cpp writers_test.cpp)
 # Own binary: it links the counting global operator new of tests/support.
 safetrack_dds_test(safetrack_dds_messages_test messages_test.cpp)
 target_link_libraries(safetrack_dds_messages_test PRIVATE safetrack_test_alloc_counter)

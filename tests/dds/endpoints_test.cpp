@@ -15,66 +15,15 @@
 #include <vector>
 
 #include "dds_test_support.hpp"
+#include "endpoints_fixture.hpp"
 #include "safetrack/ipc/dds/context.hpp"
 
 namespace safetrack::ipc::dds {
 namespace {
 
 using std::chrono::milliseconds;
+using test::EndpointsTest;
 using test::wait_until;
-
-class EndpointsTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    test::use_loopback_config();
-    auto ctx = DdsContext::create(DdsContextOptions::for_domain(test::test_domain_id()));
-    ASSERT_TRUE(ctx) << ctx.error().message;
-    context_.emplace(std::move(*ctx));
-    robot_ = test::unique_robot_id(::testing::UnitTest::GetInstance()->current_test_info()->name());
-  }
-
-  template <typename Topic>
-  Writer<Topic> make_writer(WriterOptions options = {}) {
-    if (options.robot_id.empty()) {
-      options.robot_id = robot_;
-    }
-    auto w = Writer<Topic>::create(*context_, options);
-    EXPECT_TRUE(w) << w.error().message;
-    return std::move(*w);
-  }
-
-  template <typename Topic>
-  Reader<Topic> make_reader(ReaderOptions options = {}) {
-    auto r = Reader<Topic>::create(*context_, options);
-    EXPECT_TRUE(r) << r.error().message;
-    return std::move(*r);
-  }
-
-  static ReaderOptions for_robot(const std::string& robot) {
-    return ReaderOptions::for_robot(robot);
-  }
-
-  /// Polls try_take_latest until a sample arrives (at most 5 s).
-  template <typename Topic>
-  bool receive(Reader<Topic>& reader, typename Topic::Sample& out) {
-    return wait_until([&] {
-      auto r = reader.try_take_latest(out);
-      EXPECT_TRUE(r) << r.error().message;
-      return r && *r == TakeResult::kNewData;
-    });
-  }
-
-  template <typename Topic>
-  void expect_matched(Reader<Topic>& reader) {
-    ASSERT_TRUE(wait_until([&] {
-      auto s = reader.status();
-      return s && s->matched_writers > 0;
-    }));
-  }
-
-  std::optional<DdsContext> context_;
-  std::string robot_;
-};
 
 std::array<double, 16> covariance_pattern(double base) {
   std::array<double, 16> c{};

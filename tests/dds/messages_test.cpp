@@ -202,6 +202,7 @@ TEST(BuilderAllocationTest, WriteAndTakeIntoPrebuiltSamplesDoNotAllocate) {
     auto c = cmd_reader->try_take_latest(cmd_out);
     failures += (r && c) ? 0 : 1;
     received += (r && *r == TakeResult::kNewData) ? 1 : 0;
+    failures += reader->active_writers().count <= 1 ? 0 : 1;  // the daemon asks every poll
   }
   const std::size_t allocations = counter.allocations();
   EXPECT_EQ(allocations, 0U);

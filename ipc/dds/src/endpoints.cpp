@@ -2,9 +2,13 @@
 
 #include <dds/dds.h>
 
+#include <time.h>
+
 #include <algorithm>
+#include <array>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <string>
 #include <utility>
 
@@ -56,6 +60,12 @@ ReaderCore::ReaderCore(ReaderCore&& other) noexcept
     : topic(std::exchange(other.topic, 0)),
       reader(std::exchange(other.reader, 0)),
       filter(std::move(other.filter)),
+      robot_reader(other.robot_reader),
+      instance(other.instance),
+      max_instance_takes(other.max_instance_takes),
+      writer_window_ns(other.writer_window_ns),
+      writers(other.writers),
+      untracked_writer_ns(other.untracked_writer_ns),
       scratch(std::exchange(other.scratch, nullptr)),
       descriptor(other.descriptor) {}
 
@@ -65,6 +75,12 @@ ReaderCore& ReaderCore::operator=(ReaderCore&& other) noexcept {
     topic = std::exchange(other.topic, 0);
     reader = std::exchange(other.reader, 0);
     filter = std::move(other.filter);
+    robot_reader = other.robot_reader;
+    instance = other.instance;
+    max_instance_takes = other.max_instance_takes;
+    writer_window_ns = other.writer_window_ns;
+    writers = other.writers;
+    untracked_writer_ns = other.untracked_writer_ns;
     scratch = std::exchange(other.scratch, nullptr);
     descriptor = other.descriptor;
   }
@@ -474,12 +490,17 @@ DdsResult<Reader<Topic>> Reader<Topic>::create(DdsContext& context, const Reader
   r.core_.filter = std::make_unique<detail::RobotFilter>();
   r.core_.descriptor = detail::Ops<Topic>::descriptor();
   r.core_.scratch = dds_alloc(detail::Ops<Topic>::descriptor()->m_size);  // zeroed
-  if (!r.core_.filter->id.assign(options.robot_id) || options.history_depth < 1) {
-    return Unexpected{DdsError{
-        DdsErrc::kInvalidArgument, 0,
-        std::string("reader for '") + Topic::kName + "': robot_id must have at most " +
-            std::to_string(limits::kRobotIdMaxLength) + " bytes and no NUL, history_depth >= 1"}};
+  if (!r.core_.filter->id.assign(options.robot_id) || options.history_depth < 1 ||
+      options.writer_window.count() <= 0) {
+    return Unexpected{DdsError{DdsErrc::kInvalidArgument, 0,
+                               std::string("reader for '") + Topic::kName +
+                                   "': robot_id must have at most " +
+                                   std::to_string(limits::kRobotIdMaxLength) +
+                                   " bytes and no NUL, history_depth >= 1, writer_window > 0"}};
   }
+  r.core_.robot_reader = !options.robot_id.empty();
+  r.core_.max_instance_takes = static_cast<std::uint32_t>(options.history_depth) + 1;
+  r.core_.writer_window_ns = options.writer_window.count();
   // A topic entity of its own, so that the robot filter applies to this reader only.
   const dds_entity_t topic = dds_create_topic(
       context.participant(), detail::Ops<Topic>::descriptor(), Topic::kName, nullptr, nullptr);
@@ -521,60 +542,172 @@ DdsResult<Reader<Topic>> Reader<Topic>::create(DdsContext& context, const Reader
 namespace detail {
 namespace {
 
+std::int64_t monotonic_now_ns() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return std::int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
+}
+
+Guid matched_writer_guid(dds_entity_t reader, dds_instance_handle_t writer) {
+  Guid guid{};
+  if (dds_builtintopic_endpoint_t* ep = dds_get_matched_publication_data(reader, writer)) {
+    std::memcpy(guid.data(), ep->key.v, guid.size());
+    dds_builtintopic_free_endpoint(ep);
+  }
+  return guid;
+}
+
+/// Remembers that `writer` delivered a sample of the robot's instance at `now_ns`. An entry
+/// whose writer has been silent for the window is reused, so the table never fills with
+/// writers that are gone.
+void note_writer(ReaderCore& core, dds_instance_handle_t writer, std::int64_t now_ns) {
+  WriterInfo* free_entry = nullptr;
+  for (WriterInfo& w : core.writers) {
+    if (w.handle == writer) {
+      w.last_sample_ns = now_ns;
+      return;
+    }
+    if (free_entry == nullptr &&
+        (w.handle == 0 || now_ns - w.last_sample_ns > core.writer_window_ns)) {
+      free_entry = &w;
+    }
+  }
+  if (free_entry == nullptr) {
+    core.untracked_writer_ns = now_ns;
+    return;
+  }
+  *free_entry = WriterInfo{writer, matched_writer_guid(core.reader, writer), now_ns};
+}
+
 /// Takes one sample at a time into the reader's scratch C sample (no loan: a returned loan has
 /// its sequence buffers freed, so every take would allocate and zero them again) and copies the
 /// chosen one into `out`. latest: the newest valid sample by source timestamp of everything
-/// queued; otherwise the first valid sample.
+/// taken; otherwise the first valid sample.
 template <typename Topic>
-DdsResult<TakeResult> take(ReaderCore& core, typename Topic::Sample& out, bool latest) {
-  using C = typename Ops<Topic>::C;
-  void* buf[1] = {core.scratch};
-  dds_sample_info_t info{};
-  TakeResult result = TakeResult::kNoData;
-  dds_time_t best_ts = std::numeric_limits<dds_time_t>::min();
-  bool newest_failed = false;
-  DdsError copy_error;
-  for (;;) {
-    const dds_return_t n = dds_take(core.reader, buf, &info, 1, 1);
-    if (n < 0) {
-      return Unexpected{make_error(DdsErrc::kTake, n, "dds_take", Topic::kName)};
-    }
-    if (n == 0) {
-      break;
-    }
-    // Invalid samples only announce instance state changes (writer gone, disposed).
-    if (!info.valid_data || info.source_timestamp < best_ts) {
-      continue;
-    }
-    best_ts = info.source_timestamp;
-    auto copied = Ops<Topic>::copy_in(*static_cast<const C*>(core.scratch), out);
-    newest_failed = !copied.has_value();
-    if (copied) {
-      result = TakeResult::kNewData;
+class Take {
+ public:
+  Take(ReaderCore& core, typename Topic::Sample& out, bool latest)
+      : core_(core), out_(out), latest_(latest) {}
+
+  DdsResult<TakeResult> run() {
+    if (!core_.robot_reader) {
+      // Every robot: everything queued, as tools expect.
+      while (!done_ && step(dds_take(core_.reader, buf_, &info_, 1, 1))) {
+      }
     } else {
-      copy_error = copied.error();
+      // This robot's instance first: the KEEP_LAST depth bounds it.
+      for (std::uint32_t i = 0; !done_ && core_.instance != 0 && i < core_.max_instance_takes;
+           ++i) {
+        const dds_return_t n = dds_take_instance(
+            core_.reader, buf_, &info_, 1, 1, static_cast<dds_instance_handle_t>(core_.instance));
+        if (n == DDS_RETCODE_PRECONDITION_NOT_MET) {
+          core_.instance = 0;  // the instance went (no writers, all taken): learn it again
+          break;
+        }
+        if (!step(n)) break;
+      }
+      // Then a bounded drain of the rest: other robots' disposals (the topic filter does not
+      // apply to samples without data, so each creates an instance here) and this robot's
+      // samples under a new instance handle.
+      const std::uint32_t budget =
+          kMaxForeignTakes + (core_.instance == 0 ? core_.max_instance_takes : 0);
+      for (std::uint32_t i = 0; !done_ && i < budget; ++i) {
+        if (!step(dds_take(core_.reader, buf_, &info_, 1, 1))) break;
+      }
     }
-    if (!latest) {
-      break;
+    if (error_) return Unexpected{std::move(*error_)};
+    if (newest_failed_) return Unexpected{std::move(copy_error_)};
+    return result_;
+  }
+
+ private:
+  using C = typename Ops<Topic>::C;
+
+  /// Handles the result `n` of one take. @return whether to take again.
+  bool step(dds_return_t n) {
+    if (n < 0) {
+      error_ = make_error(DdsErrc::kTake, n, "dds_take", Topic::kName);
+      return false;
     }
+    if (n == 0) return false;
+    // Invalid samples only announce instance state changes (writer gone, disposed).
+    if (!info_.valid_data) return true;
+    if (core_.robot_reader) {
+      core_.instance = info_.instance_handle;
+      if (now_ns_ == 0) now_ns_ = monotonic_now_ns();
+      note_writer(core_, info_.publication_handle, now_ns_);
+    }
+    if (info_.source_timestamp < best_ts_) return true;
+    best_ts_ = info_.source_timestamp;
+    auto copied = Ops<Topic>::copy_in(*static_cast<const C*>(core_.scratch), out_);
+    newest_failed_ = !copied.has_value();
+    if (copied) {
+      result_ = TakeResult::kNewData;
+    } else {
+      copy_error_ = copied.error();
+    }
+    done_ = !latest_;
+    return !done_;
   }
-  if (newest_failed) {
-    return Unexpected{std::move(copy_error)};
-  }
-  return result;
-}
+
+  ReaderCore& core_;
+  typename Topic::Sample& out_;
+  const bool latest_;
+  void* buf_[1] = {core_.scratch};
+  dds_sample_info_t info_{};
+  TakeResult result_ = TakeResult::kNoData;
+  dds_time_t best_ts_ = std::numeric_limits<dds_time_t>::min();
+  std::int64_t now_ns_ = 0;  ///< read once, at the first valid sample
+  bool done_ = false;
+  bool newest_failed_ = false;
+  DdsError copy_error_;
+  std::optional<DdsError> error_;
+};
 
 }  // namespace
 }  // namespace detail
 
 template <typename Topic>
 DdsResult<TakeResult> Reader<Topic>::try_take_latest(Sample& out) {
-  return detail::take<Topic>(core_, out, true);
+  return detail::Take<Topic>(core_, out, true).run();
 }
 
 template <typename Topic>
 DdsResult<TakeResult> Reader<Topic>::try_take_next(Sample& out) {
-  return detail::take<Topic>(core_, out, false);
+  return detail::Take<Topic>(core_, out, false).run();
+}
+
+template <typename Topic>
+ActiveWriters Reader<Topic>::active_writers() {
+  ActiveWriters out;
+  if (!core_.robot_reader) return out;
+  const std::int64_t now = detail::monotonic_now_ns();
+  const auto active = [&](const WriterInfo& w) {
+    return w.handle != 0 && now - w.last_sample_ns <= core_.writer_window_ns;
+  };
+  const auto count = std::count_if(core_.writers.begin(), core_.writers.end(), active);
+  if (count > 1) {
+    // Only then is it worth asking which writers still exist: one that was deleted (or whose
+    // lease expired) ends the conflict now, not a window later.
+    std::array<dds_instance_handle_t, 64> matched{};
+    const dds_return_t n =
+        dds_get_matched_publications(core_.reader, matched.data(), matched.size());
+    if (n >= 0 && static_cast<std::size_t>(n) <= matched.size()) {
+      for (WriterInfo& w : core_.writers) {
+        if (w.handle != 0 &&
+            std::find(matched.begin(), matched.begin() + n, w.handle) == matched.begin() + n) {
+          w = WriterInfo{};
+        }
+      }
+    }
+  }
+  for (const WriterInfo& w : core_.writers) {
+    if (active(w)) out.writers[out.count++] = w;
+  }
+  if (core_.untracked_writer_ns != 0 && now - core_.untracked_writer_ns <= core_.writer_window_ns) {
+    ++out.count;  // at least one more
+  }
+  return out;
 }
 
 template <typename Topic>
@@ -613,6 +746,18 @@ DdsResult<std::uint32_t> Reader<Topic>::missed_deadlines() const {
         detail::make_error(DdsErrc::kStatus, rc, "requested deadline status", Topic::kName)};
   }
   return deadline.total_count;
+}
+
+std::string guid_text(const Guid& guid) {
+  std::string text;
+  text.reserve(2 * guid.size() + 3);
+  constexpr char kHex[] = "0123456789abcdef";
+  for (std::size_t i = 0; i < guid.size(); ++i) {
+    if (i > 0 && i % 4 == 0) text += ':';
+    text += kHex[guid[i] >> 4];
+    text += kHex[guid[i] & 0xF];
+  }
+  return text;
 }
 
 template class Writer<TracksTopic>;

@@ -13,8 +13,11 @@
 //
 // Threading: one writer or reader must not be used by two threads at once (@concurrent: no);
 // different endpoints may be used concurrently.
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <string>
 
 #include "safetrack/ipc/dds/context.hpp"
 #include "safetrack/ipc/dds/error.hpp"
@@ -27,6 +30,33 @@ enum class TakeResult : std::uint8_t {
   kNoData,   ///< nothing new; the destination sample is unchanged
   kNewData,  ///< the destination sample holds a newly received sample
 };
+
+/// A DDS GUID (16 bytes: participant prefix, entity id).
+using Guid = std::array<std::uint8_t, 16>;
+/// "0110abcd:12345678:9abcdef0:00000103", the four big-endian words as Cyclone's traces print
+/// them.
+std::string guid_text(const Guid& guid);
+
+/// A writer that delivered samples of a robot reader's robot.
+struct WriterInfo {
+  std::uint64_t handle{0};         ///< its publication handle (dds_instance_handle_t) here
+  Guid guid{};                     ///< its GUID; all zero if Cyclone could not say
+  std::int64_t last_sample_ns{0};  ///< host CLOCK_MONOTONIC when its newest sample was taken
+};
+
+/// Writers a robot reader remembers at once; more are counted but not named.
+inline constexpr std::size_t kMaxTrackedWriters = 8;
+
+/// The distinct writers of a robot reader's robot whose newest sample was taken within the
+/// reader's writer window. Each topic is keyed by robot id, so more than one is a conflict:
+/// two sources claim to be this robot's odometry (or joints, or plan).
+struct ActiveWriters {
+  std::uint32_t count{0};                                ///< may exceed `writers.size()`
+  std::array<WriterInfo, kMaxTrackedWriters> writers{};  ///< the first min(count, size)
+};
+
+/// Other instances' state-change notices a robot reader takes (and drops) per take call.
+inline constexpr std::uint32_t kMaxForeignTakes = 16;
 
 namespace detail {
 
@@ -65,6 +95,15 @@ class ReaderCore {
   std::int32_t reader{0};
   /// Robot id the topic filter compares with; heap-held so that its address survives moves.
   std::unique_ptr<RobotFilter> filter;
+  bool robot_reader{false};  ///< the filter is set: every valid sample is of one robot
+  /// That robot's instance in this reader, learnt from its first sample (0: not known).
+  std::uint64_t instance{0};
+  std::uint32_t max_instance_takes{1};  ///< per call: the KEEP_LAST depth plus a state change
+  std::int64_t writer_window_ns{0};
+  /// Writers of the robot's instance, by publication handle (0: free).
+  std::array<WriterInfo, kMaxTrackedWriters> writers{};
+  /// Writers that found no free entry: the newest time one of them delivered.
+  std::int64_t untracked_writer_ns{0};
   /// Cyclone-owned C sample that dds_take deserializes into. Its sequence buffers grow to the
   /// largest sample seen and are then reused, so taking allocates only while warming up.
   void* scratch{nullptr};
@@ -124,7 +163,19 @@ class Reader {
   DdsResult<TakeResult> try_take_latest(Sample& out);
   /// Takes the oldest queued valid sample (of one of the matching robots) into `out`, for tools
   /// that want every sample. Same return values as try_take_latest.
+  ///
+  /// A robot reader (ReaderOptions::robot_id set) takes from that robot's instance first, then
+  /// at most kMaxForeignTakes state-change notices of other instances (other robots' disposals:
+  /// their data never enters this reader, Cyclone's topic filter drops it on arrival). Its work
+  /// per call is therefore bounded by history_depth + 1 + kMaxForeignTakes samples, whatever
+  /// other robots send. It also notes the writer of each sample it takes (active_writers).
   DdsResult<TakeResult> try_take_next(Sample& out);
+
+  /// Robot readers: the writers of this robot whose newest sample was taken within the last
+  /// ReaderOptions::writer_window (counted since the first take). A writer no longer matched
+  /// (deleted, or its lease expired) is forgotten at once. Allocates only when a writer is
+  /// first seen (its GUID is looked up). Always empty for a reader of every robot.
+  ActiveWriters active_writers();
 
   DdsResult<ReaderStatus> status() const;
   /// Requested-deadline misses since creation (DDS_REQUESTED_DEADLINE_MISSED_STATUS total).

@@ -105,6 +105,9 @@ struct ReaderOptions {
   /// offer a deadline at most this long match (RxO).
   std::optional<std::chrono::nanoseconds> deadline;
   std::int32_t history_depth{1};  ///< samples kept per robot until taken (KEEP_LAST depth)
+  /// Robot readers only: a writer of the robot counts as active for this long after its newest
+  /// sample was taken (Reader::active_writers). Must be positive.
+  std::chrono::nanoseconds writer_window{std::chrono::seconds(2)};
   /// Request BEST_EFFORT + VOLATILE + no deadline, so that a writer of any QoS matches (for
   /// monitoring tools). Such a reader gets no history on joining.
   bool match_any_writer{false};
