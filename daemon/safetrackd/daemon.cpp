@@ -78,6 +78,9 @@ void log_warnings(spdlog::logger& log, const std::vector<std::string>& warnings)
   for (const std::string& w : warnings) log.warn("{}", w);
 }
 
+/// KEEP_LAST depth of the input readers: samples of this robot one 2 ms poll may find queued.
+constexpr std::int32_t kInputHistoryDepth = 8;
+
 ipc::dds::SafetyCommandKind to_dds(SafetyCommand c) {
   switch (c) {
     case SafetyCommand::kRun:
@@ -316,6 +319,13 @@ Status<std::string> Daemon::configure_inputs() {
     ipc::dds::ReaderOptions o = ipc::dds::ReaderOptions::for_robot(config_.robot_id);
     o.deadline =
         std::max<std::chrono::nanoseconds>(std::chrono::milliseconds(deadline_ms), writer_default);
+    // Every sample of this robot waits for the next 2 ms poll, so that each writer of the
+    // instance is seen (a second writer is an input conflict) even if another writes meanwhile.
+    o.history_depth = kInputHistoryDepth;
+    // A writer counts for two deadlines, at least 2 s: a second writer that publishes rarely
+    // keeps the conflict up instead of letting it flicker.
+    o.writer_window = std::max<std::chrono::nanoseconds>(2 * std::chrono::milliseconds(deadline_ms),
+                                                         std::chrono::seconds(2));
     return o;
   };
   if (in.odometry.enabled && in.odometry.source == OdometrySource::kDds) {
@@ -400,6 +410,41 @@ void Daemon::inputs_loop() {
     return true;
   };
 
+  // Several writers of this robot's instance of an input: a conflict (fail-safe, named). Checked
+  // every poll, right after the take that noted the writers.
+  const auto watch_writers = [&](auto& reader, InputCounters& c, std::string_view input,
+                                 MonoTimeNs now) {
+    if (!reader) return;
+    const ipc::dds::ActiveWriters w = reader->active_writers();
+    const bool conflict = w.count > 1;
+    std::string names;
+    if (conflict) {
+      for (std::size_t i = 0; i < InputCounters::kNamedInputWriters; ++i) {
+        std::array<std::uint64_t, 2> halves{};
+        if (i < std::min<std::size_t>(w.count, w.writers.size())) {
+          std::memcpy(halves.data(), w.writers[i].guid.data(), sizeof halves);
+        }
+        c.writer_guids[i][0].store(halves[0], std::memory_order_relaxed);
+        c.writer_guids[i][1].store(halves[1], std::memory_order_relaxed);
+      }
+    }
+    c.writers.store(w.count, std::memory_order_relaxed);
+    if (conflict == c.conflict.load(std::memory_order_relaxed)) return;
+    c.conflict.store(conflict, std::memory_order_relaxed);
+    if (conflict) {
+      for (std::size_t i = 0; i < std::min<std::size_t>(w.count, w.writers.size()); ++i) {
+        names += (i > 0 ? ", " : "") + ipc::dds::guid_text(w.writers[i].guid);
+      }
+      log.log(spdlog::level::err, std::string(input) + ".writers",
+              fmt::format("{}: {} writers of robot '{}' ({}): input conflict, fail-safe", input,
+                          w.count, config_.robot_id, names),
+              now);
+    } else {
+      log.log(spdlog::level::info, std::string(input) + ".one_writer",
+              fmt::format("{}: one writer again: input conflict over", input), now);
+    }
+  };
+
   while (!stop_requested_.load(std::memory_order_relaxed)) {
     timer.wait_next();
     const MonoTimeNs now = mono_now_ns();
@@ -434,6 +479,9 @@ void Daemon::inputs_loop() {
       if (why != InputRejection::kNone) reject(plan_counters_, "plan", why, now);
       plan_in_->publish();
     }
+    watch_writers(odometry_reader_, odometry_counters_, "odometry", now);
+    watch_writers(joint_reader_, joint_counters_, "joint states", now);
+    watch_writers(plan_reader_, plan_counters_, "plan", now);
     if (now >= next_status_ns) {
       // Reader status, for health: a writer with incompatible QoS never delivers anything.
       const auto poll = [](const auto& reader, InputCounters& c) {
@@ -685,6 +733,14 @@ void Daemon::fusion_loop() {
         safety_in.plan = {planned.data(), n};
       }
     }
+
+    // BEGIN input conflict (helper `inputs`; the policy function takes a per-input conflict).
+    if (odometry_counters_.conflict.load(std::memory_order_relaxed) ||
+        joint_counters_.conflict.load(std::memory_order_relaxed) ||
+        plan_counters_.conflict.load(std::memory_order_relaxed)) {
+      causes |= kCauseInputConflict;
+    }
+    // END input conflict
 
     // Safety decision: predicted tracks against the robot's plan (or its velocity held).
     predictor.predict(cycle.tracker());
@@ -1099,6 +1155,30 @@ void Daemon::add_input_messages(const SnapshotHeader& h, ipc::dds::HealthSample&
   };
   rejected(odometry_counters_, "odometry");
   rejected(joint_counters_, "joint states");
+  // "odometry: 2 writers of this robot (input conflict, fail-safe): <GUID>, <GUID>", as many
+  // GUIDs as the health text holds.
+  const auto conflict = [&](const InputCounters& c, std::string_view input) {
+    if (!c.conflict.load(std::memory_order_relaxed)) return;
+    const std::uint32_t n = c.writers.load(std::memory_order_relaxed);
+    std::string text =
+        fmt::format("{}: {} writers of this robot (input conflict, fail-safe):", input, n);
+    std::uint32_t named = 0;
+    for (; named < std::min<std::size_t>(n, InputCounters::kNamedInputWriters); ++named) {
+      const std::array<std::uint64_t, 2> halves{
+          c.writer_guids[named][0].load(std::memory_order_relaxed),
+          c.writer_guids[named][1].load(std::memory_order_relaxed)};
+      ipc::dds::Guid guid{};
+      std::memcpy(guid.data(), halves.data(), sizeof halves);
+      const std::string g = ipc::dds::guid_text(guid);
+      if (text.size() + g.size() + 6 > ipc::dds::limits::kTextMaxLength) break;
+      text += (named > 0 ? ", " : " ") + g;
+    }
+    if (named < n) text += ", ...";
+    (void)health.add_message(text);
+  };
+  conflict(odometry_counters_, "odometry");
+  conflict(joint_counters_, "joint states");
+  conflict(plan_counters_, "plan");
   const auto qos = [&](const InputCounters& c, std::string_view input, std::string_view topic) {
     const std::uint32_t n = c.incompatible_qos.load(std::memory_order_relaxed);
     if (n == 0) return;

@@ -73,6 +73,14 @@ struct InputCounters {
   std::atomic<std::uint32_t> matched_writers{0};
   std::atomic<std::uint32_t> incompatible_qos{0};
   std::atomic<std::uint32_t> missed_deadlines{0};
+  // Writers of this robot's instance within the reader's writer window (input thread, every
+  // poll). More than one: an input conflict, a fail-safe cause. The GUIDs of the first
+  // kNamedInputWriters name them in health; a reader may see a half-updated GUID while the set
+  // changes (they only name, nothing decides on them).
+  static constexpr std::size_t kNamedInputWriters = 4;
+  std::atomic<std::uint32_t> writers{0};
+  std::atomic<bool> conflict{false};
+  std::array<std::array<std::atomic<std::uint64_t>, 2>, kNamedInputWriters> writer_guids{};
 };
 
 /// Checks an odometry sample. `previous_stamp_ns` is the last accepted one.

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <fstream>
 #include <functional>
+#include <iostream>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -244,6 +245,106 @@ TEST_F(RobotInputsFixture, JointStatesUnknownNameIsRejectedAndLossFailsSafe) {
   EXPECT_TRUE(input_stale(last));
   EXPECT_EQ(last.command.command, dds::SafetyCommandKind::kProtectiveStop);
   EXPECT_NE(log().find("no_such_joint"), std::string::npos) << log();
+}
+
+/// The odometry sample a writer of this robot publishes: stationary at `x_m` in the odom frame.
+dds::OdometryData odometry_at(double x_m) {
+  dds::OdometryData o = odometry_now();
+  o.pose_odom.x_m = x_m;
+  return o;
+}
+
+bool input_conflict(const Observed& o) {
+  return (o.command.fault_bits & dds::fault_bit(dds::SafetyReason::kInputConflict)) != 0;
+}
+
+// A second writer of this robot's odometry (another process publishing under the same robot id,
+// its poses 5 m away) is an input conflict: the command is the fail-safe one with reason
+// input_conflict, never RUN while both write, and health names the input and its writers. Once
+// the second writer is silent for the writer window, the command runs again.
+TEST_F(RobotInputsFixture, TwoOdometryWritersOfThisRobotAreAConflictAndFailSafe) {
+  open_dds();
+  auto first = dds::OdometryWriter::create(*context, dds::WriterOptions::for_robot(robot));
+  ASSERT_TRUE(first) << first.error().message;
+  auto second = dds::OdometryWriter::create(*context, dds::WriterOptions::for_robot(robot));
+  ASSERT_TRUE(second) << second.error().message;
+  std::atomic<bool> second_writes{false};
+  const PublishersStop stop_guard{this};
+  publish_every(20ms, [&] {
+    (void)first->write(odometry_at(0.0));
+    std::this_thread::sleep_for(10ms);
+    if (second_writes.load()) (void)second->write(odometry_at(5.0));
+  });
+  start_daemon(write_config("  odometry: {enabled: true, source: dds, deadline_ms: 200}\n"));
+  const auto alone = observe(3000ms);
+  ASSERT_FALSE(alone.empty()) << log();
+  EXPECT_EQ(alone.back().command.command, dds::SafetyCommandKind::kRun) << log();
+  EXPECT_FALSE(input_conflict(alone.back()));
+
+  second_writes.store(true);
+  const auto both = observe(3000ms);
+  second_writes.store(false);
+  const auto first_conflict = std::find_if(both.begin(), both.end(), input_conflict);
+  ASSERT_NE(first_conflict, both.end()) << log();
+  for (auto it = first_conflict; it != both.end(); ++it) {
+    EXPECT_NE(it->command.command, dds::SafetyCommandKind::kRun) << "RUN during the conflict";
+    EXPECT_TRUE(input_conflict(*it));
+  }
+  const Observed& last = both.back();
+  EXPECT_EQ(last.command.command, dds::SafetyCommandKind::kProtectiveStop);
+  EXPECT_EQ(last.command.reason, dds::SafetyReason::kInputConflict);
+  EXPECT_EQ(last.health, dds::HealthState::kFault);
+  EXPECT_TRUE(mentions(last, "odometry: 2 writers")) << testing::PrintToString(last.messages);
+
+  // The second writer is still matched but silent: the conflict ends after the writer window
+  // (2 s for odometry with a 200 ms deadline) and the command runs again. (The tracker saw the
+  // 5 m jumps, so a track may stop the robot for a while after: wait for RUN, do not time it.)
+  std::vector<Observed> after;
+  const auto runs_again = [&] {
+    const auto more = observe(500ms);
+    after.insert(after.end(), more.begin(), more.end());
+    return !after.empty() && after.back().command.command == dds::SafetyCommandKind::kRun &&
+           !input_conflict(after.back());
+  };
+  bool ran = false;
+  for (int i = 0; i < 40 && !ran; ++i) ran = runs_again();
+  EXPECT_TRUE(ran) << log();
+  ASSERT_FALSE(after.empty());
+  EXPECT_FALSE(mentions(after.back(), "writers")) << testing::PrintToString(after.back().messages);
+}
+
+// Another robot's odometry flooding the domain while this robot's flows normally: the input
+// thread takes only this robot's samples, so the odometry never goes stale and the command
+// keeps running.
+TEST_F(RobotInputsFixture, FloodOfAnotherRobotsOdometryDoesNotDisturbThisRobots) {
+  open_dds();
+  auto mine = dds::OdometryWriter::create(*context, dds::WriterOptions::for_robot(robot));
+  ASSERT_TRUE(mine) << mine.error().message;
+  auto theirs =
+      dds::OdometryWriter::create(*context, dds::WriterOptions::for_robot(robot + "_other"));
+  ASSERT_TRUE(theirs) << theirs.error().message;
+  const PublishersStop stop_guard{this};
+  publish_every(20ms, [&] { (void)mine->write(odometry_now()); });
+  start_daemon(write_config("  odometry: {enabled: true, source: dds, deadline_ms: 200}\n"));
+  const auto before = observe(2000ms);
+  ASSERT_FALSE(before.empty()) << log();
+  ASSERT_EQ(before.back().command.command, dds::SafetyCommandKind::kRun) << log();
+
+  // 100 samples every 5 ms: 20,000 a second, 400 times this robot's rate.
+  constexpr int kFloodBurst = 100;
+  std::atomic<std::uint64_t> flooded{0};
+  publish_every(5ms, [&] {
+    for (int i = 0; i < kFloodBurst; ++i) (void)theirs->write(odometry_at(5.0));
+    flooded.fetch_add(kFloodBurst);
+  });
+  const auto during = observe(5000ms);
+  ASSERT_FALSE(during.empty()) << log();
+  for (const Observed& o : during) {
+    EXPECT_FALSE(input_stale(o)) << testing::PrintToString(o.messages);
+    EXPECT_FALSE(input_conflict(o));
+    EXPECT_EQ(o.command.command, dds::SafetyCommandKind::kRun);
+  }
+  std::cerr << "flooded " << flooded.load() << " samples of another robot\n";
 }
 
 enum class PlanFault { kNone, kTimesNotIncreasing, kNotFinite, kUnknownJoint };
