@@ -391,8 +391,49 @@ void Daemon::inputs_loop() {
         now);
     detail.clear();
   };
-  // kNewData: a sample to check; false: nothing (or an error, counted).
-  const auto took = [&](auto result, InputCounters& c, std::string_view input, MonoTimeNs now) {
+  // Several writers of this robot's instance of an input: a conflict (fail-safe, named). Checked
+  // every poll, right after the take that noted the writers.
+  const auto watch_writers = [&](auto& reader, InputCounters& c, std::string_view input,
+                                 MonoTimeNs now) {
+    if (!reader) return;
+    const ipc::dds::ActiveWriters w = reader->active_writers();
+    const bool conflict = w.count > 1;
+    if (conflict) {
+      for (std::size_t i = 0; i < InputCounters::kNamedInputWriters; ++i) {
+        std::array<std::uint64_t, 2> halves{};
+        if (i < std::min<std::size_t>(w.count, w.writers.size())) {
+          std::memcpy(halves.data(), w.writers[i].guid.data(), sizeof halves);
+        }
+        c.writer_guids[i][0].store(halves[0], std::memory_order_relaxed);
+        c.writer_guids[i][1].store(halves[1], std::memory_order_relaxed);
+      }
+    }
+    c.writers.store(w.count, std::memory_order_relaxed);
+    if (conflict == c.conflict.load(std::memory_order_relaxed)) return;
+    c.conflict.store(conflict, std::memory_order_relaxed);
+    if (conflict) {
+      std::string names;
+      for (std::size_t i = 0; i < std::min<std::size_t>(w.count, w.writers.size()); ++i) {
+        names += (i > 0 ? ", " : "") + ipc::dds::guid_text(w.writers[i].guid);
+      }
+      log.log(spdlog::level::err, std::string(input) + ".writers",
+              fmt::format("{}: {} writers of robot '{}' ({}): input conflict, fail-safe", input,
+                          w.count, config_.robot_id, names),
+              now);
+    } else {
+      log.log(spdlog::level::info, std::string(input) + ".one_writer",
+              fmt::format("{}: one writer again: input conflict over", input), now);
+    }
+  };
+
+  // Takes the newest sample of `reader` into `sample` and updates the input's writers before the
+  // sample is handed on, so that a conflict is flagged no later than its first sample reaches
+  // the fusion thread. true: a sample to check; false: nothing (or an error, counted).
+  const auto took = [&](auto& reader, auto& sample, InputCounters& c, std::string_view input,
+                        MonoTimeNs now) {
+    if (!reader) return false;
+    const auto result = reader->try_take_latest(sample);
+    watch_writers(reader, c, input, now);
     if (!result) {
       if (result.error().code == ipc::dds::DdsErrc::kSampleTooLarge ||
           result.error().code == ipc::dds::DdsErrc::kMalformedSample) {
@@ -410,46 +451,10 @@ void Daemon::inputs_loop() {
     return true;
   };
 
-  // Several writers of this robot's instance of an input: a conflict (fail-safe, named). Checked
-  // every poll, right after the take that noted the writers.
-  const auto watch_writers = [&](auto& reader, InputCounters& c, std::string_view input,
-                                 MonoTimeNs now) {
-    if (!reader) return;
-    const ipc::dds::ActiveWriters w = reader->active_writers();
-    const bool conflict = w.count > 1;
-    std::string names;
-    if (conflict) {
-      for (std::size_t i = 0; i < InputCounters::kNamedInputWriters; ++i) {
-        std::array<std::uint64_t, 2> halves{};
-        if (i < std::min<std::size_t>(w.count, w.writers.size())) {
-          std::memcpy(halves.data(), w.writers[i].guid.data(), sizeof halves);
-        }
-        c.writer_guids[i][0].store(halves[0], std::memory_order_relaxed);
-        c.writer_guids[i][1].store(halves[1], std::memory_order_relaxed);
-      }
-    }
-    c.writers.store(w.count, std::memory_order_relaxed);
-    if (conflict == c.conflict.load(std::memory_order_relaxed)) return;
-    c.conflict.store(conflict, std::memory_order_relaxed);
-    if (conflict) {
-      for (std::size_t i = 0; i < std::min<std::size_t>(w.count, w.writers.size()); ++i) {
-        names += (i > 0 ? ", " : "") + ipc::dds::guid_text(w.writers[i].guid);
-      }
-      log.log(spdlog::level::err, std::string(input) + ".writers",
-              fmt::format("{}: {} writers of robot '{}' ({}): input conflict, fail-safe", input,
-                          w.count, config_.robot_id, names),
-              now);
-    } else {
-      log.log(spdlog::level::info, std::string(input) + ".one_writer",
-              fmt::format("{}: one writer again: input conflict over", input), now);
-    }
-  };
-
   while (!stop_requested_.load(std::memory_order_relaxed)) {
     timer.wait_next();
     const MonoTimeNs now = mono_now_ns();
-    if (odometry_reader_ &&
-        took(odometry_reader_->try_take_latest(odometry), odometry_counters_, "odometry", now)) {
+    if (took(odometry_reader_, odometry, odometry_counters_, "odometry", now)) {
       if (const InputRejection why = check_odometry(odometry, now, last_odometry_ns);
           why != InputRejection::kNone) {
         reject(odometry_counters_, "odometry", why, now);
@@ -459,8 +464,7 @@ void Daemon::inputs_loop() {
         last_odometry_ns = odometry.stamp_ns;
       }
     }
-    if (joint_reader_ &&
-        took(joint_reader_->try_take_latest(joint_state), joint_counters_, "joint states", now)) {
+    if (took(joint_reader_, joint_state, joint_counters_, "joint states", now)) {
       drivers::JointPositions next = positions;
       if (const InputRejection why =
               to_joint_positions(joint_state, *robot_model_, now, scratch, next, detail);
@@ -471,7 +475,7 @@ void Daemon::inputs_loop() {
         publish_joint_positions(positions);
       }
     }
-    if (plan_reader_ && took(plan_reader_->try_take_latest(plan), plan_counters_, "plan", now)) {
+    if (took(plan_reader_, plan, plan_counters_, "plan", now)) {
       // A rejected plan is handed on too: it cancels the previous one (never silently used).
       PlanInput& slot = plan_in_->write_slot();
       const InputRejection why =
@@ -479,9 +483,6 @@ void Daemon::inputs_loop() {
       if (why != InputRejection::kNone) reject(plan_counters_, "plan", why, now);
       plan_in_->publish();
     }
-    watch_writers(odometry_reader_, odometry_counters_, "odometry", now);
-    watch_writers(joint_reader_, joint_counters_, "joint states", now);
-    watch_writers(plan_reader_, plan_counters_, "plan", now);
     if (now >= next_status_ns) {
       // Reader status, for health: a writer with incompatible QoS never delivers anything.
       const auto poll = [](const auto& reader, InputCounters& c) {
