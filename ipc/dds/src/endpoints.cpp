@@ -611,7 +611,7 @@ class Take {
       // samples under a new instance handle.
       const std::uint32_t budget =
           kMaxForeignTakes + (core_.instance == 0 ? core_.max_instance_takes : 0);
-      for (std::uint32_t i = 0; !done_ && i < budget; ++i) {
+      for (std::uint32_t i = 0; !done_ && !error_ && i < budget; ++i) {
         if (!step(dds_take(core_.reader, buf_, &info_, 1, 1))) break;
       }
     }
