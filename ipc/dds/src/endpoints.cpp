@@ -607,8 +607,8 @@ class Take {
         if (!step(n)) break;
       }
       // Then a bounded drain of the rest: other robots' disposals (the topic filter does not
-      // apply to samples without data, so each creates an instance here) and this robot's
-      // samples under a new instance handle.
+      // apply to samples without data, so each dispose of another robot's instance creates an
+      // instance here) and this robot's samples under a new instance handle.
       const std::uint32_t budget =
           kMaxForeignTakes + (core_.instance == 0 ? core_.max_instance_takes : 0);
       for (std::uint32_t i = 0; !done_ && !error_ && i < budget; ++i) {
