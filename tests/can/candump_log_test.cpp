@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 namespace safetrack::ipc::can {
 namespace {
 
@@ -70,6 +72,23 @@ TEST(CandumpLogTest, RejectsMalformedLines) {
   EXPECT_TRUE(is_candump_comment("   "));
   EXPECT_TRUE(is_candump_comment("# comment"));
   EXPECT_FALSE(is_candump_comment("(1.0) can0 123#00"));
+}
+
+// Confirms a timestamp beyond the nanosecond range of int64 (about 9.2e9 s) is refused, not
+// wrapped into a negative time (fuzzing found "(9300000000.000000)" printing a negative stamp).
+TEST(CandumpLogTest, RejectsTimestampsThatOverflow) {
+  for (const char* bad : {"(9300000000.000000) can0 0A0#00", "(999999999999999999.0) can0 0A0#00",
+                          "(9223372036.854775808) can0 0A0#00", "(9223372037) can0 0A0#00"}) {
+    auto r = parse_candump_line(bad);
+    EXPECT_FALSE(r.has_value()) << "'" << bad << "' gave stamp_ns " << r->stamp_ns;
+    if (!r.has_value()) {
+      EXPECT_NE(r.error().find("timestamp"), std::string::npos) << r.error();
+    }
+  }
+  // The largest representable stamp still parses, exactly.
+  auto max = parse_candump_line("(9223372036.854775807) can0 0A0#00");
+  ASSERT_TRUE(max.has_value()) << max.error();
+  EXPECT_EQ(max->stamp_ns, std::numeric_limits<std::int64_t>::max());
 }
 
 // Confirms format_candump_line writes what parse_candump_line reads.

@@ -1,12 +1,14 @@
 #include "safetrack/ipc/can/candump_log.hpp"
 
 #include <cstdio>
+#include <limits>
 
 namespace safetrack::ipc::can {
 namespace {
 
 constexpr std::uint32_t kErrFlag = 0x20000000U;  // CAN_ERR_FLAG of <linux/can.h>
 constexpr std::uint32_t kEffMask = 0x1FFFFFFFU;
+constexpr std::int64_t kNsPerSecond = 1'000'000'000;
 
 std::string_view trim(std::string_view s) {
   while (!s.empty() &&
@@ -80,7 +82,12 @@ Expected<CandumpRecord, std::string> parse_candump_line(std::string_view raw) {
     return fail("bad timestamp", line);
   }
   for (std::size_t i = frac_text.size(); i < 9; ++i) fraction *= 10;
-  rec.stamp_ns = seconds * 1'000'000'000 + fraction;
+  // Up to 18 digits of seconds parse, but only about 9.2e9 s fit in int64 nanoseconds: a larger
+  // stamp would wrap to a negative time. No clock candump reads gets there, so it is refused.
+  if (seconds > (std::numeric_limits<std::int64_t>::max() - fraction) / kNsPerSecond) {
+    return fail("timestamp out of range", line);
+  }
+  rec.stamp_ns = seconds * kNsPerSecond + fraction;
 
   // " iface "
   std::string_view rest = trim(line.substr(close + 1));
