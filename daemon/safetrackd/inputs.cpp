@@ -127,7 +127,9 @@ InputRejection to_plan_input(const ipc::dds::PlanSample& sample, const robot::Ro
 std::size_t plan_in_base_frame(const PlanInput& plan, const Pose2D& robot_odom, MonoTimeNs now_ns,
                                std::span<PlannedPose> out) {
   const Pose2D base_T_odom = inverse(robot_odom);
-  const double start_s = 1e-9 * static_cast<double>(plan.stamp_ns - now_ns);
+  // In double: the plan's stamp is any int64 a writer sent, and the int64 difference could
+  // overflow (the rounding, at most a microsecond at 9e18 ns, is far below the plan's resolution).
+  const double start_s = 1e-9 * (static_cast<double>(plan.stamp_ns) - static_cast<double>(now_ns));
   const std::size_t n = std::min<std::size_t>(plan.count, out.size());
   for (std::size_t k = 0; k < n; ++k) {
     out[k].t_s = start_s + plan.points[k].t_s;

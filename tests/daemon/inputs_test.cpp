@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -167,6 +168,20 @@ TEST(PlanFrame, PosesAreExpressedInTheCurrentBaseFrameAndTimesFromNow) {
   EXPECT_NEAR(out[1].pose.x_m, 1.0, 1e-12);  // 1 m ahead of the robot
   EXPECT_NEAR(out[1].pose.y_m, 0.0, 1e-12);
   EXPECT_NEAR(out[1].pose.yaw_rad, 0.0, 1e-12);
+}
+
+// A plan stamped by another clock far in the past (any int64 passes the input thread's
+// stamp-ahead check) is far in the past here too: the stamp difference must not overflow and wrap
+// into a plan 292 years ahead (found by fuzz_inputs under UBSan).
+TEST(PlanFrame, StampFarInThePastStaysInThePast) {
+  PlanInput plan;
+  plan.stamp_ns = std::numeric_limits<MonoTimeNs>::min();
+  plan.count = 1;
+  plan.points[0] = {0.5, {1.0, 0.0, 0.0}};
+  std::vector<PlannedPose> out(1);
+  ASSERT_EQ(plan_in_base_frame(plan, {}, kNow, out), 1U);
+  EXPECT_LT(out[0].t_s, -9e9);  // INT64_MIN ns is about -9.22e9 s
+  EXPECT_NEAR(out[0].pose.x_m, 1.0, 1e-12);
 }
 
 TEST(CanHealth, NamesBusStateSilenceAndRecentErrors) {
