@@ -76,6 +76,34 @@ void Analyzer::on_unparsable(std::string_view what) {
   print("ERROR " + std::string(what));
 }
 
+can::CanFrame to_frame(const can::CandumpRecord& r) {
+  can::CanFrame f;
+  f.id = r.can_id;
+  f.extended = r.extended && !r.error_frame;
+  f.error_frame = r.error_frame;
+  f.length = static_cast<std::uint8_t>(r.length > 8 ? 8 : r.length);
+  for (std::size_t i = 0; i < f.length; ++i) f.data[i] = r.data[i];
+  return f;
+}
+
+void Analyzer::on_log_line(std::string_view line, std::size_t line_no) {
+  if (can::is_candump_comment(line)) return;
+  auto rec = can::parse_candump_line(line);
+  if (!rec) {
+    on_unparsable("line " + std::to_string(line_no) + ": " + rec.error());
+    return;
+  }
+  // Safety and status frames are classic data frames: an FD or remote frame with their id is an
+  // error, any other is just traffic.
+  if ((rec->fd || rec->remote) && !rec->extended &&
+      (rec->can_id == options_.safety_id || rec->can_id == options_.status_id)) {
+    on_unparsable("line " + std::to_string(line_no) +
+                  ": CAN FD or remote frame with a safetrack id");
+    return;
+  }
+  on_frame(rec->stamp_ns, rec->interface, to_frame(*rec));
+}
+
 void Analyzer::on_frame(std::int64_t stamp_ns, std::string_view interface, const can::CanFrame& f) {
   if (summary_.first_ns == 0) summary_.first_ns = stamp_ns;
   summary_.last_ns = stamp_ns;

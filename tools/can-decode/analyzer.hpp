@@ -2,12 +2,14 @@
 // The checking core of safetrack-can-decode: feed it frames with their receive times, it prints
 // one line per frame and keeps the summary. Separate from main.cpp so that the same code checks
 // a candump log and a live interface.
+#include <cstddef>
 #include <cstdint>
 #include <cstdio>
 #include <string>
 #include <string_view>
 
 #include "safetrack/ipc/can/can_socket.hpp"
+#include "safetrack/ipc/can/candump_log.hpp"
 #include "safetrack/ipc/can/frame_codec.hpp"
 
 namespace safetrack::tools::can_decode {
@@ -50,6 +52,9 @@ struct Summary {
   }
 };
 
+/// The frame of a log record (classic CAN: data beyond 8 bytes is cut off).
+ipc::can::CanFrame to_frame(const ipc::can::CandumpRecord& record);
+
 class Analyzer {
  public:
   Analyzer(const AnalyzerOptions& options, std::FILE* out);
@@ -58,6 +63,9 @@ class Analyzer {
   void on_frame(std::int64_t stamp_ns, std::string_view interface, const ipc::can::CanFrame& f);
   /// A line of the input that is not a frame (prints it as an error and counts it).
   void on_unparsable(std::string_view what);
+  /// Line `line_no` of a candump -L log: comments are skipped; an unparsable line, and a CAN FD
+  /// or remote frame with the safety or status id, is an error; any other record a frame.
+  void on_log_line(std::string_view line, std::size_t line_no);
 
   const Summary& summary() const { return summary_; }
   /// No error and at least min_frames safety frames.

@@ -20,7 +20,6 @@
 
 #include "analyzer.hpp"
 #include "safetrack/ipc/can/can_socket.hpp"
-#include "safetrack/ipc/can/candump_log.hpp"
 
 namespace {
 
@@ -47,39 +46,10 @@ void install_signal_handlers() {
   std::signal(SIGPIPE, SIG_IGN);
 }
 
-can::CanFrame to_frame(const can::CandumpRecord& r) {
-  can::CanFrame f;
-  f.id = r.can_id;
-  f.extended = r.extended && !r.error_frame;
-  f.error_frame = r.error_frame;
-  f.length = static_cast<std::uint8_t>(r.length > 8 ? 8 : r.length);
-  for (std::size_t i = 0; i < f.length; ++i) f.data[i] = r.data[i];
-  return f;
-}
-
-int read_log(std::istream& in, Analyzer& analyzer, const AnalyzerOptions& options) {
+int read_log(std::istream& in, Analyzer& analyzer) {
   std::string line;
   std::size_t line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (can::is_candump_comment(line)) continue;
-    auto rec = can::parse_candump_line(line);
-    if (!rec) {
-      analyzer.on_unparsable("line " + std::to_string(line_no) + ": " + rec.error());
-      continue;
-    }
-    if (rec->fd || rec->remote) {
-      // Safety and status frames are classic data frames: an FD or remote frame with their id
-      // is an error, any other is just traffic.
-      if (!rec->extended &&
-          (rec->can_id == options.safety_id || rec->can_id == options.status_id)) {
-        analyzer.on_unparsable("line " + std::to_string(line_no) +
-                               ": CAN FD or remote frame with a safetrack id");
-        continue;
-      }
-    }
-    analyzer.on_frame(rec->stamp_ns, rec->interface, to_frame(*rec));
-  }
+  while (std::getline(in, line)) analyzer.on_log_line(line, ++line_no);
   return 0;
 }
 
@@ -180,14 +150,14 @@ int main(int argc, char** argv) {
   int rc = 0;
   if (!log_path.empty()) {
     if (log_path == "-") {
-      rc = read_log(std::cin, analyzer, options);
+      rc = read_log(std::cin, analyzer);
     } else {
       std::ifstream in(log_path);
       if (!in) {
         std::fprintf(stderr, "safetrack-can-decode: cannot open %s\n", log_path.c_str());
         return kExitUsage;
       }
-      rc = read_log(in, analyzer, options);
+      rc = read_log(in, analyzer);
     }
   } else {
     rc = read_interface(interface, analyzer, duration_s, count);

@@ -5,11 +5,10 @@
 # fuzz_scip_parser (clang + libFuzzer, -DSAFETRACK_BUILD_FUZZ=ON): the fuzzer itself, with
 #   ASan and UBSan. The codec sources are compiled into it so that they carry the coverage
 #   instrumentation; nothing else in the tree is affected.
-option(SAFETRACK_BUILD_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 
 set(hokuyo_codec_dir ${PROJECT_SOURCE_DIR}/drivers/hokuyo)
 
-add_executable(hokuyo_fuzz_replay fuzz_scip_parser.cpp fuzz_replay_main.cpp)
+add_executable(hokuyo_fuzz_replay fuzz_scip_parser.cpp ${PROJECT_SOURCE_DIR}/tests/fuzz/common/fuzz_replay_main.cpp)
 target_link_libraries(hokuyo_fuzz_replay PRIVATE safetrack_driver_hokuyo_codec)
 safetrack_target_defaults(hokuyo_fuzz_replay)
 add_test(NAME hokuyo_fuzz_regression

@@ -3,9 +3,9 @@
 #    (label sick), so every former crash stays fixed in the gcc and sanitizer builds.
 #  * With clang and -DSAFETRACK_BUILD_FUZZ=ON: the libFuzzer binary fuzz_sick_parser
 #    (see docs/drivers/sick.md for the bounded run command).
-option(SAFETRACK_BUILD_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 
-add_executable(fuzz_sick_parser_regression fuzz_sick_parser.cpp regression_main.cpp)
+add_executable(fuzz_sick_parser_regression fuzz_sick_parser.cpp
+               ${PROJECT_SOURCE_DIR}/tests/fuzz/common/fuzz_replay_main.cpp)
 target_link_libraries(fuzz_sick_parser_regression PRIVATE safetrack_driver_sick)
 safetrack_target_defaults(fuzz_sick_parser_regression)
 add_test(NAME fuzz_sick_parser_regression

@@ -7,7 +7,7 @@
 //
 // Built two ways (tests/fuzz/sick/CMakeLists.txt): as a libFuzzer binary with clang and
 // -DSAFETRACK_BUILD_FUZZ=ON, and always as a plain regression driver that replays the seed
-// corpus and the regression inputs (regression_main.cpp).
+// corpus and the regression inputs (tests/fuzz/common/fuzz_replay_main.cpp).
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
