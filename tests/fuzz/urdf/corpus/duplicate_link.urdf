@@ -1,0 +1,1 @@
+<robot><link name="x"/><link name="x"/></robot>
