@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
-# Bounded libFuzzer runs of both lidar parsers (CI job; docs/drivers/sick.md and hokuyo.md,
-# "Fuzzing"): builds the fuzz targets with clang (ASan + UBSan + libFuzzer) in their own build
-# directory, then runs each for SECONDS against its seed corpus in the repository. A crash, a
-# leak, a sanitizer report, an invariant failure or an input slower than 10 s fails the script;
-# the input that did it is left in out/fuzz/<target>/ (add it to the target's regression folder,
-# tests/fuzz/sick/regressions or tests/fuzz/hokuyo/crashes, with a line in its README).
+# Bounded libFuzzer runs of every fuzz target (CI job; tests/fuzz/CMakeLists.txt lists what each
+# covers): builds the fuzz targets with clang in their own build directory, with ASan + UBSan and
+# coverage instrumentation on every project library (-fsanitize=fuzzer-no-link), then runs each
+# for SECONDS against its seeds, up to JOBS targets at a time. A crash, a leak, a sanitizer
+# report, an invariant failure or an input slower than 10 s fails the script; the input that did
+# it is left in out/fuzz/<target>/ (fix the code, then add the input to the target's crashes/ or
+# regressions/ folder, with a line in its README, so the ctest replay keeps it fixed).
 #
 #   scripts/fuzz.sh [SECONDS]      # default 60 per target
+#   SAFETRACK_FUZZ_TARGETS="fuzz_config fuzz_urdf" scripts/fuzz.sh 30   # only these targets
+#   SAFETRACK_FUZZ_JOBS=1 scripts/fuzz.sh 30                            # one target at a time
 #
 # New inputs the fuzzer finds go to out/fuzz/<target>/corpus, not into the repository.
 set -euo pipefail
@@ -14,45 +17,98 @@ cd "$(dirname "$0")/.."
 seconds="${1:-60}"
 build="${SAFETRACK_FUZZ_BUILD_DIR:-build-fuzz}"
 jobs="${SAFETRACK_FUZZ_BUILD_JOBS:-$(nproc)}"
+run_jobs="${SAFETRACK_FUZZ_JOBS:-$(nproc)}"
+
+# target             max input [bytes]  seeds (folders or files, relative to the repository)
+fuzzers=(
+  "fuzz_sick_parser  16384  tests/fuzz/sick/corpus"
+  "fuzz_scip_parser  8192   tests/fuzz/hokuyo/corpus"
+  "fuzz_candump_log  4096   tests/fuzz/candump/corpus"
+  "fuzz_can_frame    1024   tests/fuzz/can_frame/corpus"
+  "fuzz_config       16384  tests/fuzz/config/corpus config/*.yaml"
+  "fuzz_urdf         16384  tests/fuzz/urdf/corpus config/robot/*.urdf"
+  "fuzz_inputs       8192   tests/fuzz/inputs/corpus"
+  "fuzz_depth_frame  8192   tests/fuzz/depth/corpus"
+)
+if [[ -n "${SAFETRACK_FUZZ_TARGETS:-}" ]]; then
+  selected=()
+  for entry in "${fuzzers[@]}"; do
+    [[ " $SAFETRACK_FUZZ_TARGETS " == *" ${entry%% *} "* ]] && selected+=("$entry")
+  done
+  fuzzers=("${selected[@]}")
+fi
 
 if ! command -v clang++ > /dev/null; then
   echo "fuzz.sh: clang++ not found (scripts/install-deps.sh installs it)" >&2
   exit 2
 fi
+launcher=()
+if command -v ccache > /dev/null; then
+  launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
+fi
+# -O1 -g1: the sanitizers' recommended level, and the libraries build about a third faster.
 CC=clang CXX=clang++ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DSAFETRACK_BUILD_FUZZ=ON -DSAFETRACK_BUILD_BENCH=OFF > /dev/null
-cmake --build "$build" -j "$jobs" --target fuzz_sick_parser fuzz_scip_parser
+  -DSAFETRACK_BUILD_FUZZ=ON -DSAFETRACK_BUILD_BENCH=OFF -DSAFETRACK_SANITIZE_ADDRESS=ON \
+  "-DCMAKE_CXX_FLAGS=-fsanitize=fuzzer-no-link" "-DCMAKE_C_FLAGS=-fsanitize=fuzzer-no-link" \
+  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" "${launcher[@]}" > /dev/null
+names=()
+for entry in "${fuzzers[@]}"; do names+=("${entry%% *}"); done
+cmake --build "$build" -j "$jobs" --target "${names[@]}"
 
-# target           seed corpus              max input [bytes]
-fuzzers=(
-  "fuzz_sick_parser tests/fuzz/sick/corpus   16384"
-  "fuzz_scip_parser tests/fuzz/hokuyo/corpus 8192"
-)
-status=0
-for entry in "${fuzzers[@]}"; do
-  read -r name seeds max_len <<< "$entry"
+export ASAN_OPTIONS="detect_leaks=1 ${ASAN_OPTIONS:-}"
+# Leaks inside third-party libraries (assimp, urdfdom) are suppressed, see tests/lsan.supp.
+export LSAN_OPTIONS="suppressions=$PWD/tests/lsan.supp ${LSAN_OPTIONS:-}"
+
+# Runs one target; prints its result; returns non-zero on a finding.
+run_one() {
+  local name="$1" max_len="$2"
+  shift 2
   # Where the binary lands depends on which CMakeLists adds the fuzz folder.
+  local binary
   binary=$(find "$build/tests" -type f -name "$name" -perm -u+x | head -n 1)
   if [[ -z "$binary" ]]; then
     echo "fuzz.sh: $name was not built in $build" >&2
-    status=1
-    continue
+    return 1
   fi
-  work="out/fuzz/$name"
+  local work="out/fuzz/$name"
   rm -rf "$work"
-  mkdir -p "$work/corpus"
-  echo "fuzz.sh: $name for ${seconds} s (seeds: $seeds, $(ls "$seeds" | wc -l) files)"
+  mkdir -p "$work/corpus" "$work/seeds"
+  # The seeds, flattened into one folder (libFuzzer reads folders; some seeds are single files).
+  local f
+  while IFS= read -r f; do
+    cp "$f" "$work/seeds/$(echo "$f" | tr '/' '_')"
+  done < <(find "$@" -type f ! -name README.md)
+  echo "fuzz.sh: $name for ${seconds} s ($(ls "$work/seeds" | wc -l) seeds)"
   # The first corpus directory receives new inputs; the seeds are only read.
   if "$binary" -max_total_time="$seconds" -max_len="$max_len" -timeout=10 -rss_limit_mb=2048 \
-      -print_final_stats=1 -artifact_prefix="$work/" "$work/corpus" "$seeds" \
+      -print_final_stats=1 -artifact_prefix="$work/" "$work/corpus" "$work/seeds" \
       > "$work/fuzz.log" 2>&1; then
+    local execs
     execs=$(grep -E '^stat::number_of_executed_units' "$work/fuzz.log" | awk '{print $2}')
     echo "fuzz.sh: $name ok: ${execs:-?} inputs, $(ls "$work/corpus" | wc -l) new corpus files"
   else
-    status=1
-    echo "fuzz.sh: $name FAILED; log $work/fuzz.log, input(s):" >&2
-    ls "$work" | grep -E '^(crash|leak|timeout|oom|slow-unit)-' | sed "s|^|  $work/|" >&2 || true
-    grep -E 'ERROR|SUMMARY|==[0-9]+==' "$work/fuzz.log" | head -20 >&2 || true
+    {
+      echo "fuzz.sh: $name FAILED; log $work/fuzz.log, input(s):"
+      ls "$work" | grep -E '^(crash|leak|timeout|oom|slow-unit)-' | sed "s|^|  $work/|" || true
+      grep -E 'ERROR|SUMMARY|invariant|==[0-9]+==' "$work/fuzz.log" | head -20 || true
+    } >&2
+    return 1
   fi
+}
+
+status=0
+running=0
+for entry in "${fuzzers[@]}"; do
+  # shellcheck disable=SC2086  # the seed list is word-split (and globbed) on purpose
+  run_one $entry &
+  running=$((running + 1))
+  if ((running >= run_jobs)); then
+    wait -n || status=1
+    running=$((running - 1))
+  fi
+done
+while ((running > 0)); do
+  wait -n || status=1
+  running=$((running - 1))
 done
 exit "$status"

@@ -172,7 +172,7 @@ TEST(PlanFrame, PosesAreExpressedInTheCurrentBaseFrameAndTimesFromNow) {
 
 // A plan stamped by another clock far in the past (any int64 passes the input thread's
 // stamp-ahead check) is far in the past here too: the stamp difference must not overflow and wrap
-// into a plan 292 years ahead (found by fuzz_inputs under UBSan).
+// into a plan 292 years ahead (UBSan reports it on tests/fuzz/inputs/crashes/plan-stamp-int64-min).
 TEST(PlanFrame, StampFarInThePastStaysInThePast) {
   PlanInput plan;
   plan.stamp_ns = std::numeric_limits<MonoTimeNs>::min();
