@@ -36,6 +36,10 @@ if [[ -n "${SAFETRACK_FUZZ_TARGETS:-}" ]]; then
     [[ " $SAFETRACK_FUZZ_TARGETS " == *" ${entry%% *} "* ]] && selected+=("$entry")
   done
   fuzzers=("${selected[@]}")
+  if ((${#fuzzers[@]} == 0)); then
+    echo "fuzz.sh: SAFETRACK_FUZZ_TARGETS names no known target: $SAFETRACK_FUZZ_TARGETS" >&2
+    exit 2
+  fi
 fi
 
 if ! command -v clang++ > /dev/null; then

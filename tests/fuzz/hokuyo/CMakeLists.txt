@@ -8,7 +8,8 @@
 
 set(hokuyo_codec_dir ${PROJECT_SOURCE_DIR}/drivers/hokuyo)
 
-add_executable(hokuyo_fuzz_replay fuzz_scip_parser.cpp ${PROJECT_SOURCE_DIR}/tests/fuzz/common/fuzz_replay_main.cpp)
+add_executable(hokuyo_fuzz_replay fuzz_scip_parser.cpp
+               ${PROJECT_SOURCE_DIR}/tests/fuzz/common/fuzz_replay_main.cpp)
 target_link_libraries(hokuyo_fuzz_replay PRIVATE safetrack_driver_hokuyo_codec)
 safetrack_target_defaults(hokuyo_fuzz_replay)
 add_test(NAME hokuyo_fuzz_regression
