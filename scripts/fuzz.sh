@@ -77,15 +77,20 @@ run_one() {
   local work="out/fuzz/$name"
   rm -rf "$work"
   mkdir -p "$work/corpus" "$work/seeds"
-  # The seeds, flattened into one folder (libFuzzer reads folders; some seeds are single files).
-  local f
-  while IFS= read -r f; do
-    cp "$f" "$work/seeds/$(echo "$f" | tr '/' '_')"
-  done < <(find "$@" -type f ! -name README.md)
-  echo "fuzz.sh: $name for ${seconds} s ($(ls "$work/seeds" | wc -l) seeds)"
+  # Seed folders are read in place; single seed files (the shipped configs) are copied into one
+  # folder, since libFuzzer takes folders.
+  local seed_dirs=("$work/seeds") seed
+  for seed in "$@"; do
+    if [[ -d "$seed" ]]; then
+      seed_dirs+=("$seed")
+    else
+      cp "$seed" "$work/seeds/"
+    fi
+  done
+  echo "fuzz.sh: $name for ${seconds} s ($(find "${seed_dirs[@]}" -type f | wc -l) seeds)"
   # The first corpus directory receives new inputs; the seeds are only read.
   if "$binary" -max_total_time="$seconds" -max_len="$max_len" -timeout=10 -rss_limit_mb=2048 \
-      -print_final_stats=1 -artifact_prefix="$work/" "$work/corpus" "$work/seeds" \
+      -print_final_stats=1 -artifact_prefix="$work/" "$work/corpus" "${seed_dirs[@]}" \
       > "$work/fuzz.log" 2>&1; then
     local execs
     execs=$(grep -E '^stat::number_of_executed_units' "$work/fuzz.log" | awk '{print $2}')
