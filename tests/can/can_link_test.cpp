@@ -321,10 +321,28 @@ TEST_F(CanLinkPairTest, SendsCyclicFramesWithCountersAndStatus) {
   ASSERT_TRUE(st.has_value());
   EXPECT_EQ(st->data.health, HealthState::kOk);
   EXPECT_LT(st->data.command_age_ms, 60.0);
+  EXPECT_FALSE(st->data.unsafe_for_robot_use);
   link_->stop();  // the counter is bumped after send() returns: read it once the thread is done
   const LinkCounters c = link_->counters();
   EXPECT_GE(c.frames_sent, safety.size());
   EXPECT_EQ(c.send_errors, 0U);
+}
+
+// Confirms a link marked unsafe_for_robot_use says so in every status frame, although the
+// published commands do not carry the flag.
+TEST_F(CanLinkPairTest, MarkedUnsafeSetsTheStatusBit) {
+  open_link();
+  link_->mark_unsafe_for_robot_use();
+  ASSERT_TRUE(link_->start().has_value());
+  Publisher pub(*this, *link_);
+  const auto status = with_id(receive_for(200), params_.status_can_id);
+  ASSERT_FALSE(status.empty());
+  for (const auto& r : status) {
+    auto st = decode_status(std::span<const std::uint8_t>(r.frame.data, 8),
+                            static_cast<std::uint16_t>(params_.status_data_id));
+    ASSERT_TRUE(st.has_value()) << to_string(st.error());
+    EXPECT_TRUE(st->data.unsafe_for_robot_use);
+  }
 }
 
 // Confirms nothing is sent before the first command.

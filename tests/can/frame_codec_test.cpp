@@ -222,6 +222,30 @@ TEST(FrameCodecTest, StatusFrameRoundTrip) {
   EXPECT_FALSE(decode_safety(f, 0x5354).has_value()) << "a status frame never passes as safety";
 }
 
+// Confirms the unsafe_for_robot_use flag is byte 1 bit 6 of the status frame (docs/CAN.md), round
+// trips, and leaves every other field alone; bit 7 stays reserved.
+TEST(FrameCodecTest, StatusFrameCarriesUnsafeForRobotUse) {
+  StatusFrameData s;
+  s.health = HealthState::kOk;
+  s.reason = SafetyReason::kTrack;
+  const FrameBytes safe = encode_status(s, 3, 0x5355);
+  s.unsafe_for_robot_use = true;
+  const FrameBytes unsafe = encode_status(s, 3, 0x5355);
+  EXPECT_EQ(safe[1] & 0x40, 0);
+  EXPECT_EQ(unsafe[1], safe[1] | 0x40);
+  for (std::size_t i = 2; i < kFrameBytes; ++i) EXPECT_EQ(unsafe[i], safe[i]) << "byte " << i;
+  auto got = decode_status(unsafe, 0x5355);
+  ASSERT_TRUE(got.has_value()) << to_string(got.error());
+  EXPECT_TRUE(got->data.unsafe_for_robot_use);
+  EXPECT_EQ(got->data, s);
+  ASSERT_TRUE(decode_status(safe, 0x5355).has_value());
+  EXPECT_FALSE(decode_status(safe, 0x5355)->data.unsafe_for_robot_use);
+  FrameBytes reserved = unsafe;
+  reserved[1] |= 0x80;
+  reserved[0] = frame_crc(0x5355, reserved);
+  EXPECT_EQ(decode_status(reserved, 0x5355).error(), DecodeError::kReservedBits);
+}
+
 // --- FrameChecker: one test per error class --------------------------------------------------
 
 class FrameCheckerTest : public ::testing::Test {

@@ -183,7 +183,8 @@ void Analyzer::status(const std::string& head, const can::CanFrame& f) {
                static_cast<unsigned>(d.sensors_configured)) +
         " cmd_age=" + value_or_none(d.command_age_ms, "%.0fms") +
         " reason=" + std::string(can::reason_name(d.reason)) +
-        format(" safety_ctr=%u ", static_cast<unsigned>(d.safety_counter)) + verdict);
+        format(" safety_ctr=%u ", static_cast<unsigned>(d.safety_counter)) +
+        (d.unsafe_for_robot_use ? "UNSAFE_FOR_ROBOT_USE " : "") + verdict);
 }
 
 std::string Analyzer::summary_line() const {

@@ -311,6 +311,7 @@ void CanSafetyLink::cycle(MonoTimeNs now) noexcept {
       status.health = HealthState::kFault;
     }
     status.safety_counter = sent_counter;
+    status.unsafe_for_robot_use = status.unsafe_for_robot_use || unsafe_for_robot_use_;
     CanFrame frame;
     frame.id = params_.status_can_id;
     frame.length = kFrameBytes;

@@ -35,7 +35,8 @@ constexpr std::uint8_t kSafetyReserved = 0x80;
 // Byte 1 of the status frame.
 constexpr unsigned kHealthShift = 4;
 constexpr std::uint8_t kHealthMask = 0x30;
-constexpr std::uint8_t kStatusReserved = 0xC0;
+constexpr std::uint8_t kUnsafeForRobotUseBit = 0x40;
+constexpr std::uint8_t kStatusReserved = 0x80;
 
 constexpr unsigned kInternalFaultReasonBit = 9;
 
@@ -183,7 +184,8 @@ FrameBytes encode_status(const StatusFrameData& data, std::uint8_t counter,
   if (health > static_cast<std::uint8_t>(HealthState::kFault)) {
     health = static_cast<std::uint8_t>(HealthState::kFault);
   }
-  f[1] = static_cast<std::uint8_t>((counter % kCounterModulo) | (health << kHealthShift));
+  f[1] = static_cast<std::uint8_t>((counter % kCounterModulo) | (health << kHealthShift) |
+                                   (data.unsafe_for_robot_use ? kUnsafeForRobotUseBit : 0U));
   f[2] = data.sensors_configured;
   f[3] = data.sensors_ok;
   put_u16(f, 4, encode_long_age_ms(data.command_age_ms));
@@ -206,6 +208,7 @@ Expected<DecodedStatusFrame, DecodeError> decode_status(std::span<const std::uin
   DecodedStatusFrame out;
   out.counter = f[1] & kCounterMask;
   out.data.health = static_cast<HealthState>(health);
+  out.data.unsafe_for_robot_use = (f[1] & kUnsafeForRobotUseBit) != 0;
   out.data.sensors_configured = f[2];
   out.data.sensors_ok = f[3];
   const std::uint16_t age = get_u16(bytes, 4);

@@ -110,6 +110,9 @@ class CanSafetyLink {
 
   /// Hands the latest command to the sender. Lock-free, allocation-free, from any thread.
   void publish(const CanCommand& command) noexcept { slot_.store(command); }
+  /// Every status frame from now on says the source runs with safety.unsafe_for_robot_use,
+  /// whatever the published commands carry. Call before start().
+  void mark_unsafe_for_robot_use() noexcept { unsafe_for_robot_use_ = true; }
 
   LinkCounters counters() const noexcept;
   BusState bus_state() const noexcept { return bus_state_.load(std::memory_order_acquire); }
@@ -142,6 +145,7 @@ class CanSafetyLink {
   std::uint8_t safety_counter_{0};
   std::uint8_t status_counter_{0};
   MonoTimeNs bus_off_since_ns_{0};
+  bool unsafe_for_robot_use_{false};  ///< set before start(), read by the sender thread
 };
 
 }  // namespace safetrack::ipc::can

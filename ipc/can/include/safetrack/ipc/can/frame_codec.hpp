@@ -137,6 +137,8 @@ struct StatusFrameData {
   SafetyReason reason{SafetyReason::kStartup};  ///< main reason of the current command
   /// Alive counter of the safety frame sent in the same cycle (0..15); the sender fills it.
   std::uint8_t safety_counter{0};
+  /// The daemon runs with safety.unsafe_for_robot_use: its output must not guard people.
+  bool unsafe_for_robot_use{false};
   friend bool operator==(const StatusFrameData&, const StatusFrameData&) = default;
 };
 
