@@ -20,9 +20,11 @@
 #   rear_right: Hokuyo UTM-30LX-EW (-0.4, -0.3), facing -135 deg, 270 deg, 40 Hz
 #
 # No simulation section: nothing in the daemon is simulated. The robot stands still in
-# walk_around, so odometry is off (the daemon states the assumption in its log and in health).
+# walk_around, so odometry is off and the base is declared fixed (robot.mobile: false; the daemon
+# states the assumption in its log and in health).
 # Keys left out keep their defaults (config/safetrack.yaml lists them all).
 robot_id: "emulated_demo"
+robot: {mobile: false}
 
 sensors:
   - name: front_left

@@ -13,6 +13,9 @@ robot_id: "demo"
 # Robot model (URDF) for the self-filter. "" = none. A relative path is relative to this file.
 urdf: ""
 
+robot:
+  mobile: true            # the base drives: then odometry must be enabled; false = a fixed base
+
 dds:
   domain_id: 0            # DDS domain of every topic, 0..232
 
@@ -303,6 +306,11 @@ safety:
     max_command_age_ms: 100  # stop sending when the latest command is older than this ..., [1, 10000] ms
     sndbuf_bytes: 0  # SO_SNDBUF of the CAN socket, [0, 1048576] bytes
     busoff_retry_ms: 1000  # while bus-off nothing is sent, [1, 600000] ms
+  # Never true on a robot. true accepts what is otherwise refused at start-up (fail_safe_command
+  # run, human_speed_floor_mps below 1.6, a reaction time or intrusion_distance_m of 0,
+  # assume_stationary, odometry off with robot.mobile, fault_injection): for test benches and
+  # simulations. Health, the log (every minute) and the CAN status frame then say so.
+  unsafe_for_robot_use: false
 
 
 # The built-in simulator. Required when a sensor has a sim_* type or odometry.source is sim;
@@ -312,7 +320,7 @@ simulation:
   seed: 1                 # random seed: same seed, same run
   duration_s: 0           # 0 = run forever; otherwise the daemon stops itself after this long
 
-# For tests only: leave at 0 on a robot.
+# For tests only: leave at 0 on a robot (anything else needs safety.unsafe_for_robot_use).
 fault_injection:
   fusion_stall_after_s: 0 # > 0: the fusion loop stops beating after this long (watchdog test)
   silence_sensor: ""      # a sensor name: it stops delivering after silence_sensor_after_s (lost-sensor test)

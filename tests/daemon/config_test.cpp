@@ -670,7 +670,7 @@ bool contains(const std::vector<std::string>& lines, const std::string& text) {
 
 // Confirms each disabled input states what the daemon assumes instead.
 TEST(ConfigAssumptions, DisabledInputsAreStated) {
-  auto r = load(minimal_with("inputs: {odometry: {enabled: false}}\n"));
+  auto r = load(minimal_with("robot: {mobile: false}\ninputs: {odometry: {enabled: false}}\n"));
   ASSERT_TRUE(r.has_value()) << dump(r.error());
   const auto a = assumptions(*r);
   EXPECT_TRUE(contains(a, "odometry disabled: robot assumed stationary"));
@@ -682,7 +682,8 @@ TEST(ConfigAssumptions, DisabledInputsAreStated) {
 TEST(ConfigAssumptions, EnabledInputsAndTestModes) {
   auto r = load(minimal_with("urdf: " SAFETRACK_SOURCE_DIR "/config/robot/demo_manipulator.urdf\n"
                              "inputs: {joint_states: {enabled: true}, plan: {enabled: true}}\n"
-                             "fault_injection: {fusion_stall_after_s: 3}\n"));
+                             "fault_injection: {fusion_stall_after_s: 3}\n"
+                             "safety: {unsafe_for_robot_use: true}\n"));
   ASSERT_TRUE(r.has_value()) << dump(r.error());
   const auto a = assumptions(*r);
   for (const std::string& line : a) {
@@ -731,7 +732,7 @@ TEST(ConfigAssumptions, NeedsSimulation) {
 /// simulator needed.
 std::string real_sensor(const std::string& type, const std::string& block) {
   return "sensors:\n  - name: lidar\n    type: " + type + "\n" + block +
-         "inputs: {odometry: {enabled: false}}\n";
+         "robot: {mobile: false}\ninputs: {odometry: {enabled: false}}\n";
 }
 
 // Confirms a sick and a hokuyo sensor load with their blocks, need no simulator, and echo back.
@@ -762,6 +763,7 @@ sensors:
       intensities: true
       stall_timeout_s: 0.25
       preprocess: {footprint: [{x_m: 0.4, y_m: 0.3}, {x_m: -0.4, y_m: 0.3}, {x_m: 0, y_m: -0.3}]}
+robot: {mobile: false}
 inputs: {odometry: {enabled: false}}
 )");
   ASSERT_TRUE(r.has_value()) << dump(r.error());
@@ -979,6 +981,50 @@ TEST(ConfigKinect, ErrorsNameTheKey) {
   // 3000 cells need 36 kB: more than the default slot.
   const ConfigError slot = only_error(real_sensor("kinect", "    kinect: {max_cells: 3000}\n"));
   EXPECT_EQ(slot.path, "sensors[0].ring.slot_bytes");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Limits (code review: a 10 MB file of unknown keys took 13 s and 820 MB to be refused)
+
+// A file above 1 MiB is refused by its size, before it is parsed.
+TEST(ConfigLimits, OversizedFileIsRefusedUnread) {
+  TempDir dir;
+  const fs::path file = dir.path() / "big.yaml";
+  {
+    std::ofstream out(file);
+    out << kMinimal;
+    const std::string line = "# padding padding padding padding padding padding padding\n";
+    for (std::size_t n = 0; n < 2 * 1024 * 1024 / line.size(); ++n) out << line;
+  }
+  const auto r = load_config(file);
+  ASSERT_FALSE(r.has_value());
+  ASSERT_EQ(r.error().size(), 1U) << dump(r.error());
+  EXPECT_EQ(r.error()[0].kind, ConfigErrorKind::kCannotRead);
+  EXPECT_NE(r.error()[0].message.find("more than the 1048576 allowed"), std::string::npos)
+      << r.error()[0].message;
+  const auto text = load(std::string(2 * 1024 * 1024, '#'));
+  ASSERT_FALSE(text.has_value());
+  EXPECT_NE(text.error()[0].message.find("more than the 1048576 allowed"), std::string::npos);
+}
+
+// Thousands of unknown keys give 100 errors and one line counting the rest.
+TEST(ConfigLimits, ErrorCountIsCapped) {
+  std::string yaml(kMinimal);
+  for (int i = 0; i < 5000; ++i) yaml += "unknown_key_" + std::to_string(i) + ": 1\n";
+  const ConfigErrors errors = errors_of(yaml);
+  ASSERT_EQ(errors.size(), 101U);
+  EXPECT_EQ(errors.back().message, "... and 4900 more errors");
+}
+
+// A seed too big for 64 bits names the upper limit (it said "must be >= 0").
+TEST(ConfigLimits, OverflowingSeedNamesTheUpperLimit) {
+  const ConfigError e = only_error(
+      "sensors:\n  - {name: front, type: sim_lidar}\nsimulation: {seed: 18446744073709551616}\n");
+  EXPECT_EQ(e.path, "simulation.seed");
+  EXPECT_EQ(e.message, "must be <= 18446744073709551615, got 18446744073709551616");
+  EXPECT_EQ(
+      only_error("sensors:\n  - {name: front, type: sim_lidar}\nsimulation: {seed: -1}\n").message,
+      "must be >= 0, got -1");
 }
 
 }  // namespace

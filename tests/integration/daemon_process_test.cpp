@@ -147,7 +147,8 @@ TEST_F(DaemonFixture, LostSensorIsReportedStaleAndHealthFaults) {
   const std::string robot = "it_lost_" + std::to_string(getpid());
   const auto config =
       write_config(robot, domain,
-                   "fault_injection: {silence_sensor: rear_right, silence_sensor_after_s: 1.5}\n");
+                   "fault_injection: {silence_sensor: rear_right, silence_sensor_after_s: 1.5}\n"
+                   "safety: {unsafe_for_robot_use: true}\n");
   ChildProcess daemon(SAFETRACKD_PATH, {"--config", config.string()}, dds_env(), dir, "safetrackd");
   // Health comes every 0.5 s and at once on a change; the sensor goes silent after 1.5 s and is
   // stale 200 ms later (deadline_ms default).
@@ -187,7 +188,8 @@ TEST_F(DaemonFixture, SafetyCommandFailsSafeWhenARequiredSensorIsLost) {
   const std::string robot = "it_safety_" + std::to_string(getpid());
   const auto config =
       write_config(robot, domain,
-                   "fault_injection: {silence_sensor: rear_right, silence_sensor_after_s: 2.5}\n");
+                   "fault_injection: {silence_sensor: rear_right, silence_sensor_after_s: 2.5}\n"
+                   "safety: {unsafe_for_robot_use: true}\n");
   ChildProcess daemon(SAFETRACKD_PATH, {"--config", config.string()}, dds_env(), dir, "safetrackd");
   // 20 commands a second: 100 cover the healthy start and well over a second of the fault.
   ChildProcess echo(SAFETRACK_ECHO_PATH,
@@ -224,7 +226,9 @@ TEST_F(DaemonFixture, SafetyCommandFailsSafeWhenARequiredSensorIsLost) {
 TEST_F(DaemonFixture, OdometryJumpIsReportedInHealth) {
   const int domain = unique_domain(13);
   const std::string robot = "it_jump_" + std::to_string(getpid());
-  const auto config = write_config(robot, domain, "fault_injection: {odometry_jump_after_s: 2}\n");
+  const auto config = write_config(robot, domain,
+                                   "fault_injection: {odometry_jump_after_s: 2}\n"
+                                   "safety: {unsafe_for_robot_use: true}\n");
   ChildProcess daemon(SAFETRACKD_PATH, {"--config", config.string()}, dds_env(), dir, "safetrackd");
   ChildProcess echo(SAFETRACK_ECHO_PATH,
                     {"--topic", "health", "--robot-id", robot, "--domain", std::to_string(domain),
@@ -254,8 +258,9 @@ TEST_F(DaemonFixture, NotifiesSystemdAndStopsPingingWhenFusionStalls) {
     env[kv.substr(0, kv.find('='))] = kv.substr(kv.find('=') + 1);
   }
   const std::string robot = "it_notify_" + std::to_string(getpid());
-  const auto config =
-      write_config(robot, unique_domain(3), "fault_injection: {fusion_stall_after_s: 3}\n");
+  const auto config = write_config(robot, unique_domain(3),
+                                   "fault_injection: {fusion_stall_after_s: 3}\n"
+                                   "safety: {unsafe_for_robot_use: true}\n");
   ChildProcess daemon(SAFETRACKD_PATH, {"--config", config.string()}, env, dir, "safetrackd");
 
   const auto ready = systemd.wait_for("READY=1", 10s);

@@ -117,6 +117,7 @@ struct EmulatedLidarFixture : ::testing::Test {
                         << "    mount: {x_m: -0.4, y_m: -0.3, z_m: 0.2, yaw_deg: -135}\n"
                         << "    hokuyo: {host: 127.0.0.1, port: " << hokuyo_port
                         << ", backoff_max_s: 0.5}\n"
+                        << "robot: {mobile: false}\n"
                         << "inputs: {odometry: {enabled: false}}\n";
     return path;
   }

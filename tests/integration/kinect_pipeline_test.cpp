@@ -74,6 +74,7 @@ struct KinectFixture : ::testing::Test {
                         << "    kinect:\n      pitch_deg: 30\n"
                         << "      replay_path: \"" << replay_path << "\"\n"
                         << (pump.empty() ? "" : "      pump: \"" + pump + "\"\n")
+                        << "robot: {mobile: false}\n"
                         << "inputs: {odometry: {enabled: false}}\n";
     return path;
   }

@@ -227,7 +227,8 @@ TEST_F(RobotInputsFixture, JointStatesUnknownNameIsRejectedAndLossFailsSafe) {
   });
   start_daemon(
       write_config("  odometry: {enabled: false}\n"
-                   "  joint_states: {enabled: true, deadline_ms: 200}\n"));
+                   "  joint_states: {enabled: true, deadline_ms: 200}\n",
+                   "robot: {mobile: false}\n"));
   const auto good = observe(3000ms);
   with_unknown.store(true);
   const auto bad = observe(1500ms);
@@ -283,7 +284,7 @@ TEST_F(RobotInputsFixture, MalformedPlanIsRejectedAndTreatedAsMissing) {
   start_daemon(
       write_config("  odometry: {enabled: false}\n"
                    "  plan: {enabled: true, source: dds, deadline_ms: 600}\n",
-                   "safety: {decision: {plan_required: true}}\n"));
+                   "safety: {unsafe_for_robot_use: true, decision: {plan_required: true}}\n"));
   const auto valid = observe(3000ms);
   ASSERT_FALSE(valid.empty()) << log();
   const Observed& ok = valid.back();

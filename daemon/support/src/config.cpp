@@ -10,7 +10,6 @@
 #include <fstream>
 #include <ostream>
 #include <set>
-#include <sstream>
 #include <system_error>
 
 namespace safetrack::daemon {
@@ -18,6 +17,13 @@ namespace {
 
 /// Largest grid side in cells: a bigger grid would need hundreds of MB of locked memory.
 constexpr double kMaxCellsPerSide = 4096.0;
+/// Far above any real configuration (the reference file with every key is ~25 kB); a bigger
+/// file took seconds and hundreds of MB just to be refused.
+constexpr std::size_t kMaxConfigBytes = 1024 * 1024;
+/// Errors reported at most; the rest are counted in one last line.
+constexpr std::size_t kMaxConfigErrors = 100;
+/// Walking speed ISO 13855 and ISO/TS 15066 assume for a person approaching [m/s].
+constexpr double kIsoHumanSpeedMps = 1.6;
 
 bool all_of_chars(std::string_view s, bool (*ok)(char)) {
   return std::all_of(s.begin(), s.end(), ok);
@@ -193,9 +199,70 @@ bool needs_simulation(const Config& config) {
   return sim_sensor || sim_odometry || sim_plan;
 }
 
+std::vector<UnsafeSetting> unsafe_settings(const Config& config, const YamlReader* reader) {
+  std::vector<UnsafeSetting> out;
+  const SafetyDecisionParams& d = config.safety.decision;
+  const auto add = [&out](std::string path, std::string reason) {
+    out.push_back(UnsafeSetting{std::move(path), std::move(reason)});
+  };
+  if (d.fail_safe_command == SafetyCommand::kRun) {
+    add("safety.decision.fail_safe_command",
+        "run: a stale sensor, a lost input or an overrun would command RUN");
+  }
+  if (d.human_speed_floor_mps < kIsoHumanSpeedMps) {
+    add("safety.decision.human_speed_floor_mps",
+        fmt::format("{} m/s is below the 1.6 m/s walking speed of ISO 13855 / ISO/TS 15066",
+                    format_number(d.human_speed_floor_mps)));
+  }
+  if (d.reaction_time_s == 0.0) {
+    add("safety.decision.reaction_time_s",
+        "0 s leaves safetrack's own latency out of the separation distance");
+  }
+  if (d.robot_reaction_time_s == 0.0) {
+    add("safety.decision.robot_reaction_time_s",
+        "0 s leaves the safety controller's latency out of the separation distance");
+  }
+  // Only an explicit 0: the default follows the sensors' mounting (ISO 13855).
+  const bool explicit_c =
+      reader == nullptr || reader->has_key("safety.decision.intrusion_distance_m");
+  if (d.intrusion_distance_m == 0.0 && explicit_c) {
+    add("safety.decision.intrusion_distance_m",
+        "0 m assumes no body part reaches ahead of what the sensors see (ISO 13855: C >= 850 mm "
+        "for a detection plane near the floor)");
+  }
+  if (d.assume_stationary) {
+    add("safety.decision.assume_stationary", "true ignores the obstacles' motion");
+  }
+  if (!config.inputs.odometry.enabled && config.robot.mobile) {
+    add("inputs.odometry.enabled",
+        "false on a robot that drives (robot.mobile: true): its own motion would be taken as 0; "
+        "set robot.mobile: false for a fixed base");
+  }
+  const FaultInjectionConfig& fi = config.fault_injection;
+  const FaultInjectionConfig none;
+  const auto injected = [&](std::string_view key, bool active) {
+    if (active) add(fmt::format("fault_injection.{}", key), "tests only: injects a fault");
+  };
+  injected("fusion_stall_after_s", fi.fusion_stall_after_s != none.fusion_stall_after_s);
+  injected("silence_sensor", fi.silence_sensor != none.silence_sensor);
+  injected("silence_sensor_after_s", fi.silence_sensor_after_s != none.silence_sensor_after_s);
+  injected("odometry_jump_after_s", fi.odometry_jump_after_s != none.odometry_jump_after_s);
+  return out;
+}
+
 ConfigErrors check_consistency(const Config& config, const YamlReader* reader) {
   ConfigErrors errors;
   Checker c(reader, errors);
+
+  if (!config.safety.unsafe_for_robot_use) {
+    for (const UnsafeSetting& u : unsafe_settings(config, reader)) {
+      if (!c.usable({u.path})) continue;
+      c.add(ConfigErrorKind::kUnsafe, u.path,
+            fmt::format("{}; refused on a robot (safety.unsafe_for_robot_use: true accepts it "
+                        "for tests and simulations)",
+                        u.reason));
+    }
+  }
 
   // Fusion loop.
   const FusionConfig& f = config.fusion;
@@ -324,6 +391,15 @@ ConfigErrors check_consistency(const Config& config, const YamlReader* reader) {
 Expected<Config, ConfigErrors> load_config_from_string(std::string_view yaml,
                                                        const std::filesystem::path& base_dir,
                                                        std::string file_name) {
+  if (yaml.size() > kMaxConfigBytes) {
+    return Unexpected{ConfigErrors{
+        ConfigError{ConfigErrorKind::kCannotRead,
+                    {},
+                    fmt::format("the configuration is {} bytes, more than the {} allowed",
+                                yaml.size(), kMaxConfigBytes),
+                    file_name,
+                    {}}}};
+  }
   YamlReader reader(yaml, base_dir, file_name);
   Config config;
   reader.load(config);
@@ -334,6 +410,12 @@ Expected<Config, ConfigErrors> load_config_from_string(std::string_view yaml,
       e.file = file_name;
       errors.push_back(std::move(e));
     }
+  }
+  if (errors.size() > kMaxConfigErrors) {
+    const std::size_t more = errors.size() - kMaxConfigErrors;
+    errors.resize(kMaxConfigErrors);
+    errors.push_back(ConfigError{
+        errors.back().kind, {}, fmt::format("... and {} more errors", more), file_name, {}});
   }
   if (!errors.empty()) return Unexpected{std::move(errors)};
   return config;
@@ -353,19 +435,27 @@ Expected<Config, ConfigErrors> load_config(const std::filesystem::path& file) {
     return fail(ConfigErrorKind::kCannotRead,
                 fmt::format("config file '{}' is not a regular file", file.string()));
   }
+  if (const auto size = std::filesystem::file_size(file, ec); !ec && size > kMaxConfigBytes) {
+    return fail(ConfigErrorKind::kCannotRead,
+                fmt::format("config file '{}' is {} bytes, more than the {} allowed", file.string(),
+                            size, kMaxConfigBytes));
+  }
   std::ifstream in(file, std::ios::binary);
   if (!in) {
     return fail(ConfigErrorKind::kCannotRead, fmt::format("cannot read config file '{}': {}",
                                                           file.string(), std::strerror(errno)));
   }
-  std::ostringstream text;
-  text << in.rdbuf();
+  // Reads one byte past the limit, so that load_config_from_string() names an oversized file
+  // without the whole of it in memory.
+  std::string text(kMaxConfigBytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<std::size_t>(in.gcount()));
   if (in.bad()) {
     return fail(ConfigErrorKind::kCannotRead,
                 fmt::format("cannot read config file '{}'", file.string()));
   }
   const std::filesystem::path base_dir = std::filesystem::absolute(file, ec).parent_path();
-  return load_config_from_string(text.str(), base_dir, file.string());
+  return load_config_from_string(text, base_dir, file.string());
 }
 
 std::string effective_config_yaml(const Config& config) {
@@ -374,6 +464,16 @@ std::string effective_config_yaml(const Config& config) {
 
 std::vector<std::string> assumptions(const Config& config) {
   std::vector<std::string> out;
+  if (config.safety.unsafe_for_robot_use) {
+    // First, so that no limit on the number of assumptions can drop it.
+    const std::vector<UnsafeSetting> unsafe = unsafe_settings(config);
+    std::vector<std::string_view> keys;
+    for (const UnsafeSetting& u : unsafe) keys.emplace_back(u.path);
+    out.push_back(fmt::format("{}: {}", kUnsafeForRobotUse,
+                              keys.empty() ? std::string("no refused setting in use")
+                                           : fmt::format("{}", fmt::join(keys, ", "))));
+    for (const UnsafeSetting& u : unsafe) out.push_back(fmt::format("{}: {}", u.path, u.reason));
+  }
   const InputsConfig& in = config.inputs;
   if (!in.odometry.enabled) out.emplace_back("odometry disabled: robot assumed stationary");
   if (!in.joint_states.enabled) {

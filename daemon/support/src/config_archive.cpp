@@ -218,6 +218,8 @@ std::string_view to_string(ConfigErrorKind kind) {
       return "duplicate name";
     case ConfigErrorKind::kInconsistent:
       return "inconsistent";
+    case ConfigErrorKind::kUnsafe:
+      return "unsafe for robot use";
   }
   return "?";
 }
@@ -474,8 +476,13 @@ bool YamlReader::Impl::read(const FieldSpec& spec, const YAML::Node& value, Sour
             }
             if (ec == std::errc::result_out_of_range) {
               const std::string req = range_requirement(spec.bounds, unit_of(spec.description));
-              error_here(ConfigErrorKind::kOutOfRange,
-                         fmt::format("{}, got {}", req.empty() ? "must be >= 0" : req, text), mark);
+              // Too big for 64 bits is no negative number: say which limit it broke.
+              const bool below = text.front() == '-' || std::isfinite(spec.bounds.max);
+              const std::string limit =
+                  below ? (req.empty() ? std::string("must be >= 0") : req)
+                        : fmt::format("must be <= {}", std::numeric_limits<std::uint64_t>::max());
+              error_here(ConfigErrorKind::kOutOfRange, fmt::format("{}, got {}", limit, text),
+                         mark);
               return false;
             }
             if (ec != std::errc{}) {
@@ -794,6 +801,10 @@ std::optional<SourceMark> YamlReader::mark_of(std::string_view path) const {
     p = p.substr(0, cut);
   }
   return std::nullopt;
+}
+
+bool YamlReader::has_key(std::string_view path) const {
+  return impl_->marks.find(path) != impl_->marks.end();
 }
 
 std::vector<std::string> YamlReader::present_keys() const {

@@ -411,6 +411,8 @@ struct SafetyConfig {
   SafetyDecisionParams decision{without_required_plan()};
   ArmEnvelopeParams arm;  ///< used when a urdf is given
   ipc::can::CanParams can;
+  /// Accepts the settings unsafe_settings() lists; health, log and CAN then say so.
+  bool unsafe_for_robot_use{false};
 
   template <typename Archive>
   void serialize(Archive& a) {
@@ -418,6 +420,11 @@ struct SafetyConfig {
     a.nested("decision", decision);
     a.nested("arm", arm);
     a.nested("can", can);
+    a("unsafe_for_robot_use", unsafe_for_robot_use, kAny,
+      "true accepts settings refused on a robot (fail_safe_command run, a human speed floor "
+      "below 1.6 m/s, a reaction time or intrusion distance of 0, odometry off on a mobile "
+      "robot, assume_stationary, fault injection): for test benches and simulations only; "
+      "every health sample, the log every minute and the CAN status frame then say so");
   }
 
  private:
@@ -430,10 +437,25 @@ struct SafetyConfig {
   }
 };
 
+/// What the robot is, beyond its model.
+struct RobotConfig {
+  /// Whether the base drives. Assumed unless stated otherwise: a robot that drives without
+  /// odometry would have its own motion taken as 0, and nothing else in the config tells.
+  bool mobile{true};
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("mobile", mobile, kAny,
+      "the robot's base drives; false = a fixed base (then odometry may be disabled without "
+      "safety.unsafe_for_robot_use)");
+  }
+};
+
 /// The whole configuration of one daemon.
 struct Config {
   std::string robot_id{"demo"};
   std::filesystem::path urdf;  ///< robot model; empty = none. Absolute after loading.
+  RobotConfig robot;
   DdsConfig dds;
   LoggingConfig logging;
   RealtimeConfig realtime;
@@ -450,6 +472,7 @@ struct Config {
       FieldRule{.format = &kRobotIdFormat});
     a("urdf", urdf, kAny,
       "robot model (URDF) for the self-filter; empty = none; relative to the config file");
+    a.nested("robot", robot);
     a.nested("dds", dds);
     a.nested("logging", logging);
     a.nested("realtime", realtime);
@@ -489,11 +512,25 @@ ConfigErrors check_consistency(const Config& config, const YamlReader* reader = 
 std::string effective_config_yaml(const Config& config);
 
 /// What the daemon assumes because of disabled inputs and other choices, one sentence each,
-/// e.g. "odometry disabled: robot assumed stationary". Log them at start-up.
+/// e.g. "odometry disabled: robot assumed stationary". Log them at start-up. With
+/// safety.unsafe_for_robot_use the first one starts with kUnsafeForRobotUse.
 std::vector<std::string> assumptions(const Config& config);
+inline constexpr std::string_view kUnsafeForRobotUse =
+    "UNSAFE FOR ROBOT USE (safety.unsafe_for_robot_use: true)";
 
 /// Whether any sensor or input is simulated (then `simulation` is required).
 bool needs_simulation(const Config& config);
+
+/// A setting that would make the safety output unsafe on a real robot.
+struct UnsafeSetting {
+  std::string path;    ///< key path, e.g. "safety.decision.fail_safe_command"
+  std::string reason;  ///< why it is unsafe
+};
+/// Every unsafe setting of `config`. Loading refuses them (ConfigErrorKind::kUnsafe) unless
+/// safety.unsafe_for_robot_use is true. `reader`, when given, tells an explicit
+/// intrusion_distance_m of 0 from a default.
+std::vector<UnsafeSetting> unsafe_settings(const Config& config,
+                                           const YamlReader* reader = nullptr);
 
 // ---------------------------------------------------------------------------------------------
 // Schema and docs/CONFIG.md

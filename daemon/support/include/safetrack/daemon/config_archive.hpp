@@ -419,6 +419,7 @@ enum class ConfigErrorKind {
   kNotAllowed,       ///< a key present where it must not be (e.g. a block for another type)
   kDuplicateName,    ///< two sensors with the same name
   kInconsistent,     ///< values that are valid alone but contradict each other
+  kUnsafe,           ///< a setting refused on a robot (unless safety.unsafe_for_robot_use)
 };
 
 std::string_view to_string(ConfigErrorKind kind);
@@ -463,6 +464,9 @@ class YamlReader final : public ParamArchive {
   std::optional<SourceMark> mark_of(std::string_view path) const;
   /// Key paths present in the YAML, with list indices written as "[]", sorted.
   std::vector<std::string> present_keys() const;
+  /// Whether the file gives exactly this key path (e.g. "safety.decision.intrusion_distance_m"),
+  /// as opposed to leaving it at its default.
+  bool has_key(std::string_view path) const;
 
   ArchiveDirection direction() const override { return ArchiveDirection::kLoad; }
 
