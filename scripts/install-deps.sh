@@ -8,6 +8,7 @@ packages=(
   build-essential cmake ninja-build pkg-config git
   clang clang-format libclang-rt-14-dev          # fuzzers (libFuzzer), formatting
   libeigen3-dev libpcl-dev liburdfdom-dev libnanoflann-dev libassimp-dev
+  libexpat1-dev                                  # URDF nesting check before urdfdom
   cyclonedds-dev cyclonedds-tools
   libspdlog-dev libfmt-dev libyaml-cpp-dev libcli11-dev libsystemd-dev systemd nlohmann-json3-dev
   librsvg2-bin                                   # demo picture as PNG as well as SVG

@@ -1,5 +1,6 @@
 // URDF loading (drivers/robot_model): the shipped demo robot, and the errors for malformed URDFs,
-// missing or broken meshes, unsupported joints and unknown joint names.
+// missing or broken meshes, unsupported joints, unknown joint names, values urdfdom drops and
+// nesting that would overflow its parser.
 #include "safetrack/robot_model/urdf_loader.hpp"
 
 #include <gtest/gtest.h>
@@ -130,6 +131,54 @@ TEST(UrdfLoaderTest, StructuralErrorsAreReported) {
   // A box with a negative edge.
   expect_error(load_urdf_string(one_link_urdf(R"(<box size="1 -1 1"/>)"), "."),
                "box size must be three positive numbers");
+}
+
+// A collision number urdfdom cannot parse makes it drop the element (and the link's shape) but
+// still return a model: refused, naming the value and the link.
+TEST(UrdfLoaderTest, UnparsableCollisionNumberIsRefused) {
+  for (const std::string radius : {"nan", "abc", "0,06", "inf"}) {
+    SCOPED_TRACE(radius);
+    const std::string sphere = "<sphere radius=\"" + radius + "\"/>";
+    const std::string cylinder = "<cylinder radius=\"" + radius + "\" length=\"0.2\"/>";
+    for (const std::string& geometry : {sphere, cylinder}) {
+      const auto m = load_urdf_string(one_link_urdf(geometry), ".");
+      expect_error(m, "malformed URDF");
+      expect_error(m, "radius [" + radius + "] is not a valid float");
+      expect_error(m, "Link [base]");
+    }
+  }
+  // The same link with a valid radius keeps its shape.
+  const auto ok = load_urdf_string(one_link_urdf(R"(<sphere radius="0.06"/>)"), ".");
+  ASSERT_TRUE(ok.has_value()) << ok.error();
+  ASSERT_EQ(ok->links().size(), 1U);
+  EXPECT_EQ(ok->links()[0].collisions.size(), 1U);
+}
+
+// A mesh scaled by 0 would shrink the link to nothing.
+TEST(UrdfLoaderTest, ZeroMeshScaleIsRefused) {
+  expect_error(load_urdf_string(one_link_urdf(R"(<mesh filename=")" + kConfigDir +
+                                              R"(/meshes/gripper_palm.stl" scale="1 0 1"/>)"),
+                                "."),
+               "link 'base': <collision> 1: <mesh scale> must be three positive finite numbers");
+}
+
+// A deeply nested document is refused before urdfdom's recursive parser sees it (it crashed
+// with SIGSEGV at 50,000 levels); the error names the element and its line.
+TEST(UrdfLoaderTest, DeepNestingIsRefusedNotACrash) {
+  std::string xml = "<robot name=\"r\"><link name=\"a\"/>\n";
+  for (int i = 0; i < 50000; ++i) xml += "<x>";
+  for (int i = 0; i < 50000; ++i) xml += "</x>";
+  xml += "</robot>";
+  const auto m = load_urdf_string(xml, ".");
+  expect_error(m, "malformed URDF: element <x> at line 2 is nested 65 deep");
+  // An ordinary URDF's depth passes.
+  EXPECT_TRUE(load_urdf_file(kDemo).has_value());
+}
+
+// Malformed XML names its line.
+TEST(UrdfLoaderTest, MalformedXmlNamesTheLine) {
+  expect_error(load_urdf_string("<robot name=\"r\">\n<link name=\"a\">\n</robot>", "."),
+               "mismatched tag at line 3");
 }
 
 TEST(UrdfLoaderTest, FloatingJointIsUnsupported) {

@@ -4,11 +4,17 @@
 #include <assimp/scene.h>
 
 #include <console_bridge/console.h>
+#include <expat.h>
 #include <urdf_parser/urdf_parser.h>
+
 #include <algorithm>
 #include <assimp/Importer.hpp>
+#include <climits>
+#include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <mutex>
 #include <sstream>
 
@@ -25,12 +31,65 @@ class CapturingHandler final : public console_bridge::OutputHandler {
     if (level < console_bridge::CONSOLE_BRIDGE_LOG_WARN) return;
     if (!messages_.empty()) messages_ += "; ";
     messages_ += text;
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR) {
+      if (!errors_.empty()) errors_ += "; ";
+      errors_ += text;
+    }
   }
   const std::string& messages() const { return messages_; }
+  /// The error-level messages only: urdfdom reports an element it could not parse (a collision
+  /// with radius="nan") as an error, drops the element and still returns the model.
+  const std::string& errors() const { return errors_; }
 
  private:
   std::string messages_;
+  std::string errors_;
 };
+
+/// Deeper element nesting than any URDF needs (robot/link/collision/geometry/mesh is 5).
+constexpr int kMaxXmlDepth = 64;
+
+/// Checks the XML's element nesting with expat, which parses without recursion: urdfdom's
+/// TinyXML recurses once per level, and a 50,000-deep document overflows the stack. Also names
+/// the line of malformed XML, which TinyXML does not.
+Status<std::string> check_xml_depth(std::string_view xml) {
+  struct State {
+    XML_Parser parser{nullptr};
+    int depth{0};
+    std::string error;
+  };
+  const std::unique_ptr<XML_ParserStruct, decltype(&XML_ParserFree)> parser(
+      XML_ParserCreate(nullptr), &XML_ParserFree);
+  if (!parser) return U{"cannot create the XML depth check"};
+  State state{parser.get(), 0, {}};
+  XML_SetUserData(parser.get(), &state);
+  XML_SetElementHandler(
+      parser.get(),
+      [](void* user, const XML_Char* name, const XML_Char** /*attributes*/) {
+        auto& st = *static_cast<State*>(user);
+        if (++st.depth > kMaxXmlDepth) {
+          st.error = "element <" + std::string(name) + "> at line " +
+                     std::to_string(XML_GetCurrentLineNumber(st.parser)) + " is nested " +
+                     std::to_string(st.depth) + " deep, more than the " +
+                     std::to_string(kMaxXmlDepth) + " allowed";
+          XML_StopParser(st.parser, XML_FALSE);
+        }
+      },
+      [](void* user, const XML_Char* /*name*/) { --static_cast<State*>(user)->depth; });
+  const auto length = static_cast<int>(std::min<std::size_t>(xml.size(), INT32_MAX));
+  if (XML_Parse(parser.get(), xml.data(), length, XML_TRUE) == XML_STATUS_ERROR) {
+    if (!state.error.empty()) return U{state.error};
+    return U{std::string(XML_ErrorString(XML_GetErrorCode(parser.get()))) + " at line " +
+             std::to_string(XML_GetCurrentLineNumber(parser.get()))};
+  }
+  return {};
+}
+
+/// A mesh scale of 0 would shrink the link to nothing (RobotModel checks the other shapes).
+bool positive_finite_scale(const urdf::Vector3& v) {
+  const auto ok = [](double x) { return std::isfinite(x) && x > 0.0; };
+  return ok(v.x) && ok(v.y) && ok(v.z);
+}
 
 std::mutex& parse_mutex() {
   static std::mutex m;
@@ -77,8 +136,11 @@ Expected<RobotModel, std::string> convert(const urdf::ModelInterface& urdf_model
     link.name = name;
     auto collisions = ulink->collision_array;
     if (collisions.empty() && ulink->collision) collisions.push_back(ulink->collision);
-    for (const auto& col : collisions) {
-      if (!col || !col->geometry) continue;
+    for (std::size_t k = 0; k < collisions.size(); ++k) {
+      const auto& col = collisions[k];
+      const std::string where = "link '" + name + "': <collision> " + std::to_string(k + 1);
+      // A collision without geometry would silently take the link out of the envelope.
+      if (!col || !col->geometry) return U{where + ": no usable <geometry>"};
       CollisionShape shape;
       shape.origin = to_isometry(col->origin);
       const urdf::Geometry& g = *col->geometry;
@@ -98,6 +160,9 @@ Expected<RobotModel, std::string> convert(const urdf::ModelInterface& urdf_model
           break;
         case urdf::Geometry::MESH: {
           const auto& m = static_cast<const urdf::Mesh&>(g);
+          if (!positive_finite_scale(m.scale)) {
+            return U{where + ": <mesh scale> must be three positive finite numbers"};
+          }
           auto path = resolve_mesh_path(m.filename, base_dir, options);
           if (!path) return U{"link '" + name + "': " + path.error()};
           auto mesh = load_mesh(*path, Eigen::Vector3d(m.scale.x, m.scale.y, m.scale.z));
@@ -182,8 +247,10 @@ Expected<MeshShape, std::string> load_mesh(const std::string& path, const Eigen:
 Expected<RobotModel, std::string> load_urdf_string(std::string_view xml,
                                                    const std::string& base_dir,
                                                    const UrdfLoadOptions& options) {
+  if (auto depth = check_xml_depth(xml); !depth) return U{"malformed URDF: " + depth.error()};
   urdf::ModelInterfaceSharedPtr parsed;
   std::string messages;
+  std::string errors;
   {
     const std::lock_guard lock(parse_mutex());
     CapturingHandler handler;
@@ -192,11 +259,13 @@ Expected<RobotModel, std::string> load_urdf_string(std::string_view xml,
     parsed = urdf::parseURDF(std::string(xml));
     console_bridge::useOutputHandler(previous);
     messages = handler.messages();
+    errors = handler.errors();
   }
   if (!parsed) {
     return U{"malformed URDF: " +
              (messages.empty() ? std::string("urdfdom rejected it") : messages)};
   }
+  if (!errors.empty()) return U{"malformed URDF: " + errors};
   return convert(*parsed, base_dir, options);
 }
 

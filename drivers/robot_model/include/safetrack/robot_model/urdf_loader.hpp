@@ -4,6 +4,12 @@
 // format assimp reads), scale applied. Visual elements, inertia, mimic and transmissions are
 // ignored; floating and planar joints are rejected.
 //
+// Refused, with the element named: any error urdfdom reports (it drops a <collision> whose
+// numbers do not parse, e.g. radius="nan", "abc" or "0,06", and still returns the model, which
+// would lose the link's shapes), a <collision> without usable geometry, and XML nested deeper
+// than 64 elements (checked with expat first: urdfdom's TinyXML recurses per level and a
+// 50,000-deep file overflows the stack).
+//
 // Mesh file names: "file:///abs/path", absolute paths, paths relative to the URDF's folder
 // (base_dir for load_urdf_string), and "package://<pkg>/<rest>" resolved through
 // UrdfLoadOptions::package_dirs.
