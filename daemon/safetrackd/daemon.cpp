@@ -10,7 +10,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <new>
 #include <numbers>
+#include <system_error>
 
 #include "safetrack/core/pose2d.hpp"
 #include "safetrack/daemon/logging.hpp"
@@ -150,7 +152,8 @@ Daemon::~Daemon() {
 }
 
 Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
-    const Config& config, std::shared_ptr<spdlog::logger> logger) {
+    const Config& config, std::shared_ptr<spdlog::logger> logger,
+    std::optional<robot::RobotModel> robot_model) {
   std::unique_ptr<Daemon> d(new Daemon(config, std::move(logger)));
   d->epoch_ns_ = mono_now_ns();
   d->assumptions_ = assumptions(config);
@@ -165,7 +168,7 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
   }
 
   // Loaded once: the Kinect drivers get copies, the input thread and the decision use it.
-  if (auto model = d->load_robot_model(); !model) return Unexpected{model.error()};
+  d->use_robot_model(std::move(robot_model));
 
   std::uint64_t seed = config.simulation ? config.simulation->seed : 1;
   for (std::size_t i = 0; i < config.sensors.size(); ++i) {
@@ -288,24 +291,31 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
     auto link = ipc::can::CanSafetyLink::open(config.safety.can);
     if (!link) return Unexpected{"safety.can: " + link.error().message};
     d->can_link_ = std::move(*link);
+    if (config.safety.unsafe_for_robot_use) d->can_link_->mark_unsafe_for_robot_use();
     d->log_->info("safety: CAN frame 0x{:03X} every {} ms on {}", config.safety.can.safety_can_id,
                   config.safety.can.period_ms, config.safety.can.interface);
   }
   return d;
 }
 
-Status<std::string> Daemon::load_robot_model() {
-  if (config_.urdf.empty()) return {};
-  auto model = robot::load_urdf_file(config_.urdf.string());
-  if (!model) return Unexpected{"urdf: " + model.error()};
+Expected<std::optional<robot::RobotModel>, std::string> load_configured_robot_model(
+    const Config& config) {
+  if (config.urdf.empty()) return std::optional<robot::RobotModel>{};
+  auto model = robot::load_urdf_file(config.urdf.string());
+  if (!model) return Unexpected{model.error()};
   if (model->joint_count() > drivers::kMaxJointPositions) {
-    return Unexpected{fmt::format("urdf: {} joints, the joint-state input handles at most {}",
-                                  model->joint_count(), drivers::kMaxJointPositions)};
+    return Unexpected{fmt::format("{}: {} joints, the joint-state input handles at most {}",
+                                  config.urdf.string(), model->joint_count(),
+                                  drivers::kMaxJointPositions)};
   }
+  return std::optional<robot::RobotModel>{std::move(*model)};
+}
+
+void Daemon::use_robot_model(std::optional<robot::RobotModel> model) {
+  if (!model) return;
   robot_model_.emplace(std::move(*model));
   arm_envelope_.emplace(*robot_model_, config_.safety.arm);
   arm_discs_.resize(arm_envelope_->disc_count());
-  return {};
 }
 
 Status<std::string> Daemon::configure_inputs() {
@@ -453,31 +463,47 @@ void Daemon::inputs_loop() {
   }
 }
 
-void Daemon::start() {
+Status<std::string> Daemon::start() {
   // Threads inherit the mask: only the main thread takes SIGINT/SIGTERM (in sigtimedwait).
   const sigset_t signals = stop_signals();
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   if (config_.realtime.lock_memory) {
     if (auto warning = lock_memory()) log_->warn("{}", *warning);
   }
-  for (auto& sensor : sensors_) {
-    Sensor& s = *sensor;
-    s.thread = std::thread([this, &s] { sensor_loop(s); });
-  }
-  if (can_link_) {
-    if (auto started = can_link_->start(); !started) {
-      log_->error("safety: CAN sender not started: {} (the receiver times out to its safe state)",
-                  started.error().message);
-    }
-  }
-  if (odometry_reader_ || joint_reader_ || plan_reader_) {
-    inputs_thread_ = std::thread([this] { inputs_loop(); });
-  }
-  fusion_thread_ = std::thread([this] { fusion_loop(); });
-  publisher_thread_ = std::thread([this] { publisher_loop(); });
+  // From here stop() joins whatever runs: a thread that cannot be created must not leave the
+  // others running half-started (nor reach ~thread() joinable, which terminates).
   started_ = true;
+  std::string creating;
+  const auto failed = [&](const std::string& why) -> Status<std::string> {
+    stop();
+    return Unexpected{fmt::format("cannot start the {} thread: {}", creating, why)};
+  };
+  try {
+    for (auto& sensor : sensors_) {
+      Sensor& s = *sensor;
+      creating = "sensor '" + s.config.name + "'";
+      s.thread = std::thread([this, &s] { sensor_loop(s); });
+    }
+    creating = "CAN sender";
+    if (can_link_) {
+      if (auto started = can_link_->start(); !started) return failed(started.error().message);
+    }
+    creating = "inputs";
+    if (odometry_reader_ || joint_reader_ || plan_reader_) {
+      inputs_thread_ = std::thread([this] { inputs_loop(); });
+    }
+    creating = "fusion";
+    fusion_thread_ = std::thread([this] { fusion_loop(); });
+    creating = "publisher";
+    publisher_thread_ = std::thread([this] { publisher_loop(); });
+  } catch (const std::system_error& e) {
+    return failed(fmt::format("{} (errno {})", e.what(), e.code().value()));
+  } catch (const std::bad_alloc& e) {
+    return failed(fmt::format("out of memory: {}", e.what()));
+  }
   log_->info("started: {} sensor(s), fusion at {} Hz, robot_id '{}', DDS domain {}",
              sensors_.size(), config_.fusion.rate_hz, config_.robot_id, config_.dds.domain_id);
+  return {};
 }
 
 void Daemon::sensor_loop(Sensor& sensor) {
@@ -1152,6 +1178,7 @@ int Daemon::run_until_stopped() {
   const double duration_s = config_.simulation ? config_.simulation->duration_s : 0.0;
   bool ready_sent = false;
   int exit_code = 0;
+  MonoTimeNs next_unsafe_log_ns = 0;  // at once, then every minute
 
   const sigset_t signals = stop_signals();
   for (;;) {
@@ -1166,6 +1193,10 @@ int Daemon::run_until_stopped() {
     if (duration_s > 0.0 && 1e-9 * static_cast<double>(now - epoch_ns_) >= duration_s) {
       log_->info("simulation.duration_s {} s reached: stopping", duration_s);
       break;
+    }
+    if (config_.safety.unsafe_for_robot_use && now >= next_unsafe_log_ns) {
+      log_->warn("{}", assumptions_.front());  // assumptions() puts it first
+      next_unsafe_log_ns = now + 60'000'000'000;
     }
     const WatchdogDecision decision = supervisor.tick(now);
     if (!ready_sent && heartbeat_.last_beat_ns() != 0) {

@@ -47,18 +47,26 @@ struct SensorThreadCounters {
   std::atomic<std::uint64_t> depth_close_range_cost_ns{0};  ///< close range, last frame
 };
 
+/// The robot model of config.urdf with its meshes (nothing without a urdf), checked for what the
+/// daemon handles. A failure is a configuration error: `--check-config` runs it too.
+Expected<std::optional<robot::RobotModel>, std::string> load_configured_robot_model(
+    const Config& config);
+
 class Daemon {
  public:
-  /// Creates everything the daemon needs. Nothing runs yet.
+  /// Creates everything the daemon needs. Nothing runs yet. `robot_model` is the result of
+  /// load_configured_robot_model(config).
   /// @return a message naming what could not be created.
   static Expected<std::unique_ptr<Daemon>, std::string> configure(
-      const Config& config, std::shared_ptr<spdlog::logger> logger);
+      const Config& config, std::shared_ptr<spdlog::logger> logger,
+      std::optional<robot::RobotModel> robot_model);
   ~Daemon();
   Daemon(const Daemon&) = delete;
   Daemon& operator=(const Daemon&) = delete;
 
-  /// Spawns the sensor, fusion and publisher threads.
-  void start();
+  /// Spawns the sensor, fusion and publisher threads (and the CAN sender). When one cannot be
+  /// created, stops and joins those already running and names the thread.
+  Status<std::string> start();
   /// Main thread: waits for SIGINT/SIGTERM (or the configured duration), pings the systemd
   /// watchdog while the fusion loop is healthy, then stops every thread.
   /// @return the process exit code.
@@ -83,8 +91,8 @@ class Daemon {
   };
 
   Daemon(const Config& config, std::shared_ptr<spdlog::logger> logger);
-  /// The robot model and the arm envelope from config.urdf, if any (part of configure()).
-  Status<std::string> load_robot_model();
+  /// Keeps the robot model and builds the arm envelope from it (part of configure()).
+  void use_robot_model(std::optional<robot::RobotModel> model);
   /// DDS input readers and handoffs (part of configure()).
   Status<std::string> configure_inputs();
   void sensor_loop(Sensor& sensor);

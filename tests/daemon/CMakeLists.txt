@@ -17,6 +17,7 @@ endfunction()
 safetrack_daemon_test(config_test)
 safetrack_daemon_test(config_archive_test)
 safetrack_daemon_test(config_files_test)
+safetrack_daemon_test(config_unsafe_test)
 safetrack_daemon_test(notify_test)
 safetrack_daemon_test(watchdog_test)
 safetrack_daemon_test(realtime_test)
@@ -36,6 +37,21 @@ endif()
 add_test(NAME systemd_unit_check
          COMMAND ${PROJECT_SOURCE_DIR}/systemd/check-unit.sh ${unit_check_binary})
 set_tests_properties(systemd_unit_check PROPERTIES LABELS systemd TIMEOUT 120)
+# The check itself must refuse a unit that would restart on a configuration error (exit 2).
+add_test(NAME systemd_unit_check_requires_restart_prevent
+         COMMAND sh -c "sed '/^RestartPreventExitStatus=/d' '${PROJECT_SOURCE_DIR}/systemd/safetrackd.service' > '${CMAKE_CURRENT_BINARY_DIR}/no-restart-prevent.service' && '${PROJECT_SOURCE_DIR}/systemd/check-unit.sh' --quiet --unit '${CMAKE_CURRENT_BINARY_DIR}/no-restart-prevent.service'")
+set_tests_properties(systemd_unit_check_requires_restart_prevent PROPERTIES LABELS systemd
+                     TIMEOUT 60 PASS_REGULAR_EXPRESSION "RestartPreventExitStatus=2 missing")
+
+# safetrackd's start-up exit codes as a process: bad URDF, unsafe settings, no address space.
+if(TARGET safetrackd)
+  add_executable(config_check_test config_check_test.cpp)
+  target_link_libraries(config_check_test PRIVATE safetrack_test_child_process GTest::gtest_main)
+  target_compile_definitions(config_check_test PRIVATE SAFETRACKD_PATH="$<TARGET_FILE:safetrackd>")
+  add_dependencies(config_check_test safetrackd)
+  safetrack_target_defaults(config_check_test)
+  gtest_discover_tests(config_check_test PROPERTIES LABELS daemon TIMEOUT 300)
+endif()
 
 # The daemon's input checks and health lines (daemon/safetrackd), without a process.
 if(TARGET safetrack_daemon)

@@ -247,6 +247,18 @@ TEST_F(DaemonFixture, OdometryJumpIsReportedInHealth) {
       << "named before the jump";
   const std::string log = daemon.stdout_text() + daemon.stderr_text();
   EXPECT_NE(log.find("odometry jump beyond the plausibility bound"), std::string::npos) << log;
+  // Fault injection needs unsafe_for_robot_use, which every health sample and the log (beyond
+  // the start-up assumptions, repeated every minute) state.
+  for (const auto& s : samples) {
+    EXPECT_NE(s.at("assumptions").dump().find("UNSAFE FOR ROBOT USE"), std::string::npos) << s;
+  }
+  std::istringstream lines(log);
+  bool repeated = false;
+  for (std::string line; std::getline(lines, line);) {
+    repeated = repeated || (line.find("UNSAFE FOR ROBOT USE") != std::string::npos &&
+                            line.find("assumption:") == std::string::npos);
+  }
+  EXPECT_TRUE(repeated) << log;
 }
 
 // systemd's side: READY=1 once running, WATCHDOG=1 while the fusion loop beats, no more pings
