@@ -9,8 +9,9 @@
 #
 #   systemd/check-unit.sh [--binary PATH] [--max-exposure SCORE] [--unit FILE] [--quiet]
 #
-# Exits non-zero when verify reports anything, or when the exposure is above --max-exposure
-# (default 3.0; the shipped unit measured 2.2 "OK" with systemd 252, so this catches a
+# Exits non-zero when the unit lacks RestartPreventExitStatus=2 or grants CAP_NET_RAW, when
+# verify reports anything, or when the exposure is above --max-exposure
+# (default 3.0; the shipped unit measured 2.1 "OK" with systemd 252, so this catches a
 # regression). --unit checks another unit file (default: safetrackd.service next to this script).
 set -euo pipefail
 
@@ -25,7 +26,7 @@ while (($#)); do
     --max-exposure) max_exposure="$2"; shift 2 ;;
     --unit) unit="$2"; shift 2 ;;
     --quiet) quiet=1; shift ;;
-    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
     *) echo "check-unit: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -43,6 +44,19 @@ trap 'rm -rf "$work"' EXIT
 sed "s|^ExecStart=/usr/bin/safetrackd |ExecStart=$binary |" "$unit" > "$work/safetrackd.service"
 grep -q "^ExecStart=$binary " "$work/safetrackd.service" || {
   echo "check-unit: ExecStart=/usr/bin/safetrackd ... not found in $unit" >&2; exit 1; }
+
+# What the unit must say for the daemon's exit codes and privileges (docs: README, the unit).
+echo "== unit policy"
+if ! grep -Eq '^RestartPreventExitStatus=([^#]* )?2( |$)' "$unit"; then
+  echo "check-unit: FAILED: RestartPreventExitStatus=2 missing: a configuration error (exit 2)" \
+       "would be restarted StartLimitBurst times instead of stopping" >&2
+  exit 1
+fi
+if grep -Eq '^(AmbientCapabilities|CapabilityBoundingSet)=.*CAP_NET_RAW' "$unit"; then
+  echo "check-unit: FAILED: CAP_NET_RAW granted, but no code path needs it (CAN_RAW does not)" >&2
+  exit 1
+fi
+echo "ok"
 
 echo "== systemd-analyze verify (ExecStart=$binary)"
 # verify prints problems and may still exit 0 for some of them: any output is a failure.
