@@ -1027,5 +1027,15 @@ TEST(ConfigLimits, OverflowingSeedNamesTheUpperLimit) {
       "must be >= 0, got -1");
 }
 
+// A value with a newline gives one line per error (it split one error over two lines).
+TEST(ConfigLimits, ControlCharactersAreEscapedInErrors) {
+  const ConfigError e =
+      only_error("sensors:\n  - name: \"fr\\nont\\x01\"\n    type: sim_lidar\nsimulation: {}\n");
+  EXPECT_EQ(e.path, "sensors[0].name");
+  const std::string line = e.to_string();
+  EXPECT_EQ(line.find('\n'), std::string::npos) << line;
+  EXPECT_NE(line.find("got \"fr\\nont\\x01\""), std::string::npos) << line;
+}
+
 }  // namespace
 }  // namespace safetrack::daemon

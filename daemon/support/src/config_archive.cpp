@@ -224,13 +224,36 @@ std::string_view to_string(ConfigErrorKind kind) {
   return "?";
 }
 
+namespace {
+/// `text` with control characters escaped: one error is one line of the log, whatever a value
+/// in the file contains (a sensor name "fr\nont" split its error over two lines).
+std::string one_line(std::string_view text) {
+  std::string out;
+  for (const char ch : text) {
+    const auto u = static_cast<unsigned char>(ch);
+    if (ch == '\n') {
+      out += "\\n";
+    } else if (ch == '\r') {
+      out += "\\r";
+    } else if (ch == '\t') {
+      out += "\\t";
+    } else if (u < 0x20 || u == 0x7F) {
+      out += fmt::format("\\x{:02x}", u);
+    } else {
+      out += ch;
+    }
+  }
+  return out;
+}
+}  // namespace
+
 std::string ConfigError::to_string() const {
   std::string out;
-  if (!file.empty()) out += file + ":";
+  if (!file.empty()) out += one_line(file) + ":";
   if (mark.line > 0) out += fmt::format("{}:{}:", mark.line, mark.column);
   if (!out.empty()) out += " ";
-  if (!path.empty()) out += path + ": ";
-  out += message;
+  if (!path.empty()) out += one_line(path) + ": ";
+  out += one_line(message);
   return out;
 }
 
