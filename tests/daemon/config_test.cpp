@@ -1037,5 +1037,13 @@ TEST(ConfigLimits, ControlCharactersAreEscapedInErrors) {
   EXPECT_NE(line.find("got \"fr\\nont\\x01\""), std::string::npos) << line;
 }
 
+// Deep nesting is named as such (yaml-cpp's own message is "bad file").
+TEST(ConfigLimits, DeepNestingIsNamed) {
+  const ConfigError e = only_error("a: " + std::string(3000, '[') + std::string(3000, ']') + "\n");
+  EXPECT_EQ(e.kind, ConfigErrorKind::kSyntax);
+  EXPECT_NE(e.message.find("YAML nested 500 levels deep"), std::string::npos) << e.message;
+  EXPECT_EQ(e.message.find("bad file"), std::string::npos) << e.message;
+}
+
 }  // namespace
 }  // namespace safetrack::daemon

@@ -1,6 +1,7 @@
 #include "safetrack/daemon/config_archive.hpp"
 
 #include <fmt/format.h>
+#include <yaml-cpp/depthguard.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -625,6 +626,11 @@ YamlReader::YamlReader(std::string_view yaml, std::filesystem::path base_dir, st
                    to_source_mark(docs[1].Mark()));
     }
     if (!docs.empty()) impl_->root = docs.front();
+  } catch (const YAML::DeepRecursion& e) {
+    // yaml-cpp's own message for it is "bad file".
+    impl_->error(ConfigErrorKind::kSyntax, "",
+                 fmt::format("YAML nested {} levels deep, more than the parser allows", e.depth()),
+                 to_source_mark(e.mark));
   } catch (const YAML::Exception& e) {
     impl_->error(ConfigErrorKind::kSyntax, "", "YAML syntax error: " + e.msg,
                  to_source_mark(e.mark));
