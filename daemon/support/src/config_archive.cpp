@@ -1,6 +1,7 @@
 #include "safetrack/daemon/config_archive.hpp"
 
 #include <fmt/format.h>
+#include <yaml-cpp/depthguard.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -218,17 +219,42 @@ std::string_view to_string(ConfigErrorKind kind) {
       return "duplicate name";
     case ConfigErrorKind::kInconsistent:
       return "inconsistent";
+    case ConfigErrorKind::kUnsafe:
+      return "unsafe for robot use";
   }
   return "?";
 }
 
+namespace {
+/// `text` with control characters escaped: one error is one line of the log, whatever a value
+/// in the file contains (a sensor name "fr\nont" split its error over two lines).
+std::string one_line(std::string_view text) {
+  std::string out;
+  for (const char ch : text) {
+    const auto u = static_cast<unsigned char>(ch);
+    if (ch == '\n') {
+      out += "\\n";
+    } else if (ch == '\r') {
+      out += "\\r";
+    } else if (ch == '\t') {
+      out += "\\t";
+    } else if (u < 0x20 || u == 0x7F) {
+      out += fmt::format("\\x{:02x}", u);
+    } else {
+      out += ch;
+    }
+  }
+  return out;
+}
+}  // namespace
+
 std::string ConfigError::to_string() const {
   std::string out;
-  if (!file.empty()) out += file + ":";
+  if (!file.empty()) out += one_line(file) + ":";
   if (mark.line > 0) out += fmt::format("{}:{}:", mark.line, mark.column);
   if (!out.empty()) out += " ";
-  if (!path.empty()) out += path + ": ";
-  out += message;
+  if (!path.empty()) out += one_line(path) + ": ";
+  out += one_line(message);
   return out;
 }
 
@@ -474,8 +500,13 @@ bool YamlReader::Impl::read(const FieldSpec& spec, const YAML::Node& value, Sour
             }
             if (ec == std::errc::result_out_of_range) {
               const std::string req = range_requirement(spec.bounds, unit_of(spec.description));
-              error_here(ConfigErrorKind::kOutOfRange,
-                         fmt::format("{}, got {}", req.empty() ? "must be >= 0" : req, text), mark);
+              // Too big for 64 bits is no negative number: say which limit it broke.
+              const bool below = text.front() == '-' || std::isfinite(spec.bounds.max);
+              const std::string limit =
+                  below ? (req.empty() ? std::string("must be >= 0") : req)
+                        : fmt::format("must be <= {}", std::numeric_limits<std::uint64_t>::max());
+              error_here(ConfigErrorKind::kOutOfRange, fmt::format("{}, got {}", limit, text),
+                         mark);
               return false;
             }
             if (ec != std::errc{}) {
@@ -595,6 +626,11 @@ YamlReader::YamlReader(std::string_view yaml, std::filesystem::path base_dir, st
                    to_source_mark(docs[1].Mark()));
     }
     if (!docs.empty()) impl_->root = docs.front();
+  } catch (const YAML::DeepRecursion& e) {
+    // yaml-cpp's own message for it is "bad file".
+    impl_->error(ConfigErrorKind::kSyntax, "",
+                 fmt::format("YAML nested {} levels deep, more than the parser allows", e.depth()),
+                 to_source_mark(e.mark));
   } catch (const YAML::Exception& e) {
     impl_->error(ConfigErrorKind::kSyntax, "", "YAML syntax error: " + e.msg,
                  to_source_mark(e.mark));
@@ -794,6 +830,10 @@ std::optional<SourceMark> YamlReader::mark_of(std::string_view path) const {
     p = p.substr(0, cut);
   }
   return std::nullopt;
+}
+
+bool YamlReader::has_key(std::string_view path) const {
+  return impl_->marks.find(path) != impl_->marks.end();
 }
 
 std::vector<std::string> YamlReader::present_keys() const {
