@@ -655,6 +655,11 @@ void Daemon::fusion_loop() {
   SafetyDecision& decision = *decision_;
   const double period_s = 1e-9 * static_cast<double>(period.count());
   SafetySnapshot held_reason;  ///< of the last command the decision set itself
+  // Tracks these sensors saw may get the depth camera's smaller intrusion distance.
+  std::uint32_t depth_sensor_mask = 0;
+  for (const auto& s : sensors_) {
+    if (s->driver->kind() == SensorKind::kDepth3D) depth_sensor_mask |= 1U << s->index;
+  }
 
   while (!stop_requested_.load(std::memory_order_relaxed)) {
     const std::uint64_t missed = timer.wait_next();
@@ -797,6 +802,7 @@ void Daemon::fusion_loop() {
     safety_in.fail_safe_causes = causes;
     safety_in.velocity = velocity;
     safety_in.close_range = {!std::isnan(close_range_m), close_range_m};  // NaN: none computed
+    safety_in.depth_sensor_mask = depth_sensor_mask;
     const SafetyOutput& decided = decision.decide(safety_in);
     inputs.plan_status = decided.plan_status;
     SafetySnapshot safety;

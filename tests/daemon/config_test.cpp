@@ -426,6 +426,25 @@ TEST(ConfigErrors, EmptyDocument) {
   EXPECT_EQ(errors[1].message, "required key missing: inputs.odometry.source is sim");
 }
 
+// A second YAML document is refused at the line it starts on; the first is still read.
+TEST(ConfigErrors, SecondDocumentIsRefused) {
+  const ConfigErrors errors =
+      errors_of("sensors:\n  - {name: a, type: sim_lidar}\nsimulation: {}\n---\nrobot_id: b\n");
+  ASSERT_EQ(errors.size(), 1U) << dump(errors);
+  EXPECT_EQ(errors[0].kind, ConfigErrorKind::kSyntax);
+  EXPECT_EQ(errors[0].message, "expected one YAML document, found more");
+  EXPECT_EQ(errors[0].mark.line, 4);
+}
+
+// A file that is just "," made Debian's yaml-cpp (YAML::LoadAll) loop forever, allocating: the
+// daemon hung at start-up. It is an error now (ctest's timeout would catch a hang).
+TEST(ConfigErrors, FlowEntryAtTheStartIsAnErrorNotAHang) {
+  for (const char* text : {",", ",\n", ", a: b\n"}) {
+    SCOPED_TRACE(text);
+    EXPECT_FALSE(errors_of(text).empty());
+  }
+}
+
 // Confirms the list length limits (1..8 sensors).
 TEST(ConfigErrors, SensorListLength) {
   const ConfigError empty = only_error("sensors: []\nsimulation: {}\n");

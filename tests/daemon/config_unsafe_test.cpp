@@ -48,6 +48,11 @@ TEST(ConfigUnsafe, EachUnsafeSettingIsRefusedWithKeyAndLine) {
        "safety.decision.robot_reaction_time_s", 7},
       {"safety:\n  decision:\n    intrusion_distance_m: 0\n",
        "safety.decision.intrusion_distance_m", 7},
+      // Below ISO 13855's C for the lidar plane: the sim lidars' C is over 1 m.
+      {"safety:\n  decision:\n    intrusion_distance_m: 0.5\n",
+       "safety.decision.intrusion_distance_m", 7},
+      {"safety:\n  decision:\n    fail_safe_command: slow\n    fail_safe_speed_scale: 1\n",
+       "safety.decision.fail_safe_speed_scale", 8},
       {"safety:\n  decision:\n    assume_stationary: true\n", "safety.decision.assume_stationary",
        7},
       {"inputs:\n  odometry:\n    enabled: false\n", "inputs.odometry.enabled", 7},

@@ -33,11 +33,26 @@ TEST(IntrusionDistance, DefaultFollowsIso13855ForTheLowestLidar) {
   EXPECT_NEAR(load(lidars(0.9, 1.5)).safety.decision.intrusion_distance_m, 0.85, 1e-12);
 }
 
-TEST(IntrusionDistance, AnExplicitValueWinsAndCanBeComparedWithTheStandard) {
-  const Config c = load(lidars(0.2, 0.2, "safety:\n  decision:\n    intrusion_distance_m: 0.3\n"));
+TEST(IntrusionDistance, AnExplicitValueAtOrAboveTheStandardWins) {
+  const Config c = load(lidars(0.2, 0.2, "safety:\n  decision:\n    intrusion_distance_m: 1.5\n"));
+  EXPECT_DOUBLE_EQ(c.safety.decision.intrusion_distance_m, 1.5);
+}
+
+// Below the standard is an unsafe setting: refused with the key and the standard's value, unless
+// safety.unsafe_for_robot_use says otherwise.
+TEST(IntrusionDistance, AnExplicitValueBelowTheStandardIsRefused) {
+  const auto refused = load_config_from_string(
+      lidars(0.2, 0.2, "safety:\n  decision:\n    intrusion_distance_m: 0.3\n"), "/tmp",
+      "test.yaml");
+  ASSERT_FALSE(refused.has_value());
+  ASSERT_FALSE(refused.error().empty());
+  EXPECT_EQ(refused.error()[0].path, "safety.decision.intrusion_distance_m");
+  EXPECT_NE(refused.error()[0].message.find("1.12 m"), std::string::npos)
+      << refused.error()[0].message;
+  const Config c = load(lidars(
+      0.2, 0.2,
+      "safety:\n  unsafe_for_robot_use: true\n  decision:\n    intrusion_distance_m: 0.3\n"));
   EXPECT_DOUBLE_EQ(c.safety.decision.intrusion_distance_m, 0.3);
-  // How "C below the standard" is detected (an unsafe setting).
-  EXPECT_LT(c.safety.decision.intrusion_distance_m, standard_intrusion_distance(c));
 }
 
 }  // namespace

@@ -225,10 +225,17 @@ std::vector<UnsafeSetting> unsafe_settings(const Config& config, const YamlReade
   // Only an explicit 0: the default follows the sensors' mounting (ISO 13855).
   const bool explicit_c =
       reader == nullptr || reader->has_key("safety.decision.intrusion_distance_m");
-  if (d.intrusion_distance_m == 0.0 && explicit_c) {
+  const double standard_c = standard_intrusion_distance(config);
+  if (explicit_c && d.intrusion_distance_m < standard_c - 1e-9) {
     add("safety.decision.intrusion_distance_m",
-        "0 m assumes no body part reaches ahead of what the sensors see (ISO 13855: C >= 850 mm "
-        "for a detection plane near the floor)");
+        fmt::format("{} m is below ISO 13855's C = 1200 mm - 0.4 H (at least 850 mm) = {} m for "
+                    "the lowest lidar's detection plane: a body part reaches that far ahead of "
+                    "what the sensors see",
+                    format_number(d.intrusion_distance_m), format_number(standard_c)));
+  }
+  if (d.fail_safe_command == SafetyCommand::kSlow && d.fail_safe_speed_scale >= 1.0) {
+    add("safety.decision.fail_safe_speed_scale",
+        "1 with fail_safe_command: slow lets a fail-safe cause command full speed, like run");
   }
   if (d.assume_stationary) {
     add("safety.decision.assume_stationary", "true ignores the obstacles' motion");

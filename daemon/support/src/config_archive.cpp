@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 #include <yaml-cpp/depthguard.h>
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -9,7 +10,9 @@
 #include <charconv>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <set>
+#include <sstream>
 #include <system_error>
 
 namespace safetrack::daemon {
@@ -304,6 +307,35 @@ class KeyPath {
   std::string normal_;
   std::vector<std::pair<std::size_t, std::size_t>> stack_;
 };
+
+/// Where a second YAML document starts, if there is one: at most two documents are parsed, each
+/// into nothing (events are ignored), so this ends whatever yaml-cpp's document loop does.
+std::optional<YAML::Mark> second_document(const std::string& text) {
+  struct DocumentStarts final : YAML::EventHandler {
+    std::optional<YAML::Mark> second;
+    int documents{0};
+    void OnDocumentStart(const YAML::Mark& mark) override {
+      if (++documents == 2) second = mark;
+    }
+    void OnDocumentEnd() override {}
+    void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+    void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
+    void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                  const std::string&) override {}
+    void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                         YAML::EmitterStyle::value) override {}
+    void OnSequenceEnd() override {}
+    void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                    YAML::EmitterStyle::value) override {}
+    void OnMapEnd() override {}
+  };
+  std::istringstream in(text);
+  YAML::Parser parser(in);
+  DocumentStarts starts;
+  while (starts.documents < 2 && parser.HandleNextDocument(starts)) {
+  }
+  return starts.second;
+}
 
 }  // namespace
 
@@ -618,14 +650,17 @@ YamlReader::YamlReader(std::string_view yaml, std::filesystem::path base_dir, st
   impl_->base_dir = std::move(base_dir);
   impl_->file_name = std::move(file_name);
   try {
-    const std::vector<YAML::Node> docs = YAML::LoadAll(std::string(yaml));
+    // Not YAML::LoadAll: Debian's yaml-cpp 0.7 loops there forever, allocating, on text whose
+    // first token is a flow entry (a file that is just ","; upstream issue 1040). Load takes the
+    // first document; a bounded second pass only looks for a second one.
+    const std::string text(yaml);
+    const YAML::Node first = YAML::Load(text);
     impl_->parsed = true;
-    if (docs.size() > 1) {
-      impl_->error(ConfigErrorKind::kSyntax, "",
-                   fmt::format("expected one YAML document, found {}", docs.size()),
-                   to_source_mark(docs[1].Mark()));
+    if (const std::optional<YAML::Mark> second = second_document(text)) {
+      impl_->error(ConfigErrorKind::kSyntax, "", "expected one YAML document, found more",
+                   to_source_mark(*second));
     }
-    if (!docs.empty()) impl_->root = docs.front();
+    impl_->root = first;
   } catch (const YAML::DeepRecursion& e) {
     // yaml-cpp's own message for it is "bad file".
     impl_->error(ConfigErrorKind::kSyntax, "",
