@@ -1,5 +1,7 @@
-# Shared lidar preprocessing and the device-clock estimator (drivers/common), label drivers.
-add_executable(lidar_preprocess_tests lidar_preprocess_test.cpp device_clock_test.cpp)
+# Shared lidar preprocessing, the device-clock estimator and the scan plausibility monitor
+# (drivers/common), label drivers.
+add_executable(lidar_preprocess_tests lidar_preprocess_test.cpp device_clock_test.cpp
+                                      plausibility_test.cpp)
 target_link_libraries(lidar_preprocess_tests PRIVATE safetrack_driver_common
                                                      safetrack_test_alloc_counter GTest::gtest_main)
 target_compile_definitions(lidar_preprocess_tests PRIVATE

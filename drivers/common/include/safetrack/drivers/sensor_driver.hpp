@@ -8,6 +8,7 @@
 #include <string_view>
 
 #include "safetrack/core/types.hpp"
+#include "safetrack/drivers/sensor_condition.hpp"
 
 namespace safetrack::drivers {
 
@@ -25,11 +26,18 @@ struct AcquireResult {
   /// batch's obstacle points [m]. NaN = not computed (no robot model, disabled, no frame, not a
   /// depth driver); +inf = no obstacle point within the monitor's max_distance_m.
   float close_range_min_distance_m{std::numeric_limits<float>::quiet_NaN()};
+  /// The sensor's condition after this call and its cause, with every status (also kBatch:
+  /// a blind lidar still delivers its few points). Held until a scan shows the cause is gone.
+  SensorCondition condition{SensorCondition::kOk};
+  SensorFault fault{SensorFault::kNone};
+  /// Names the cause further: the sFA code (kDeviceError, SICK), the two status characters
+  /// (Hokuyo, first char in the high byte), the status bytes (kDeviceStatus, kContaminated).
+  std::uint32_t fault_detail{0};
 };
 
 struct DriverCounters {
   std::uint64_t batches{0};
-  std::uint64_t faults{0};
+  std::uint64_t faults{0};  ///< every fault event, also those in a call that delivered a batch
   std::uint64_t malformed{0};
   std::uint64_t reconnects{0};
   std::uint64_t truncated{0};
