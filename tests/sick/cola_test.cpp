@@ -133,6 +133,45 @@ TEST(ColaAnswers, StatusBytes) {
       ParseError::kTruncated);
 }
 
+// DeviceIdent: name and version, CoLa-A as public drivers quote an LMS1xx's answer
+// ("sRA DeviceIdent 10 LMS10x_FieldEval 10 V1.36-21.10.2010", lengths in hex), CoLa-B with u16
+// lengths. The request encodes in both encodings.
+TEST(ColaAnswers, DeviceIdent) {
+  const auto a = text_bytes("sRA DeviceIdent 10 LMS10x_FieldEval 10 V1.36-21.10.2010");
+  const auto ta = split_telegram(a, Encoding::kColaA);
+  ASSERT_TRUE(ta.has_value());
+  const auto ia = parse_device_ident(*ta);
+  ASSERT_TRUE(ia.has_value());
+  EXPECT_EQ(ia->name, "LMS10x_FieldEval");
+  EXPECT_EQ(ia->version, "V1.36-21.10.2010");
+
+  auto b = text_bytes("sRA DeviceIdent ");
+  const auto params = hex_bytes("0006 54694d357878 0005 56322e3530");  // "TiM5xx", "V2.50"
+  b.insert(b.end(), params.begin(), params.end());
+  const auto tb = split_telegram(b, Encoding::kColaB);
+  ASSERT_TRUE(tb.has_value());
+  const auto ib = parse_device_ident(*tb);
+  ASSERT_TRUE(ib.has_value());
+  EXPECT_EQ(ib->name, "TiM5xx");
+  EXPECT_EQ(ib->version, "V2.50");
+
+  // Truncated (the version is missing) and another answer.
+  b.resize(b.size() - 7);
+  EXPECT_EQ(parse_device_ident(*split_telegram(b, Encoding::kColaB)).error(),
+            ParseError::kTruncated);
+  const auto other = text_bytes("sRA LMPoutputRange 1");
+  EXPECT_EQ(parse_device_ident(*split_telegram(other, Encoding::kColaA)).error(),
+            ParseError::kUnexpectedCommand);
+
+  std::array<std::byte, 64> buf{};
+  EXPECT_EQ(as_string(encoded(encode_read_device_ident(buf, Encoding::kColaA), buf)),
+            "\x02sRN DeviceIdent\x03");
+  const auto bin = encoded(encode_read_device_ident(buf, Encoding::kColaB), buf);
+  ASSERT_GT(bin.size(), kColaBOverhead);
+  EXPECT_EQ(as_string(std::span<const std::byte>(bin).subspan(8, bin.size() - kColaBOverhead)),
+            "sRN DeviceIdent");
+}
+
 // LMPoutputRange: the documented example 0001 00000d05 fff92230 00225510 is 0.3333 deg from
 // -45 to 225 deg (1/10000 deg units), in both encodings.
 TEST(ColaAnswers, OutputRangeExample) {

@@ -3,8 +3,10 @@
 // conversion to a LidarScan (scale factor, angle convention, invalid codes).
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <numbers>
+#include <string>
 #include <vector>
 
 #include "safetrack/drivers/sick/scan_convert.hpp"
@@ -118,6 +120,48 @@ TEST(ScanDataRealTim, AllTelegramsConsistent) {
     const auto lag = s->header.time_of_transmission_us - s->header.time_since_power_on_us;
     EXPECT_GT(lag, 5000U);
     EXPECT_LT(lag, 8000U);
+  }
+}
+
+// The device status bytes of the real TiM telegrams (0 0), and the same real telegram with the
+// status bytes at offset 32/33 set to each value of SICK's LMDscandata listing: the second byte
+// is the state (1 error, 2 contamination warning, 4 contamination error, 5 both errors); a
+// non-zero first byte ("1 0": data output while the laser is off) is no device error, so a real
+// LMS111's first frames after the start of measurement are not dropped as device errors.
+TEST(ScanDataRealTim, DeviceStatusBytes) {
+  const auto cap = sick_test::tim_capture();
+  for (std::size_t k = 0; k < kTimFrames; ++k) {
+    const auto s = parse_scan_data(*unframe(frame(cap, k), Encoding::kColaB), Encoding::kColaB);
+    ASSERT_TRUE(s.has_value());
+    EXPECT_EQ(s->header.device_status, (std::array<std::uint8_t, 2>{0, 0})) << k;
+    const DeviceStatusInfo i = classify_device_status(s->header.device_status);
+    EXPECT_FALSE(i.device_error || i.contamination_warning || i.contamination_error || i.laser_off);
+  }
+  struct Case {
+    std::uint8_t first, second;
+    bool error, warning, contamination, laser_off;
+  };
+  const Case cases[] = {
+      {1, 0, false, false, false, true}, {0, 1, true, false, false, false},
+      {0, 2, false, true, false, false}, {0, 4, false, false, true, false},
+      {0, 5, true, false, true, false},  {0, 8, true, false, false, false},  // undocumented
+  };
+  for (const Case& c : cases) {
+    std::vector<std::byte> f(frame(cap, 0).begin(), frame(cap, 0).end());
+    f[32] = static_cast<std::byte>(c.first);
+    f[33] = static_cast<std::byte>(c.second);
+    f.back() = static_cast<std::byte>(
+        xor_checksum(std::span<const std::byte>(f).subspan(8, f.size() - kColaBOverhead)));
+    const auto payload = unframe(f, Encoding::kColaB);
+    ASSERT_TRUE(payload.has_value());
+    const auto s = parse_scan_data(*payload, Encoding::kColaB);
+    ASSERT_TRUE(s.has_value());
+    const DeviceStatusInfo i = classify_device_status(s->header.device_status);
+    const std::string what = std::to_string(c.first) + " " + std::to_string(c.second);
+    EXPECT_EQ(i.device_error, c.error) << what;
+    EXPECT_EQ(i.contamination_warning, c.warning) << what;
+    EXPECT_EQ(i.contamination_error, c.contamination) << what;
+    EXPECT_EQ(i.laser_off, c.laser_off) << what;
   }
 }
 

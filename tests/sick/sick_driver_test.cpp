@@ -165,7 +165,9 @@ TEST(SickDriverEmulator, HandshakeAndStreamingColaA) {
   o.device_name = "front left TiM";
   o.model = tools::EmulatedModel::kLms1xx;  // 8-bit RSSI channel
   EmulatorThread emu(o);
-  SickDriver d(driver_params(emu.port(), Encoding::kColaA), SensorMount{});
+  auto p = driver_params(emu.port(), Encoding::kColaA);
+  p.family = SickFamily::kLms1xx;  // the identity the emulated LMS1xx answers DeviceIdent with
+  SickDriver d(p, SensorMount{});
   const DriverRun run = run_driver(d, batches_at_least(10), 5.0);
   ASSERT_TRUE(run.done) << to_string(d.last_fault().fault);
   EXPECT_EQ(d.sick_counters().malformed, 0U);
@@ -376,6 +378,7 @@ TEST(SickDriverEmulator, ProtocolMismatchNamed) {
   ASSERT_TRUE(run.done);
   EXPECT_EQ(d.last_fault().fault, SickFault::kProtocolMismatch);
   EXPECT_EQ(d.last_fault().state, SickState::kLogin);
+  EXPECT_EQ(d.sensor_fault(), SensorFault::kProtocolError);
 }
 
 struct ClockErrors {
@@ -465,6 +468,208 @@ TEST(SickDriverEmulator, AcquireDoesNotAllocate) {
   }
   EXPECT_GT(batches, 10);
   EXPECT_EQ(allocations, 0U);
+}
+
+// ------------------------------------------------------------------------------------------
+// The condition every result reports (issue 11, items 5 and 12): each way down has its name.
+
+auto reports(SensorFault f) {
+  return [f](const SickDriver&, const DriverRun& r) { return r.results.back().fault == f; };
+}
+
+/// An emulator with `o` and a driver on it (params tuned by `tune`).
+struct Device {
+  explicit Device(const SickEmulatorOptions& o,
+                  const std::function<void(SickParams&)>& tune = nullptr)
+      : emu(o), driver(tuned(emu.port(), tune), SensorMount{}) {}
+  static SickParams tuned(std::uint16_t port, const std::function<void(SickParams&)>& tune) {
+    SickParams p = driver_params(port);
+    if (tune) tune(p);
+    return p;
+  }
+  /// Runs the driver until a result reports `f` (5 s at most).
+  DriverRun until(SensorFault f) { return run_driver(driver, reports(f), 5.0); }
+
+  EmulatorThread emu;
+  SickDriver driver;
+};
+
+SickEmulatorOptions with(const std::function<void(SickEmulatorOptions&)>& set) {
+  SickEmulatorOptions o = emulator_options();
+  set(o);
+  return o;
+}
+
+// A covered or dazzled lidar: fresh scans without a single echo. The batches still come (the
+// sensor is not stale), so only the condition can say that its sector is unseen, not empty.
+TEST(SickDriverCondition, BlindedLidarIsBlind) {
+  Device dev(with([](auto& o) { o.blinded = true; }));
+  const DriverRun run = dev.until(SensorFault::kTooFewReturns);
+  ASSERT_TRUE(run.done) << to_string(dev.driver.last_fault().fault);
+  EXPECT_EQ(run.results.back().condition, SensorCondition::kBlind);
+  EXPECT_EQ(run.results.back().status, Status::kBatch);
+  EXPECT_EQ(run.results.back().point_count, 0U);
+  // Blind only after blind_after_scans scans in a row.
+  EXPECT_GE(dev.driver.sick_counters().scans,
+            static_cast<std::uint64_t>(dev.driver.params().plausibility.blind_after_scans));
+}
+
+TEST(SickDriverCondition, BlockedNearFieldIsBlind) {
+  Device dev(with([](auto& o) { o.near_field_blocked = true; }));
+  const DriverRun run = dev.until(SensorFault::kNearFieldBlocked);
+  ASSERT_TRUE(run.done) << to_string(dev.driver.sensor_fault());
+  EXPECT_EQ(run.results.back().condition, SensorCondition::kBlind);
+}
+
+// Device status "0 1" (device error): the scans are dropped and the sensor is faulted, with the
+// status bytes as detail; the connection stays up.
+TEST(SickDriverCondition, DeviceErrorStatusIsFaulted) {
+  Device dev(with([](auto& o) { o.device_status = {0, 1}; }));
+  const DriverRun run = run_driver(
+      dev.driver,
+      [](const SickDriver& d, const DriverRun&) {
+        return d.sick_counters().device_status_errors >= 5;
+      },
+      5.0);
+  ASSERT_TRUE(run.done);
+  EXPECT_EQ(run.results.back().condition, SensorCondition::kFaulted);
+  EXPECT_EQ(run.results.back().fault, SensorFault::kDeviceStatus);
+  EXPECT_EQ(run.results.back().fault_detail, 0x0001U);
+  EXPECT_EQ(run.by_status.count(Status::kBatch), 0U);
+  EXPECT_EQ(dev.driver.sick_counters().connects, 1U);
+}
+
+// Device status "0 4" (contamination error): the scans still carry real obstacles and are
+// delivered, but the sensor is blind: a dirty window hides what is behind it.
+TEST(SickDriverCondition, ContaminationErrorIsBlind) {
+  Device dev(with([](auto& o) { o.device_status = {0, 4}; }));
+  const DriverRun run = dev.until(SensorFault::kContaminated);
+  ASSERT_TRUE(run.done) << to_string(dev.driver.sensor_fault());
+  EXPECT_EQ(run.results.back().condition, SensorCondition::kBlind);
+  EXPECT_EQ(run.results.back().status, Status::kBatch);
+  EXPECT_GT(run.results.back().point_count, 0U);
+  EXPECT_EQ(run.results.back().fault_detail, 0x0004U);
+}
+
+// Device status "1 0" is what a real LMS111 sends in its first frames after the start of
+// measurement (and the LMS4000 while its laser is off): not a device error in SICK's listing.
+// The scans are delivered and judged by their returns like any other.
+TEST(SickDriverCondition, FirstStatusByteIsNoDeviceError) {
+  Device dev(with([](auto& o) { o.device_status = {1, 0}; }));
+  const DriverRun run = run_driver(dev.driver, batches_at_least(10), 5.0);
+  ASSERT_TRUE(run.done) << to_string(dev.driver.last_fault().fault);
+  EXPECT_EQ(dev.driver.sick_counters().device_status_errors, 0U);
+  EXPECT_GE(dev.driver.sick_counters().laser_off_scans, 10U);
+  EXPECT_EQ(run.results.back().condition, SensorCondition::kOk);
+}
+
+// A device calling itself something else (here a Hokuyo) is refused at connect, before a single
+// scan of it is read as SICK data.
+TEST(SickDriverCondition, WrongIdentityRefused) {
+  Device dev(with([](auto& o) { o.ident = "UTM-30LX"; }));
+  const DriverRun run = run_driver(
+      dev.driver,
+      [](const SickDriver& d, const DriverRun&) { return d.sick_counters().faults >= 2; }, 5.0);
+  ASSERT_TRUE(run.done);
+  const SickDriver& d = dev.driver;
+  EXPECT_EQ(d.last_fault().fault, SickFault::kWrongIdentity);
+  EXPECT_EQ(d.last_fault().state, SickState::kIdentify);
+  EXPECT_EQ(d.device_name(), "UTM-30LX");
+  EXPECT_EQ(run.results.back().fault, SensorFault::kWrongIdentity);
+  EXPECT_EQ(run.results.back().condition, SensorCondition::kFaulted);
+  EXPECT_EQ(d.sick_counters().sessions, 0U);
+  EXPECT_EQ(run.by_status.count(Status::kBatch), 0U);
+}
+
+// The family decides the expected name; identity_prefix overrides it.
+TEST(SickDriverCondition, IdentityFollowsFamilyAndPrefix) {
+  const auto lms5xx = with([](auto& o) { o.model = tools::EmulatedModel::kLms5xx; });
+  {
+    Device dev(lms5xx);
+    EXPECT_EQ(dev.driver.expected_identity(), "TiM");
+    EXPECT_TRUE(dev.until(SensorFault::kWrongIdentity).done);
+  }
+  {
+    Device dev(lms5xx, [](SickParams& p) { p.family = SickFamily::kLms5xx; });
+    EXPECT_EQ(dev.driver.expected_identity(), "LMS5");
+    ASSERT_TRUE(run_driver(dev.driver, batches_at_least(3), 5.0).done)
+        << to_string(dev.driver.last_fault().fault);
+    EXPECT_EQ(dev.driver.device_name(), "LMS5xx");
+  }
+  Device dev(lms5xx, [](SickParams& p) {
+    p.family = SickFamily::kLms5xx;
+    p.identity_prefix = "LMS1";
+  });
+  EXPECT_TRUE(dev.until(SensorFault::kWrongIdentity).done);
+}
+
+TEST(SickDriverCondition, LoginRejectedNamed) {
+  Device dev(with([](auto& o) { o.reject_login = true; }));
+  const DriverRun run = dev.until(SensorFault::kLoginRejected);
+  ASSERT_TRUE(run.done) << to_string(dev.driver.last_fault().fault);
+  EXPECT_EQ(dev.driver.last_fault().fault, SickFault::kLoginRejected);
+  EXPECT_EQ(run.results.back().condition, SensorCondition::kFaulted);
+}
+
+// sFA: the cause and the device's error code travel with the result.
+TEST(SickDriverCondition, SfaCodeReported) {
+  Device dev(with([](auto& o) { o.wrong_answers = true; }));
+  const DriverRun run = dev.until(SensorFault::kDeviceError);
+  ASSERT_TRUE(run.done);
+  EXPECT_EQ(run.results.back().fault_detail,
+            static_cast<std::uint32_t>(SopasError::kMethodAccessDenied));
+}
+
+// Connection refused is named in every result while the driver backs off, not only in the call
+// that saw it: the sensor stays "faulted: connection refused" until data comes.
+TEST(SickDriverCondition, RefusedStaysNamedThroughTheBackoff) {
+  SickDriver d(driver_params(closed_port()), SensorMount{});
+  const DriverRun run = run_driver(
+      d, [](const SickDriver&, const DriverRun&) { return false; }, 0.3);
+  ASSERT_FALSE(run.results.empty());
+  for (const AcquireResult& r : run.results) {
+    EXPECT_EQ(r.fault, SensorFault::kConnectionRefused);
+    EXPECT_EQ(r.condition, SensorCondition::kFaulted);
+  }
+  EXPECT_GT(run.by_status.at(Status::kNoData), 0);
+}
+
+// A device with more beams than max_beams: named as such, not counted as malformed telegrams.
+TEST(SickDriverCondition, TooManyBeamsNamed) {
+  Device dev(emulator_options(), [](SickParams& p) { p.max_beams = 500; });  // 811 beams
+  const DriverRun run = dev.until(SensorFault::kTooManyBeams);
+  ASSERT_TRUE(run.done) << to_string(dev.driver.last_fault().fault);
+  EXPECT_EQ(dev.driver.last_fault().fault, SickFault::kTooManyBeams);
+  EXPECT_GE(dev.driver.sick_counters().too_many_beams, 1U);
+  EXPECT_EQ(dev.driver.sick_counters().malformed, 0U);
+  EXPECT_EQ(dev.driver.counters().malformed, 0U);
+}
+
+// Three drops, three faults: each is counted by the driver (the daemon stores this count, not
+// the number of kFault results: a drop right after a scan returns kBatch) and named
+// "connection lost" until the next session streams, which clears it.
+TEST(SickDriverCondition, EveryConnectionDropCountedAndNamed) {
+  Device dev(with([](auto& o) {
+    o.disconnect_after_s = 0.3;
+    o.disconnect_count = 3;
+  }));
+  int named = 0;
+  SensorFault previous = SensorFault::kNone;
+  const DriverRun run = run_driver(
+      dev.driver,
+      [&](const SickDriver& d, const DriverRun& r) {
+        const SensorFault f = r.results.back().fault;
+        if (f == SensorFault::kConnectionLost && previous != f) ++named;
+        previous = f;
+        return d.sick_counters().sessions >= 4 && f == SensorFault::kNone &&
+               r.results.back().status == Status::kBatch;
+      },
+      10.0);
+  ASSERT_TRUE(run.done) << to_string(dev.driver.last_fault().fault);
+  EXPECT_EQ(dev.emu.emu().stats().disconnects_injected, 3U);
+  EXPECT_EQ(dev.driver.counters().faults, 3U);
+  EXPECT_EQ(named, 3);
+  EXPECT_EQ(run.results.back().condition, SensorCondition::kOk);
 }
 
 }  // namespace

@@ -4,7 +4,9 @@
 //
 //   safetrack-sick-emulator --port 0 --scenario walk_around --mount 0.3,0,0.2,0 --beams 811
 //       --fov-deg 270 --rate-hz 15 --model tim [--cola-a] [--split-writes] [--corrupt-every N]
-//       [--disconnect-after-s S] [--stall-after-s S] [--wrong-answers] [--duration-s S]
+//       [--disconnect-after-s S [--disconnect-count N]] [--stall-after-s S] [--wrong-answers]
+//       [--reject-login] [--ident NAME] [--blinded] [--near-field-blocked]
+//       [--device-status B [--device-status-first B]] [--duration-s S]
 #include <csignal>
 #include <cstdio>
 #include <map>
@@ -58,6 +60,21 @@ int main(int argc, char** argv) {
   app.add_option("--stall-after-s", o.stall_after_s,
                  "the first streaming session goes silent after S seconds");
   app.add_flag("--wrong-answers", o.wrong_answers, "answer the login with sFA");
+  app.add_flag("--reject-login", o.reject_login, "answer the login with sAN SetAccessMode 00");
+  app.add_option("--disconnect-count", o.disconnect_count,
+                 "drop this many streaming sessions, each after --disconnect-after-s")
+      ->capture_default_str();
+  app.add_option("--ident", o.ident, "name answered to sRN DeviceIdent (default: the model's)");
+  app.add_flag("--blinded", o.blinded, "no beam has an echo (covered or dazzled lens)");
+  app.add_flag("--near-field-blocked", o.near_field_blocked, "every beam returns at 30 mm");
+  int status0 = 0;
+  int status1 = 0;
+  app.add_option("--device-status", status1,
+                 "second device status byte of every scan: 1 error, 2 contamination warning, "
+                 "4 contamination error")
+      ->check(CLI::Range(0, 255));
+  app.add_option("--device-status-first", status0, "first device status byte (1 = laser off)")
+      ->check(CLI::Range(0, 255));
   app.add_option("--duration-s", o.duration_s, "exit after S seconds (0 = run until a signal)");
   CLI11_PARSE(app, argc, argv);
 
@@ -66,6 +83,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   o.port = static_cast<std::uint16_t>(port);
+  o.device_status = {static_cast<std::uint8_t>(status0), static_cast<std::uint8_t>(status1)};
   o.encoding = cola_a ? safetrack::drivers::sick::Encoding::kColaA
                       : safetrack::drivers::sick::Encoding::kColaB;
   o.latency_jitter_s *= 1e-3;

@@ -56,7 +56,7 @@ struct SickEmulator::Impl {
   MonoTimeNs stream_start{0};
   MonoTimeNs next_scan{0};
   std::uint64_t session_scans{0};
-  bool disconnect_done{false};
+  int disconnects_done{0};
   bool stall_done{false};
   std::optional<sick::Framer> framer;
   std::deque<std::byte> out_queue;
@@ -163,8 +163,8 @@ struct SickEmulator::Impl {
       if (opt.wrong_answers) {
         return error_answer(static_cast<std::uint16_t>(sick::SopasError::kMethodAccessDenied));
       }
-      logged_in = true;
-      return reply([](auto& w) { w.command("sAN SetAccessMode").u8(1); });
+      logged_in = !opt.reject_login;
+      return reply([&](auto& w) { w.command("sAN SetAccessMode").u8(logged_in ? 1 : 0); });
     }
     if (t->type == CommandType::kSRN && name == "LMPoutputRange") {
       return reply([&](auto& w) {
@@ -172,7 +172,24 @@ struct SickEmulator::Impl {
         w.i32(start_1e4 + step_1e4 * (opt.beams - 1));
       });
     }
-    if (t->type == CommandType::kSRN && (name == "FirmwareVersion" || name == "DeviceIdent")) {
+    if (t->type == CommandType::kSRN && name == "DeviceIdent") {
+      // Two strings, name and version; CoLa-B gives each a u16 length.
+      const std::string ident = !opt.ident.empty()                    ? opt.ident
+                                : opt.model == EmulatedModel::kLms1xx ? "LMS1xxxx"
+                                : opt.model == EmulatedModel::kLms5xx ? "LMS5xx"
+                                                                      : "TiM5xx";
+      constexpr std::string_view kVersion = "V1.0-emu";
+      return reply([&](auto& w) {
+        w.command("sRA DeviceIdent");
+        if (opt.encoding == Encoding::kColaB) {
+          w.u16(static_cast<std::uint16_t>(ident.size())).chars(ident);
+          w.u16(static_cast<std::uint16_t>(kVersion.size())).chars(kVersion);
+        } else {
+          w.string(ident).string(kVersion);
+        }
+      });
+    }
+    if (t->type == CommandType::kSRN && name == "FirmwareVersion") {
       return reply([&](auto& w) { w.command("sRA " + std::string(name)).string("V1.0-emu"); });
     }
     if (t->type == CommandType::kSMN && name == "LMCstartmeas") {
@@ -228,8 +245,9 @@ struct SickEmulator::Impl {
     const float mm_per_raw = opt.scale_factor;
     for (std::size_t i = 0; i < n; ++i) {
       const float r = ranges[i];
-      const bool valid = std::isfinite(r) && r > 0.0F && r <= opt.max_range_m;
-      const float raw = valid ? std::round(r * 1000.0F / mm_per_raw) : 0.0F;
+      const bool valid = !opt.blinded && std::isfinite(r) && r > 0.0F && r <= opt.max_range_m;
+      const float mm = opt.near_field_blocked ? 30.0F : r * 1000.0F;
+      const float raw = valid || opt.near_field_blocked ? std::round(mm / mm_per_raw) : 0.0F;
       dist[i] = static_cast<std::uint16_t>(std::clamp(raw, 0.0F, 65535.0F));
       dist2[i] = dist[i];
       rssi[i] =
@@ -251,6 +269,7 @@ struct SickEmulator::Impl {
     spec.type = type;
     spec.header.device_number = 1;
     spec.header.serial_number = 18480390;
+    spec.header.device_status = opt.device_status;
     ++counter;
     spec.header.telegram_counter = counter;
     spec.header.scan_counter = counter;
@@ -315,8 +334,9 @@ struct SickEmulator::Impl {
   void stream(MonoTimeNs now) {
     if (!subscribed || client_fd < 0 || stalled) return;
     const double since = 1e-9 * static_cast<double>(now - stream_start);
-    if (opt.disconnect_after_s > 0.0 && !disconnect_done && since >= opt.disconnect_after_s) {
-      disconnect_done = true;
+    if (opt.disconnect_after_s > 0.0 && disconnects_done < opt.disconnect_count &&
+        since >= opt.disconnect_after_s) {
+      ++disconnects_done;
       {
         std::lock_guard lock(mutex);
         ++stats.disconnects_injected;

@@ -7,6 +7,7 @@
 // Device clock: time since power-on [us] = clock_start_us + elapsed * (1 + clock_drift_ppm 1e-6),
 // wrapping at 2^32 like the device's u32. Each scan's beam 0 is measured at a known host
 // monotonic time, recorded in truth() so tests can measure the driver's stamp error.
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -41,6 +42,8 @@ struct SickEmulatorOptions {
   double range_noise_m{0.01};
   std::uint64_t seed{1};
   std::string device_name;  ///< non-empty: the scans carry a name block (may contain spaces)
+  /// The name sRN DeviceIdent answers with; empty = the model's (TiM5xx, LMS1xxxx, LMS5xx).
+  std::string ident;
   std::uint32_t clock_start_us{3'000'000'000U};
   double clock_drift_ppm{0.0};
   double latency_jitter_s{0.0};  ///< each scan is sent late by U(0, this) [s]
@@ -49,9 +52,15 @@ struct SickEmulatorOptions {
   bool split_writes{false};        ///< every telegram is written in three pieces
   int corrupt_every{0};            ///< every Nth scan is corrupted (checksum/token + garbage)
   double disconnect_after_s{0.0};  ///< drop the first streaming client after this long
+  int disconnect_count{1};         ///< ... and this many sessions in all, each after that long
   double stall_after_s{0.0};       ///< the first streaming session goes silent after this long
   bool wrong_answers{false};       ///< answer the login with sFA (access denied)
-  double duration_s{0.0};          ///< 0 = until stopped
+  bool reject_login{false};        ///< answer the login with sAN SetAccessMode 00
+  bool blinded{false};             ///< every beam without an echo (covered or dazzled)
+  bool near_field_blocked{false};  ///< every beam returns at 30 mm (something on the window)
+  /// The device status bytes of every scan (0 0 = ok; 0 1 error, 0 4 contamination error).
+  std::array<std::uint8_t, 2> device_status{0, 0};
+  double duration_s{0.0};  ///< 0 = until stopped
 };
 
 struct SickEmulatorStats {

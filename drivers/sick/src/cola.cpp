@@ -259,6 +259,24 @@ Expected<OutputRangeAnswer, ParseError> parse_output_range(const Telegram& t) {
   return a;
 }
 
+Expected<DeviceIdent, ParseError> parse_device_ident(const Telegram& t) {
+  if (t.type != CommandType::kSRA || t.name != "DeviceIdent") {
+    return Unexpected{ParseError::kUnexpectedCommand};
+  }
+  ParamReader r(t.params, t.encoding);
+  const auto text = [&r, &t]() -> Expected<std::string_view, ParseError> {
+    if (t.encoding == Encoding::kColaA) return r.string();
+    SICK_TRY(len, r.u(2));
+    return r.chars(len);
+  };
+  DeviceIdent id;
+  SICK_TRY(name, text());
+  SICK_TRY(version, text());
+  id.name = name;
+  id.version = version;
+  return id;
+}
+
 // ------------------------------------------------------------------------------------------
 // Encoder
 
@@ -417,6 +435,13 @@ Expected<std::size_t, EncodeError> encode_read_output_range(std::span<std::byte>
                                                             Encoding enc) {
   TelegramWriter w(out, enc);
   w.command("sRN LMPoutputRange");
+  return w.finish();
+}
+
+Expected<std::size_t, EncodeError> encode_read_device_ident(std::span<std::byte> out,
+                                                            Encoding enc) {
+  TelegramWriter w(out, enc);
+  w.command("sRN DeviceIdent");
   return w.finish();
 }
 

@@ -39,6 +39,51 @@ DeviceClockParams sick_clock(DeviceClockParams p) {
   return p;
 }
 
+/// The cause every SensorDriver reports, for each way this driver fails.
+SensorFault sensor_fault_of(SickFault f) {
+  switch (f) {
+    case SickFault::kNone:
+      return SensorFault::kNone;
+    case SickFault::kResolveFailed:
+    case SickFault::kSocketFailed:
+    case SickFault::kHostUnreachable:
+    case SickFault::kConnectFailed:
+      return SensorFault::kConnectFailed;
+    case SickFault::kConnectRefused:
+      return SensorFault::kConnectionRefused;
+    case SickFault::kConnectTimeout:
+    case SickFault::kAnswerTimeout:
+      return SensorFault::kTimeout;
+    case SickFault::kSendFailed:
+    case SickFault::kConnectionClosed:
+    case SickFault::kSocketError:
+      return SensorFault::kConnectionLost;
+    case SickFault::kProtocolMismatch:
+    case SickFault::kGarbage:
+      return SensorFault::kProtocolError;
+    case SickFault::kLoginRejected:
+      return SensorFault::kLoginRejected;
+    case SickFault::kCommandRejected:
+      return SensorFault::kCommandRejected;
+    case SickFault::kDeviceError:
+      return SensorFault::kDeviceError;
+    case SickFault::kNoScans:
+    case SickFault::kStall:
+      return SensorFault::kNoData;
+    case SickFault::kDeviceStatus:
+      return SensorFault::kDeviceStatus;
+    case SickFault::kWrongIdentity:
+      return SensorFault::kWrongIdentity;
+    case SickFault::kTooManyBeams:
+      return SensorFault::kTooManyBeams;
+  }
+  return SensorFault::kDeviceError;  // unknown: never "none"
+}
+
+std::uint32_t status_detail(std::array<std::uint8_t, 2> s) {
+  return (std::uint32_t{s[0]} << 8) | s[1];
+}
+
 SickFault connect_fault(int err) {
   switch (err) {
     case ECONNREFUSED:
@@ -61,6 +106,8 @@ std::string_view to_string(SickState s) {
       return "idle";
     case SickState::kConnecting:
       return "connecting";
+    case SickState::kIdentify:
+      return "identify";
     case SickState::kLogin:
       return "login";
     case SickState::kQueryRange:
@@ -117,6 +164,10 @@ std::string_view to_string(SickFault f) {
       return "too many bad telegrams in a row, or only garbage bytes";
     case SickFault::kDeviceStatus:
       return "scan reports a device error status";
+    case SickFault::kWrongIdentity:
+      return "DeviceIdent names another device than configured";
+    case SickFault::kTooManyBeams:
+      return "the device sends more beams than max_beams";
   }
   return "?";
 }
@@ -127,6 +178,7 @@ SickDriver::SickDriver(const SickParams& params, const SensorMount& mount)
       convention_(angle_convention(
           params.family, AngleConvention{params.custom_zero_offset_deg, params.custom_clockwise})),
       preprocessor_(params.preprocess, mount),
+      plausibility_(params.plausibility),
       framer_(enc_, framer_capacity(params)),
       clock_(sick_clock(params.clock)),
       backoff_s_(params.reconnect_min_s) {
@@ -193,6 +245,9 @@ void SickDriver::fault(SickFault f, MonoTimeNs now, int sys_errno) {
   last_fault_.sys_errno = sys_errno;
   last_fault_.at_ns = now;
   ++counters_.faults;
+  reported_fault_ = sensor_fault_of(f);
+  reported_detail_ = f == SickFault::kDeviceError ? last_fault_.device_error.code : 0;
+  fault_in_call_ = true;
   if (f != SickFault::kStall && f != SickFault::kNoScans) fault_this_call_ = true;
   if (fd_ >= 0) {
     // The newest scan of this call (if any) is still delivered: keep it across the close.
@@ -248,12 +303,49 @@ void SickDriver::finish_connect(MonoTimeNs now) {
   garbage_seen_ = garbage_at_connect_;
   telegrams_seen_ = telegrams_at_connect_;
   framer_dropped_seen_ = framer_.counters().bad_checksums + framer_.counters().oversize;
+  device_name_size_ = 0;
   enter(SickState::kLogin, now);
+}
+
+std::string_view SickDriver::expected_identity() const {
+  if (!params_.identity_prefix.empty()) return params_.identity_prefix;
+  switch (params_.family) {
+    case SickFamily::kTim:
+      return "TiM";
+    case SickFamily::kLms1xx:
+      return "LMS1";
+    case SickFamily::kLms5xx:
+      return "LMS5";
+    case SickFamily::kCustom:
+      return {};
+  }
+  return {};
+}
+
+void SickDriver::check_identity(const Telegram& t, MonoTimeNs now) {
+  const auto id = parse_device_ident(t);
+  if (!id) {
+    ++counters_.malformed;
+    ++counters_.wrong_identity;
+    return fault(SickFault::kWrongIdentity, now);
+  }
+  device_name_size_ = std::min(id->name.size(), device_name_.size());
+  std::copy_n(id->name.begin(), device_name_size_, device_name_.begin());
+  // A device of another kind (or another maker's device on this port) may parse scans in a way
+  // that looks valid but means something else: refuse it before it streams.
+  if (!id->name.starts_with(expected_identity())) {
+    ++counters_.wrong_identity;
+    return fault(SickFault::kWrongIdentity, now);
+  }
+  enter(params_.query_output_range ? SickState::kQueryRange : SickState::kStartMeasurement, now);
 }
 
 bool SickDriver::send_request(SickState s, MonoTimeNs now) {
   Expected<std::size_t, EncodeError> n = Unexpected{EncodeError::kBadValue};
   switch (s) {
+    case SickState::kIdentify:
+      n = encode_read_device_ident(request_, enc_);
+      break;
     case SickState::kLogin:
       n = encode_set_access_mode(request_, enc_);
       break;
@@ -301,6 +393,7 @@ void SickDriver::enter(SickState s, MonoTimeNs now) {
 
 AcquireResult SickDriver::acquire(MonoTimeNs now_ns, std::span<ObstaclePoint> out) {
   fault_this_call_ = false;
+  fault_in_call_ = false;
   pending_.reset();
   if (state_ == SickState::kIdle && now_ns >= next_attempt_ns_) start_connect(now_ns);
   if (state_ == SickState::kConnecting) {
@@ -322,6 +415,15 @@ AcquireResult SickDriver::acquire(MonoTimeNs now_ns, std::span<ObstaclePoint> ou
   check_deadlines(now_ns);
 
   AcquireResult result;
+  if (pending_ && !fault_in_call_) {
+    // This scan is the newest word on the device: it clears an earlier fault, or names why
+    // its data cannot be trusted.
+    reported_fault_ = scan_contaminated_ ? SensorFault::kContaminated : plausibility_.fault();
+    reported_detail_ = scan_contaminated_ ? status_detail(last_fault_.device_status) : 0;
+  }
+  result.condition = condition_of(reported_fault_);
+  result.fault = reported_fault_;
+  result.fault_detail = reported_detail_;
   if (pending_) {
     PreprocessCounters pc;
     const std::size_t n = preprocessor_.run(*pending_, out, pc);
@@ -442,12 +544,13 @@ void SickDriver::handle_payload(std::span<const std::byte> payload, MonoTimeNs r
     fault(f, now);
   };
   switch (state_) {
+    case SickState::kIdentify:
+      if (t->type == CommandType::kSRA && t->name == "DeviceIdent") return check_identity(*t, now);
+      break;
     case SickState::kLogin:
       if (const auto v = expect_byte(CommandType::kSAN, "SetAccessMode")) {
         if (*v != 1) return reject(SickFault::kLoginRejected);
-        return enter(
-            params_.query_output_range ? SickState::kQueryRange : SickState::kStartMeasurement,
-            now);
+        return enter(SickState::kIdentify, now);
       }
       break;
     case SickState::kQueryRange:
@@ -496,18 +599,26 @@ void SickDriver::handle_scan(const Telegram& t, MonoTimeNs rx_ns, MonoTimeNs now
   if (!s) return bad_telegram(now);
   ++counters_.scans;
   const ScanHeader& h = s->header;
-  if (h.device_status[0] != 0 || (h.device_status[1] != 0 && h.device_status[1] != 2)) {
+  const DeviceStatusInfo status = classify_device_status(h.device_status);
+  if (status.device_error) {
+    // The device says its measurement is wrong: the scan is dropped, the connection kept.
     ++counters_.device_status_errors;
     bad_run_ = 0;
     fault_this_call_ = true;
+    fault_in_call_ = true;
     last_fault_.fault = SickFault::kDeviceStatus;
     last_fault_.state = state_;
     last_fault_.at_ns = now;
+    last_fault_.device_status = h.device_status;
+    reported_fault_ = SensorFault::kDeviceStatus;
+    reported_detail_ = status_detail(h.device_status);
     ++counters_.faults;
     last_scan_ns_ = now;  // the device is alive: not a stall
     return;
   }
-  if (h.device_status[1] == 2) ++counters_.contamination_warnings;
+  if (status.contamination_warning) ++counters_.contamination_warnings;
+  if (status.contamination_error) ++counters_.contamination_errors;
+  if (status.laser_off) ++counters_.laser_off_scans;
   if (have_scan_counter_ && static_cast<std::uint16_t>(h.scan_counter - last_scan_counter_) != 1) {
     ++counters_.scan_counter_gaps;
   }
@@ -521,8 +632,16 @@ void SickDriver::handle_scan(const Telegram& t, MonoTimeNs rx_ns, MonoTimeNs now
 
   const ScanBuffers buffers{raw_, ranges_, intensities_};
   const auto scan = to_lidar_scan(*s, convention_, stamp, buffers, params_.echo);
+  if (!scan && scan.error() == ConvertError::kBufferTooSmall) {
+    // Every scan of this device will be too long: a configuration error, named as one.
+    ++counters_.too_many_beams;
+    return fault(SickFault::kTooManyBeams, now);
+  }
   if (!scan) return bad_telegram(now);
   bad_run_ = 0;
+  plausibility_.update(count_returns(scan->ranges_m, params_.plausibility.near_field_m));
+  scan_contaminated_ = status.contamination_error;
+  if (status.contamination_error) last_fault_.device_status = h.device_status;
   if (pending_) ++counters_.dropped_scans;
   pending_ = *scan;
   last_scan_ = SickScanInfo{h.scan_counter,

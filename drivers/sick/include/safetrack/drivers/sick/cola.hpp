@@ -139,6 +139,15 @@ struct OutputRangeAnswer {
 };
 Expected<OutputRangeAnswer, ParseError> parse_output_range(const Telegram& t);
 
+/// "sRA DeviceIdent": the device's name (e.g. "TiM5xx", "LMS1xxxx") and firmware version, read
+/// at connect so that a device that is not the configured kind is refused before it streams.
+/// CoLa-B carries each string as u16 length + chars, CoLa-A as "<len-hex> <chars>".
+struct DeviceIdent {
+  std::string_view name;  ///< views into the telegram
+  std::string_view version;
+};
+Expected<DeviceIdent, ParseError> parse_device_ident(const Telegram& t);
+
 // ------------------------------------------------------------------------------------------
 // Encoder
 
@@ -196,6 +205,7 @@ Expected<std::size_t, EncodeError> encode_set_access_mode(
     std::span<std::byte> out, Encoding enc, std::uint8_t level = kAccessLevelAuthorizedClient,
     std::uint32_t password = kPasswordAuthorizedClient);
 Expected<std::size_t, EncodeError> encode_read_output_range(std::span<std::byte> out, Encoding enc);
+Expected<std::size_t, EncodeError> encode_read_device_ident(std::span<std::byte> out, Encoding enc);
 Expected<std::size_t, EncodeError> encode_start_measurement(std::span<std::byte> out, Encoding enc);
 Expected<std::size_t, EncodeError> encode_run(std::span<std::byte> out, Encoding enc);
 Expected<std::size_t, EncodeError> encode_scan_subscription(std::span<std::byte> out, Encoding enc,

@@ -79,7 +79,7 @@ struct ScanHeader {
   std::uint16_t version{1};
   std::uint16_t device_number{0};
   std::uint32_t serial_number{0};
-  std::array<std::uint8_t, 2> device_status{0, 0};  ///< 0 0 = ok
+  std::array<std::uint8_t, 2> device_status{0, 0};  ///< 0 0 = ok; see classify_device_status
   std::uint16_t telegram_counter{0};
   std::uint16_t scan_counter{0};
   std::uint32_t time_since_power_on_us{0};  ///< at the first beam of the scan
@@ -93,6 +93,28 @@ struct ScanHeader {
   double scan_frequency_hz() const { return scan_frequency_centihz / 100.0; }
   double measurement_frequency_hz() const { return measurement_frequency_100hz * 100.0; }
 };
+
+/// The device status of a scan (ScanHeader::device_status), as SICK's telegram listing for
+/// LMDscandata gives it: the second byte carries the state, as bits: 1 = device error,
+/// 2 = contamination warning, 4 = contamination error (LMS1xx/LMS5xx; 5 = both errors). The
+/// first byte is not an error: "1 0" is "data output while the laser is off" (LMS4000), and a
+/// real LMS111/LMS511 sends it in its first frames after the start of measurement. Those scans
+/// are kept: whether they hold returns is the plausibility check's business, not a fault.
+struct DeviceStatusInfo {
+  bool device_error{false};           ///< bit 0 of the second byte, or an undocumented bit
+  bool contamination_warning{false};  ///< bit 1: measurement still valid
+  bool contamination_error{false};    ///< bit 2: the window is too dirty to trust the scan
+  bool laser_off{false};              ///< first byte non-zero
+};
+constexpr DeviceStatusInfo classify_device_status(std::array<std::uint8_t, 2> s) {
+  DeviceStatusInfo i;
+  // An undocumented bit is unknown: it fails closed as a device error.
+  i.device_error = (s[1] & 0x01U) != 0 || (s[1] & ~0x07U) != 0;
+  i.contamination_warning = (s[1] & 0x02U) != 0;
+  i.contamination_error = (s[1] & 0x04U) != 0;
+  i.laser_off = s[0] != 0;
+  return i;
+}
 
 /// A decoded LMDscandata telegram: views into the caller's bytes (keep them alive).
 struct ScanData {

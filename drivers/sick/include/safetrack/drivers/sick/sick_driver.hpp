@@ -6,6 +6,8 @@
 //
 //   kIdle --connect(non-blocking)--> kConnecting --writable--> kLogin   (sMN SetAccessMode 03 ..)
 //     ^                                                          | sAN SetAccessMode 01
+//     |                                                   kIdentify (sRN DeviceIdent)
+//     |                                                          | sRA DeviceIdent <family name>
 //     |                                                 kQueryRange (sRN LMPoutputRange; optional)
 //     |  fault: drop, timeout, sFA, garbage, stall               | sRA LMPoutputRange
 //     +------- backoff (min..max, doubling) <-----  kStartMeasurement (sMN LMCstartmeas) -> sAN 00
@@ -15,7 +17,8 @@
 //
 // acquire() never blocks: it polls the connect, sends the few-byte requests (MSG_DONTWAIT) and
 // reads at most max_read_bytes_per_call. It parses every complete telegram (each scan feeds the
-// clock estimator), converts the newest scan and preprocesses it into the slot.
+// clock estimator and the plausibility monitor), converts the newest scan and preprocesses it
+// into the slot. Every result carries the sensor's condition and its cause (SensorFault).
 #include <netinet/in.h>
 
 #include <array>
@@ -30,6 +33,7 @@
 #include "safetrack/core/param_archive.hpp"
 #include "safetrack/drivers/device_clock.hpp"
 #include "safetrack/drivers/lidar_scan.hpp"
+#include "safetrack/drivers/plausibility.hpp"
 #include "safetrack/drivers/sensor_driver.hpp"
 #include "safetrack/drivers/sick/cola.hpp"
 #include "safetrack/drivers/sick/scan_convert.hpp"
@@ -46,6 +50,7 @@ enum class SickState : std::uint8_t {
   kIdle,        ///< not connected; waiting for the backoff to expire
   kConnecting,  ///< non-blocking connect in progress
   kLogin,
+  kIdentify,  ///< sRN DeviceIdent sent: is it the configured kind of device?
   kQueryRange,
   kStartMeasurement,
   kRun,
@@ -76,13 +81,16 @@ enum class SickFault : std::uint8_t {
   kStall,             ///< scans stopped for scan_timeout_s
   kGarbage,           ///< max_bad_telegrams malformed telegrams in a row
   kDeviceStatus,      ///< a scan reported a device error status
+  kWrongIdentity,     ///< DeviceIdent names another device than the family (or identity_prefix)
+  kTooManyBeams,      ///< a scan has more beams than max_beams: reconfigure, not malformed
 };
 std::string_view to_string(SickFault f);
 
 struct SickFaultInfo {
   SickFault fault{SickFault::kNone};
-  SickState state{SickState::kIdle};  ///< the step it happened in
-  DeviceError device_error;           ///< for kDeviceError
+  SickState state{SickState::kIdle};                ///< the step it happened in
+  DeviceError device_error;                         ///< for kDeviceError
+  std::array<std::uint8_t, 2> device_status{0, 0};  ///< for kDeviceStatus
   int sys_errno{0};
   MonoTimeNs at_ns{0};
 };
@@ -101,6 +109,10 @@ struct SickCounters {
   std::uint64_t rejected{0};       ///< answers saying "failed" (login, start, run, subscribe)
   std::uint64_t device_status_errors{0};
   std::uint64_t contamination_warnings{0};
+  std::uint64_t contamination_errors{0};  ///< scans delivered, but the sensor is blind
+  std::uint64_t laser_off_scans{0};       ///< device status "1 0": kept (see DeviceStatusInfo)
+  std::uint64_t too_many_beams{0};        ///< scans with more beams than max_beams
+  std::uint64_t wrong_identity{0};
   std::uint64_t malformed{0};  ///< telegrams that did not parse or convert
   std::uint64_t bad_checksums{0};
   std::uint64_t oversize{0};
@@ -154,6 +166,12 @@ class SickDriver final : public SensorDriver {
   /// The LMPoutputRange answer of the current/last session, if queried.
   const std::optional<OutputRangeAnswer>& output_range() const { return output_range_; }
   const SickParams& params() const { return params_; }
+  /// The name DeviceIdent gave in the current/last session (empty before).
+  std::string_view device_name() const { return {device_name_.data(), device_name_size_}; }
+  /// The name prefix a device must answer DeviceIdent with (identity_prefix or the family's).
+  std::string_view expected_identity() const;
+  /// The condition reported with the last acquire().
+  SensorFault sensor_fault() const { return reported_fault_; }
 
  private:
   void start_connect(MonoTimeNs now);
@@ -167,12 +185,14 @@ class SickDriver final : public SensorDriver {
   void check_stream_damage(MonoTimeNs now);
   void check_deadlines(MonoTimeNs now);
   void fault(SickFault f, MonoTimeNs now, int sys_errno = 0);
+  void check_identity(const Telegram& t, MonoTimeNs now);
   void close_socket();
 
   SickParams params_;
   Encoding enc_;
   AngleConvention convention_;
   LidarPreprocessor preprocessor_;
+  PlausibilityMonitor plausibility_;
   Framer framer_;
   DeviceClockEstimator clock_;
 
@@ -192,6 +212,7 @@ class SickDriver final : public SensorDriver {
   std::uint64_t garbage_seen_{0};  ///< garbage bytes at the last complete telegram
   int bad_run_{0};
   bool fault_this_call_{false};
+  bool fault_in_call_{false};  ///< any fault in this call, stalls included
   bool have_scan_counter_{false};
   std::uint16_t last_scan_counter_{0};
 
@@ -205,6 +226,12 @@ class SickDriver final : public SensorDriver {
   SickFaultInfo last_fault_;
   SickScanInfo last_scan_;
   std::optional<OutputRangeAnswer> output_range_;
+  std::array<char, 64> device_name_{};
+  std::size_t device_name_size_{0};
+  // The condition reported with each result: the last fault until a scan clears it.
+  SensorFault reported_fault_{SensorFault::kNone};
+  std::uint32_t reported_detail_{0};
+  bool scan_contaminated_{false};  ///< the newest scan's contamination error bit
 };
 
 }  // namespace safetrack::drivers::sick

@@ -13,6 +13,7 @@
 #include "safetrack/core/param_archive.hpp"
 #include "safetrack/drivers/device_clock.hpp"
 #include "safetrack/drivers/lidar_scan.hpp"
+#include "safetrack/drivers/plausibility.hpp"
 
 namespace safetrack::drivers::sick {
 
@@ -48,8 +49,12 @@ struct SickParams {
   int max_beams{2000};                  ///< sizes the scan buffers (LMS5xx: 1141)
   int max_read_bytes_per_call{262144};  ///< bound of one acquire() call's reading [bytes]
   int max_bad_telegrams{10};            ///< this many bad telegrams in a row = reconnect
-  DeviceClockParams clock;              ///< tick rate/wrap fixed: u32 microseconds
+  /// DeviceIdent's name must start with this; empty = the family's (TiM, LMS1, LMS5; custom:
+  /// any name, but the device must answer DeviceIdent).
+  std::string identity_prefix;
+  DeviceClockParams clock;  ///< tick rate/wrap fixed: u32 microseconds
   LidarPreprocessParams preprocess;
+  PlausibilityParams plausibility;
 
   /// Largest number of points one batch carries (sizes the ring slots).
   std::size_t max_points_per_batch() const { return static_cast<std::size_t>(max_beams); }
@@ -84,8 +89,12 @@ struct SickParams {
       "bytes read at most in one sensor period [bytes]");
     a("max_bad_telegrams", max_bad_telegrams, Bounds{1, 100000},
       "this many malformed telegrams in a row make the driver reconnect");
+    a("identity_prefix", identity_prefix, kAny,
+      "the name the device gives in sRN DeviceIdent must start with this, or it is refused as "
+      "wrong identity; empty = the family's (tim: TiM, lms1xx: LMS1, lms5xx: LMS5, custom: any)");
     a.nested("clock", clock);
     a.nested("preprocess", preprocess);
+    a.nested("plausibility", plausibility);
   }
 };
 
