@@ -157,6 +157,7 @@ sensors:
       max_beams: 2000           # beams per scan the buffers hold (sizes the batch)
       max_read_bytes_per_call: 262144  # bytes read at most per sensor period
       max_bad_telegrams: 10     # malformed telegrams in a row before a reconnect
+      identity_prefix: ""       # sRN DeviceIdent name must start with this; "" = the family's
       clock:                    # device-clock estimator (scan time stamps)
         window_s: 20            # sliding window of the minimum filter
         warp_threshold_s: 0.05  # a stamp this far ahead of its reception = clock jump
@@ -172,6 +173,12 @@ sensors:
         masks: [{begin_deg: -135, end_deg: -120}]
         footprint: [{x_m: 0.4, y_m: 0.3}, {x_m: -0.4, y_m: 0.3}, {x_m: -0.4, y_m: -0.3},
                     {x_m: 0.4, y_m: -0.3}]
+      plausibility:             # blind lidar (docs/drivers/condition.md): fail-safe if required
+        min_valid_fraction: 0.1     # fewer valid returns than this share of beams: implausible
+        near_field_m: 0.1           # returns this close are near-field (covered window)
+        max_near_field_fraction: 0.5  # this share of beams in the near field: implausible
+        blind_after_scans: 5        # implausible scans in a row before the sensor is blind
+        recover_after_scans: 5      # plausible scans in a row before it is trusted again
   # A Hokuyo UST/UTM lidar on TCP, SCIP 2.0 (docs/drivers/hokuyo.md): every key, at the default.
   - name: hokuyo_example
     type: hokuyo
@@ -191,6 +198,8 @@ sensors:
       time_adjust_samples: 10  # TM1 requests per connect, [1, 50]
       latency_floor_s: 0    # without a TM seed: latency after the sweep
       max_read_bytes: 65536 # bytes read per sensor period at most
+      expected_vendor: "Hokuyo"  # VV VEND must contain this ("" = any): else wrong identity
+      expected_model: ""    # PP MODL must start with this, e.g. UTM-30LX ("" = any model)
       preprocess:           # as sick.preprocess
         min_range_m: 0.05
         max_range_m: 30
@@ -199,6 +208,12 @@ sensors:
         masks: [{begin_deg: 120, end_deg: 135}]  # example, not a default
         footprint: [{x_m: 0.4, y_m: 0.3}, {x_m: -0.4, y_m: 0.3}, {x_m: -0.4, y_m: -0.3},
                     {x_m: 0.4, y_m: -0.3}]      # example, not a default
+      plausibility:         # as sick.plausibility
+        min_valid_fraction: 0.1
+        near_field_m: 0.1
+        max_near_field_fraction: 0.5
+        blind_after_scans: 5
+        recover_after_scans: 5
       clock:                # as sick.clock
         window_s: 20
         warp_threshold_s: 0.05

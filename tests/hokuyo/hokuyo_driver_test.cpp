@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <functional>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -253,18 +254,22 @@ TEST(HokuyoDriver, ReportsDeviceErrorStatus) {
   EXPECT_GE(driver.hokuyo_counters().device_errors, 2U);
 }
 
-// Nothing listening: connection refused by name, acquire() returns at once each time.
-TEST(HokuyoDriver, NamesConnectionRefused) {
-  // A port that was free a moment ago.
+/// A port on 127.0.0.1 that was free a moment ago (nothing listens on it).
+std::uint16_t free_port() {
   const int s = ::socket(AF_INET, SOCK_STREAM, 0);
   sockaddr_in a{};
   a.sin_family = AF_INET;
   a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ASSERT_EQ(::bind(s, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);
+  EXPECT_EQ(::bind(s, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);
   socklen_t len = sizeof(a);
   ::getsockname(s, reinterpret_cast<sockaddr*>(&a), &len);
   ::close(s);
-  HokuyoDriver driver(test_params(ntohs(a.sin_port)), SensorMount{});
+  return ntohs(a.sin_port);
+}
+
+// Nothing listening: connection refused by name, acquire() returns at once each time.
+TEST(HokuyoDriver, NamesConnectionRefused) {
+  HokuyoDriver driver(test_params(free_port()), SensorMount{});
   Runner run{driver};
   ASSERT_TRUE(run.run(std::chrono::seconds(2), [&] {
     return driver.hokuyo_counters().fault_count(HokuyoFault::kConnectRefused) >= 3;
@@ -463,6 +468,120 @@ TEST(HokuyoDriver, StampErrorAgainstTruth) {
       EXPECT_LT(e.max_abs(), 3.0);
     }
   }
+}
+
+// ------------------------------------------------------------------------------------------
+// The condition every result reports (issue 11, items 5 and 12): each way down has its name.
+
+/// Runs the driver against `o` until a result reports `fault`; returns that result.
+std::optional<AcquireResult> run_until_reported(const EmulatorOptions& o, SensorFault fault,
+                                                HokuyoParams* params = nullptr) {
+  auto emu = start_emulator(o);
+  if (!emu) return std::nullopt;
+  HokuyoParams p = params != nullptr ? *params : test_params(0);
+  p.port = emu->port();
+  HokuyoDriver driver(p, SensorMount{});
+  Runner run{driver};
+  if (!run.run(std::chrono::seconds(4), [&] { return run.results.back().fault == fault; })) {
+    ADD_FAILURE() << "no " << to_string(fault) << "; last fault " << to_string(driver.last_fault())
+                  << ", reported " << to_string(driver.sensor_fault());
+    return std::nullopt;
+  }
+  return run.results.back();
+}
+
+// A covered or dazzled scanner: fresh scans whose every step is an error code. The batches
+// still come, so only the condition can tell that its sector is unseen, not empty.
+TEST(HokuyoCondition, BlindedScannerIsBlind) {
+  EmulatorOptions o;
+  o.blinded = true;
+  const auto r = run_until_reported(o, SensorFault::kTooFewReturns);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->condition, SensorCondition::kBlind);
+  EXPECT_EQ(r->status, Status::kBatch);
+  EXPECT_EQ(r->point_count, 0U);
+}
+
+TEST(HokuyoCondition, BlockedNearFieldIsBlind) {
+  EmulatorOptions o;
+  o.near_field_blocked = true;
+  const auto r = run_until_reported(o, SensorFault::kNearFieldBlocked);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->condition, SensorCondition::kBlind);
+}
+
+// A hardware fault status in place of the scans (50..97): the device's own error, with its code.
+TEST(HokuyoCondition, HardwareFaultStatusWhileStreamingIsNamed) {
+  EmulatorOptions o;
+  o.scan_status = "50";
+  const auto r = run_until_reported(o, SensorFault::kDeviceStatus);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->condition, SensorCondition::kFaulted);
+  EXPECT_EQ(r->fault_detail, (std::uint32_t{'5'} << 8) | '0');
+}
+
+// BM 01 (laser malfunction) is the device's state; 0E (unknown command) is a refused command.
+TEST(HokuyoCondition, StartupStatusCodesAreNamed) {
+  EmulatorOptions o;
+  o.status_error = "01";
+  o.status_error_command = "BM";
+  const auto laser = run_until_reported(o, SensorFault::kDeviceStatus);
+  ASSERT_TRUE(laser);
+  EXPECT_EQ(laser->fault_detail, (std::uint32_t{'0'} << 8) | '1');
+  o.status_error = "0E";
+  o.status_error_command = "PP";
+  ASSERT_TRUE(run_until_reported(o, SensorFault::kDeviceError));
+}
+
+// Another maker's device on the port (VV vendor), or another model than configured (PP MODL),
+// is refused before its data is read as ranges.
+TEST(HokuyoCondition, WrongIdentityRefused) {
+  EmulatorOptions o;
+  o.vendor = "SICK AG";
+  const auto vendor = run_until_reported(o, SensorFault::kWrongIdentity);
+  ASSERT_TRUE(vendor);
+  EXPECT_EQ(vendor->condition, SensorCondition::kFaulted);
+  EXPECT_NE(vendor->status, Status::kBatch);
+
+  HokuyoParams p = test_params(0);
+  p.expected_model = "UST-10LX";
+  ASSERT_TRUE(run_until_reported(EmulatorOptions{}, SensorFault::kWrongIdentity, &p));
+  // The right model streams.
+  EmulatorOptions ust;
+  ust.model = EmulatedModel::kUst10lx;
+  const auto ok = run_until_reported(ust, SensorFault::kNone, &p);
+  ASSERT_TRUE(ok);
+}
+
+// Connection refused is named in every result while the driver backs off.
+TEST(HokuyoCondition, RefusedStaysNamedThroughTheBackoff) {
+  HokuyoDriver driver(test_params(free_port()), SensorMount{});
+  Runner run{driver};
+  (void)run.run(std::chrono::milliseconds(300), [] { return false; });
+  ASSERT_FALSE(run.results.empty());
+  for (const AcquireResult& r : run.results) {
+    EXPECT_EQ(r.fault, SensorFault::kConnectionRefused);
+    EXPECT_EQ(r.condition, SensorCondition::kFaulted);
+  }
+  EXPECT_GT(run.count(Status::kNoData), 0U);
+}
+
+// A stall is "no data", and the next streaming session clears it.
+TEST(HokuyoCondition, StallIsNoDataUntilScansResume) {
+  EmulatorOptions o;
+  o.stall_after_s = 0.5;
+  o.stall_for_s = 0.5;
+  auto emu = start_emulator(o);
+  ASSERT_TRUE(emu);
+  HokuyoDriver driver(test_params(emu->port()), SensorMount{});
+  Runner run{driver};
+  ASSERT_TRUE(run.run(std::chrono::seconds(3),
+                      [&] { return run.results.back().fault == SensorFault::kNoData; }));
+  ASSERT_TRUE(run.run(std::chrono::seconds(4), [&] {
+    return run.results.back().status == Status::kBatch &&
+           run.results.back().fault == SensorFault::kNone;
+  }));
+  EXPECT_EQ(run.results.back().condition, SensorCondition::kOk);
 }
 
 }  // namespace

@@ -83,6 +83,12 @@ int main(int argc, char** argv) {
   app.add_option("--status-error-cmd", o.status_error_command,
                  "command that gets --status-error (prefix, e.g. BM, PP, MD)")
       ->capture_default_str();
+  app.add_option("--scan-status", o.scan_status,
+                 "stream this 2-char status instead of scans (e.g. 50: hardware fault)");
+  app.add_flag("--blinded", o.blinded, "no step has an echo (covered or dazzled window)");
+  app.add_flag("--near-field-blocked", o.near_field_blocked, "every step returns at 40 mm");
+  app.add_option("--vendor", o.vendor, "VV VEND text (default Hokuyo Automatic Co.,Ltd.)");
+  app.add_option("--model-name", o.model_name, "PP/II MODL text (default: the model's)");
   app.add_option("--duration-s", o.duration_s, "exit after this long (0 = until SIGTERM)")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);

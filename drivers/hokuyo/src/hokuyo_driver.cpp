@@ -55,6 +55,8 @@ std::string_view to_string(HokuyoFault f) {
       return "device answered with an error status";
     case HokuyoFault::kStreamStall:
       return "streaming stalled (no scan in time)";
+    case HokuyoFault::kWrongIdentity:
+      return "VV vendor or PP model is not the configured device";
   }
   return "?";
 }
@@ -150,6 +152,43 @@ HokuyoFault startup_parse_fault(ParseError e) {
   }
 }
 
+/// The cause every SensorDriver reports, for each way this driver fails; `status` is the error
+/// status of a kDeviceError.
+SensorFault sensor_fault_of(HokuyoFault f, const DeviceStatus& status) {
+  switch (f) {
+    case HokuyoFault::kNone:
+      return SensorFault::kNone;
+    case HokuyoFault::kConfigError:
+      return SensorFault::kConfigError;
+    case HokuyoFault::kConnectRefused:
+      return SensorFault::kConnectionRefused;
+    case HokuyoFault::kConnectTimeout:
+    case HokuyoFault::kReplyTimeout:
+      return SensorFault::kTimeout;
+    case HokuyoFault::kConnectFailed:
+      return SensorFault::kConnectFailed;
+    case HokuyoFault::kPeerClosed:
+    case HokuyoFault::kReadError:
+    case HokuyoFault::kWriteError:
+      return SensorFault::kConnectionLost;
+    case HokuyoFault::kMalformedReply:
+      return SensorFault::kProtocolError;
+    case HokuyoFault::kBadParameters:
+      return SensorFault::kBadDeviceParameters;
+    case HokuyoFault::kDeviceError:
+      // A hardware fault (50-97, BM 01) or a stopped measurement is the device's own state; any
+      // other code is a refused command.
+      return status.kind == StatusKind::kHardwareFault || status.kind == StatusKind::kStopped
+                 ? SensorFault::kDeviceStatus
+                 : SensorFault::kDeviceError;
+    case HokuyoFault::kStreamStall:
+      return SensorFault::kNoData;
+    case HokuyoFault::kWrongIdentity:
+      return SensorFault::kWrongIdentity;
+  }
+  return SensorFault::kDeviceError;  // unknown: never "none"
+}
+
 bool same_scan(const ScanRequest& a, const ScanRequest& b) {
   return a.command == b.command && a.start_step == b.start_step && a.end_step == b.end_step &&
          a.cluster == b.cluster && a.skip == b.skip;
@@ -167,7 +206,10 @@ struct HokuyoDriver::Impl {
   };
 
   Impl(const HokuyoParams& p, const SensorMount& mount)
-      : params(p), preprocessor(p.preprocess, mount), clock(make_clock_params(p)) {}
+      : params(p),
+        preprocessor(p.preprocess, mount),
+        plausibility(p.plausibility),
+        clock(make_clock_params(p)) {}
 
   static ScanClock::Params make_clock_params(const HokuyoParams& p) {
     ScanClock::Params c;
@@ -179,6 +221,7 @@ struct HokuyoDriver::Impl {
   HokuyoParams params;
   sockaddr_in addr{};
   LidarPreprocessor preprocessor;
+  PlausibilityMonitor plausibility;
 
   // --- connection
   detail::TcpClient tcp;
@@ -221,6 +264,9 @@ struct HokuyoDriver::Impl {
   HokuyoFault last_fault{HokuyoFault::kNone};
   HokuyoState last_fault_state{HokuyoState::kBackoff};
   bool fault_this_call{false};
+  // The condition reported with each result: the last fault until a scan clears it.
+  SensorFault reported_fault{SensorFault::kNone};
+  std::uint32_t reported_detail{0};
 
   AcquireResult acquire(MonoTimeNs now, std::span<ObstaclePoint> out);
   void begin_connect(MonoTimeNs now);
@@ -296,6 +342,11 @@ void HokuyoDriver::Impl::fault(HokuyoFault f, MonoTimeNs now) {
   last_fault = f;
   last_fault_state = state;
   fault_this_call = true;
+  reported_fault = sensor_fault_of(f, last_status);
+  reported_detail = f == HokuyoFault::kDeviceError
+                        ? (std::uint32_t{static_cast<unsigned char>(last_status.code[0])} << 8) |
+                              static_cast<unsigned char>(last_status.code[1])
+                        : 0;
   if (!is_socket_fault(f)) send_quit_best_effort();
   tcp.close();
   framer.reset();
@@ -439,6 +490,12 @@ void HokuyoDriver::Impl::handle(std::span<const std::byte> reply, MonoTimeNs now
         return;
       }
       vv = *v;
+      // Another maker's device (or a SICK on the wrong port answering in kind) is refused
+      // before its data is read as Hokuyo ranges.
+      if (vv.vendor.view().find(params.expected_vendor) == std::string_view::npos) {
+        fault(HokuyoFault::kWrongIdentity, now);
+        return;
+      }
       send(SimpleCommand::kParameters, HokuyoState::kParameters, now);
       return;
     }
@@ -450,6 +507,10 @@ void HokuyoDriver::Impl::handle(std::span<const std::byte> reply, MonoTimeNs now
         return;
       }
       pp = *p;
+      if (!pp.model.view().starts_with(params.expected_model)) {
+        fault(HokuyoFault::kWrongIdentity, now);
+        return;
+      }
       request.command = params.intensities ? ScanCommand::kME : ScanCommand::kMD;
       request.start_step = static_cast<std::uint16_t>(pp.amin);
       request.end_step = static_cast<std::uint16_t>(pp.amax);
@@ -578,6 +639,11 @@ AcquireResult HokuyoDriver::Impl::deliver(std::span<ObstaclePoint> out) {
       to_lidar_scan(s.reply, pp, s.stamp.first_beam_ns, ranges_m, intensities, conv);
   PreprocessCounters pc;
   const std::size_t n = preprocessor.run(scan, out, pc);
+  // Plausibility per delivered scan: superseded scans within one call are not judged, which
+  // only delays a verdict by the scans the sensor thread missed.
+  reported_fault =
+      plausibility.update(count_returns(scan.ranges_m, params.plausibility.near_field_m));
+  reported_detail = 0;
 
   info.device_stamp_ms = s.reply.timestamp_ms;
   info.stamp_ns = s.stamp.first_beam_ns;
@@ -593,6 +659,9 @@ AcquireResult HokuyoDriver::Impl::deliver(std::span<ObstaclePoint> out) {
   r.point_count = static_cast<std::uint32_t>(n);
   r.stamp_ns = s.stamp.first_beam_ns;
   r.truncated = pc.dropped_full > 0;
+  r.condition = condition_of(reported_fault);
+  r.fault = reported_fault;
+  r.fault_detail = reported_detail;
   ++dc.batches;
   if (r.truncated) ++dc.truncated;
   return r;
@@ -600,13 +669,19 @@ AcquireResult HokuyoDriver::Impl::deliver(std::span<ObstaclePoint> out) {
 
 AcquireResult HokuyoDriver::Impl::acquire(MonoTimeNs now, std::span<ObstaclePoint> out) {
   fault_this_call = false;
+  const auto report = [this](AcquireResult r) {
+    r.condition = condition_of(reported_fault);
+    r.fault = reported_fault;
+    r.fault_detail = reported_detail;
+    return r;
+  };
   if (state == HokuyoState::kConfigError) {
     AcquireResult r;
     r.status = AcquireResult::Status::kFault;
-    return r;
+    return report(r);
   }
   if (state == HokuyoState::kBackoff) {
-    if (now < next_attempt_ns) return AcquireResult{};
+    if (now < next_attempt_ns) return report(AcquireResult{});
     begin_connect(now);
   }
   if (state == HokuyoState::kConnecting) {
@@ -626,7 +701,7 @@ AcquireResult HokuyoDriver::Impl::acquire(MonoTimeNs now, std::span<ObstaclePoin
   if (have_new && state == HokuyoState::kStreaming) return deliver(out);
   AcquireResult r;
   if (fault_this_call) r.status = AcquireResult::Status::kFault;
-  return r;
+  return report(r);
 }
 
 HokuyoDriver::HokuyoDriver(const HokuyoParams& params, const SensorMount& mount)
@@ -637,6 +712,7 @@ HokuyoDriver::HokuyoDriver(const HokuyoParams& params, const SensorMount& mount)
     d.state = HokuyoState::kConfigError;
     d.last_fault = HokuyoFault::kConfigError;
     d.last_fault_state = HokuyoState::kConfigError;
+    d.reported_fault = SensorFault::kConfigError;
     ++d.hc.faults[static_cast<std::size_t>(HokuyoFault::kConfigError)];
     ++d.dc.faults;
   }
@@ -668,6 +744,9 @@ HokuyoFault HokuyoDriver::last_fault() const {
 }
 HokuyoState HokuyoDriver::last_fault_state() const {
   return impl_->last_fault_state;
+}
+SensorFault HokuyoDriver::sensor_fault() const {
+  return impl_->reported_fault;
 }
 DeviceStatus HokuyoDriver::last_device_status() const {
   return impl_->last_status;

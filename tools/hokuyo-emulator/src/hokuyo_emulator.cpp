@@ -190,6 +190,10 @@ struct HokuyoEmulator::Loop {
     append(w.view());
   }
 
+  std::string model_name() const {
+    return options.model_name.empty() ? std::string(spec.name) : options.model_name;
+  }
+
   /// Handles one command line (tag included); answers are appended to `out`.
   void command(std::string_view line, MonoTimeNs now, EmulatorStats& stats) {
     ++stats.commands;
@@ -202,13 +206,15 @@ struct HokuyoEmulator::Loop {
       return;
     }
     if (cmd == "VV") {
-      reply_key_values(line, {{"VEND", "Hokuyo Automatic Co.,Ltd."},
-                              {"PROD", std::string(spec.product)},
-                              {"FIRM", "1.0.0(safetrack emulator)"},
-                              {"PROT", "SCIP 2.0"},
-                              {"SERI", "H0000001"}});
+      reply_key_values(line,
+                       {{"VEND", options.vendor.empty() ? std::string("Hokuyo Automatic Co.,Ltd.")
+                                                        : options.vendor},
+                        {"PROD", std::string(spec.product)},
+                        {"FIRM", "1.0.0(safetrack emulator)"},
+                        {"PROT", "SCIP 2.0"},
+                        {"SERI", "H0000001"}});
     } else if (cmd == "PP") {
-      reply_key_values(line, {{"MODL", std::string(spec.name)},
+      reply_key_values(line, {{"MODL", model_name()},
                               {"DMIN", std::to_string(spec.dmin_mm)},
                               {"DMAX", std::to_string(spec.dmax_mm)},
                               {"ARES", std::to_string(spec.ares)},
@@ -219,7 +225,7 @@ struct HokuyoEmulator::Loop {
     } else if (cmd == "II") {
       std::array<char, 8> hex{};
       std::snprintf(hex.data(), hex.size(), "%06X", device_stamp(now));
-      reply_key_values(line, {{"MODL", std::string(spec.name)},
+      reply_key_values(line, {{"MODL", model_name()},
                               {"LASR", laser_on ? "ON" : "OFF"},
                               {"SCSP", std::to_string(spec.scan_rpm)},
                               {"MESM", streaming ? "Measuring" : "Idle"},
@@ -305,7 +311,11 @@ struct HokuyoEmulator::Loop {
     (void)lidar.ranges(t_s, ranges_m);
     for (std::size_t i = 0; i < ranges_m.size(); ++i) {
       const float r = ranges_m[i];
-      if (!std::isfinite(r) || r <= 0.0F) {
+      if (options.near_field_blocked) {
+        raw_mm[i] = 40;
+        continue;
+      }
+      if (options.blinded || !std::isfinite(r) || r <= 0.0F) {
         raw_mm[i] = kNoEchoCode;
         continue;
       }
@@ -348,6 +358,13 @@ struct HokuyoEmulator::Loop {
     scratch.resize(scip::scan_reply_bytes(echo.size(), n, scip::chars_per_step(request.command)) +
                    16);
     scip::ReplyWriter w(scratch);
+    if (!options.scan_status.empty()) {
+      // A device in trouble sends its status in place of the scan, without data.
+      w.echo(echo).status(options.scan_status).end();
+      append(w.view());
+      ++stats.scans_sent;
+      return;
+    }
     w.echo(echo)
         .status(scip::is_continuous(request.command) ? "99" : "00")
         .timestamp(stamp)
@@ -381,6 +398,9 @@ Expected<std::unique_ptr<HokuyoEmulator>, std::string> HokuyoEmulator::create(
   if (!world) return Unexpected{"unknown scenario '" + options.scenario + "': " + world.error()};
   if (!options.status_error.empty() && options.status_error.size() != 2) {
     return Unexpected{std::string("--status-error must be a 2-char status code, e.g. 01")};
+  }
+  if (!options.scan_status.empty() && options.scan_status.size() != 2) {
+    return Unexpected{std::string("--scan-status must be a 2-char status code, e.g. 50")};
   }
   std::unique_ptr<HokuyoEmulator> e(new HokuyoEmulator(options));
 

@@ -54,7 +54,12 @@ struct EmulatorOptions {
   double stall_for_s{0.0};         ///< ... for this long; 0 = for ever
   std::string status_error;        ///< 2-char code to answer `status_error_command` with
   std::string status_error_command{"BM"};
-  double duration_s{0.0};  ///< run() returns after this long; 0 = until stop()
+  std::string scan_status;  ///< 2-char status streamed instead of 99 (e.g. 50: hardware fault)
+  bool blinded{false};      ///< every step without an echo (covered or dazzled)
+  bool near_field_blocked{false};  ///< every step returns at 40 mm (something on the window)
+  std::string vendor;              ///< VV VEND; empty = "Hokuyo Automatic Co.,Ltd."
+  std::string model_name;          ///< PP/II MODL; empty = the model's
+  double duration_s{0.0};          ///< run() returns after this long; 0 = until stop()
 };
 
 struct EmulatorStats {

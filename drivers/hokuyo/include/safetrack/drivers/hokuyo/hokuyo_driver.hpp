@@ -30,6 +30,7 @@
 #include "safetrack/drivers/hokuyo/scip.hpp"
 #include "safetrack/drivers/hokuyo/scip_reply.hpp"
 #include "safetrack/drivers/lidar_scan.hpp"
+#include "safetrack/drivers/plausibility.hpp"
 #include "safetrack/drivers/sensor_driver.hpp"
 
 namespace safetrack::drivers::hokuyo {
@@ -53,7 +54,12 @@ struct HokuyoParams {
   /// transfer), added to the sweep time to place the first beam [s].
   double latency_floor_s{0.0};
   int max_read_bytes{65536};  ///< bytes read per acquire() at most
+  /// VV VEND must contain this (a device of another maker on the port is refused).
+  std::string expected_vendor{"Hokuyo"};
+  /// PP MODL must start with this (e.g. UTM-30LX); empty = any model.
+  std::string expected_model;
   LidarPreprocessParams preprocess;
+  PlausibilityParams plausibility;
   DeviceClockParams clock;  ///< tick rate and wrap are the driver's (1 ms, 24 bit)
 
   /// Largest batch (UTM/UST: 1081 steps / cluster), to size the ring slots.
@@ -85,7 +91,13 @@ struct HokuyoParams {
       "without a TM seed: processing + transfer latency after the sweep [s]");
     a("max_read_bytes", max_read_bytes, Bounds{1024, 1048576},
       "bytes read from the socket per acquire() at most [bytes]");
+    a("expected_vendor", expected_vendor, kAny,
+      "VV VEND must contain this, or the device is refused as wrong identity; empty = any");
+    a("expected_model", expected_model, kAny,
+      "PP MODL must start with this (e.g. UTM-30LX, UST-10LX), or the device is refused as "
+      "wrong identity; empty = any model");
     a.nested("preprocess", preprocess);
+    a.nested("plausibility", plausibility);
     a.nested("clock", clock);
   }
 };
@@ -116,8 +128,9 @@ enum class HokuyoFault : std::uint8_t {
   kBadParameters,   ///< PP unusable (missing or inconsistent geometry)
   kDeviceError,     ///< an error status (see last_device_status())
   kStreamStall,     ///< streaming, but no valid scan within the stall timeout
+  kWrongIdentity,   ///< VV vendor or PP model is not the configured one
 };
-inline constexpr std::size_t kHokuyoFaultKinds = 13;
+inline constexpr std::size_t kHokuyoFaultKinds = 14;
 std::string_view to_string(HokuyoFault f);
 
 enum class HokuyoState : std::uint8_t {
@@ -193,6 +206,8 @@ class HokuyoDriver final : public SensorDriver {
   HokuyoState last_fault_state() const;
   /// The last error status a device sent, with the command it answered.
   DeviceStatus last_device_status() const;
+  /// The cause reported with the last acquire().
+  SensorFault sensor_fault() const;
   std::string_view last_device_status_command() const;
   /// PP / VV / II of the current connection; valid once the handshake got that far.
   const SensorParameters& sensor_parameters() const;
