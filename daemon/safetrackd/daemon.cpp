@@ -21,6 +21,7 @@
 #include "safetrack/drivers/sick/sick_driver.hpp"
 #include "safetrack/drivers/sim/sim_lidar.hpp"
 #include "safetrack/robot_model/urdf_loader.hpp"
+#include "sensor_report.hpp"
 #include "snapshot.hpp"
 
 namespace safetrack::daemon {
@@ -502,6 +503,13 @@ void Daemon::sensor_loop(Sensor& sensor) {
         reinterpret_cast<ObstaclePoint*>(slot.data() + sizeof(BatchHeader)), capacity);
     const drivers::AcquireResult r = sensor.driver->acquire(now, points);
     const drivers::DriverCounters dc = sensor.driver->counters();
+    // The driver's own count: a fault in a call that also delivered a batch (a connection drop
+    // right after a scan) returns kBatch, and counting kFault results missed it.
+    sensor.counters.driver_faults.store(dc.faults, std::memory_order_relaxed);
+    sensor.counters.fault_detail.store(r.fault_detail, std::memory_order_relaxed);
+    sensor.counters.fault.store(static_cast<std::uint8_t>(r.fault), std::memory_order_relaxed);
+    sensor.counters.condition.store(static_cast<std::uint8_t>(r.condition),
+                                    std::memory_order_relaxed);
     sensor.counters.driver_malformed.store(dc.malformed, std::memory_order_relaxed);
     sensor.counters.driver_reconnects.store(dc.reconnects, std::memory_order_relaxed);
     if (sensor.kinect != nullptr) {
@@ -515,10 +523,7 @@ void Daemon::sensor_loop(Sensor& sensor) {
       c.depth_frame_cost_ns.store(kc.last_cost_ns, std::memory_order_relaxed);
       c.depth_close_range_cost_ns.store(kc.last_close_range_cost_ns, std::memory_order_relaxed);
     }
-    if (r.status == drivers::AcquireResult::Status::kFault) {
-      sensor.counters.driver_faults.fetch_add(1, std::memory_order_relaxed);
-      continue;
-    }
+    if (r.status == drivers::AcquireResult::Status::kFault) continue;
     if (r.status == drivers::AcquireResult::Status::kNoData) {
       sensor.counters.no_data.fetch_add(1, std::memory_order_relaxed);
       continue;  // the claim stays open for the next period
@@ -693,6 +698,11 @@ void Daemon::fusion_loop() {
     for (const auto& s : sensors_) {
       const bool fresh = sensor_fresh(*s, now);
       if (s->config.required && !fresh) causes |= kCauseRequiredSensorStale;
+      // drivers helper (issue 11, items 5/12): the driver's blind/faulted condition of a
+      // required sensor. The lead moves these two lines into the fail-safe policy at the merge.
+      const auto condition = s->counters.condition.load(std::memory_order_relaxed);
+      if (s->config.required && condition == 1U) causes |= kCauseRequiredSensorBlind;
+      if (s->config.required && condition >= 2U) causes |= kCauseRequiredSensorFaulted;
       if (s->last_stamp_ns != 0 && (oldest_data_ns == 0 || s->last_stamp_ns < oldest_data_ns)) {
         oldest_data_ns = s->last_stamp_ns;
       }
@@ -944,9 +954,17 @@ void Daemon::publisher_loop() {
                      h.stamp_ns);
           previous_driver_malformed[i] = telegrams;
         }
+        const SensorReport report = sensor_report(i);
+        const std::string cause = sensor_cause(config_.sensors[i], report);
         if (now_s.driver_faults > was.driver_faults) {
           faults.log(spdlog::level::warn, name + ".fault",
-                     fmt::format("sensor '{}': driver fault", name), h.stamp_ns);
+                     fmt::format("sensor '{}': driver fault: {}", name, cause), h.stamp_ns);
+        }
+        if (report.condition != drivers::SensorCondition::kOk) {
+          faults.log(spdlog::level::err, name + ".condition",
+                     fmt::format("sensor '{}' {}: {}{}", name, drivers::to_string(report.condition),
+                                 cause, now_s.required ? " (required: output fail-safe)" : ""),
+                     h.stamp_ns);
         }
         if (sensors_[i]->kinect != nullptr) {
           const SensorThreadCounters& c = sensors_[i]->counters;
@@ -963,8 +981,9 @@ void Daemon::publisher_loop() {
         }
         if (now_s.status != SensorStatus::kOk) {
           faults.log(spdlog::level::err, name + ".stale",
-                     fmt::format("sensor '{}' stale: no batch within {} ms{}", name,
+                     fmt::format("sensor '{}' stale: no batch within {} ms{}{}", name,
                                  config_.sensors[i].deadline_ms,
+                                 report.fault != drivers::SensorFault::kNone ? ": " + cause : "",
                                  now_s.required ? " (required: output fail-safe)" : ""),
                      h.stamp_ns);
         }
@@ -991,7 +1010,8 @@ void Daemon::publisher_loop() {
           const SensorSnapshot& s = latest.sensors[i];
           ipc::dds::SensorHealthData sd;
           sd.name = config_.sensors[i].name;
-          sd.state = to_dds(s.status);
+          const SensorReport report = sensor_report(i);
+          sd.state = sensor_health_state(to_dds(s.status), report);
           sd.age_ms = age_ms(s.last_stamp_ns, h.stamp_ns);
           sd.batches = s.batches;
           sd.drops = s.ring_drops;
@@ -999,9 +1019,16 @@ void Daemon::publisher_loop() {
           sd.malformed = s.malformed + tc.driver_malformed.load(std::memory_order_relaxed);
           sd.reconnects = tc.driver_reconnects.load(std::memory_order_relaxed);
           (void)health.add_sensor(sd);
-          if (s.status != SensorStatus::kOk) {
-            (void)health.add_message(fmt::format("sensor '{}' stale: no batch for {:.0f} ms{}",
-                                                 config_.sensors[i].name, sd.age_ms,
+          const std::string cause = report.fault != drivers::SensorFault::kNone
+                                        ? ": " + sensor_cause(config_.sensors[i], report)
+                                        : std::string();
+          if (report.condition != drivers::SensorCondition::kOk) {
+            (void)health.add_message(fmt::format("sensor '{}' {}{}{}", config_.sensors[i].name,
+                                                 drivers::to_string(report.condition), cause,
+                                                 s.required ? " (required: fail-safe)" : ""));
+          } else if (s.status != SensorStatus::kOk) {
+            (void)health.add_message(fmt::format("sensor '{}' stale: no batch for {:.0f} ms{}{}",
+                                                 config_.sensors[i].name, sd.age_ms, cause,
                                                  s.required ? " (required: fail-safe)" : ""));
           }
         }
@@ -1062,6 +1089,13 @@ void Daemon::publisher_loop() {
     }
   }
   if (write_errors > 0) log_->warn("publisher: {} DDS write errors", write_errors);
+}
+
+SensorReport Daemon::sensor_report(std::size_t sensor) const {
+  const SensorThreadCounters& c = sensors_[sensor]->counters;
+  return decode_sensor_report(c.condition.load(std::memory_order_relaxed),
+                              c.fault.load(std::memory_order_relaxed),
+                              c.fault_detail.load(std::memory_order_relaxed));
 }
 
 std::string Daemon::depth_problems(std::size_t sensor) const {

@@ -26,13 +26,20 @@
 #include "safetrack/ipc/dds/dds.hpp"
 #include "safetrack/ipc/latest_value.hpp"
 #include "safetrack/ipc/shm_ring.hpp"
+#include "sensor_report.hpp"
 #include "snapshot.hpp"
 
 namespace safetrack::daemon {
 
 /// Counters a sensor thread shares with the fusion thread (relaxed atomics: statistics only).
 struct SensorThreadCounters {
-  std::atomic<std::uint64_t> driver_faults{0};
+  std::atomic<std::uint64_t> driver_faults{0};  ///< DriverCounters::faults (every fault event)
+  // The driver's condition after its last acquire(): drivers::SensorCondition and SensorFault
+  // as numbers, and the fault's detail (sFA code, status bytes). The fail-safe policy reads the
+  // first two; health and the log name all three.
+  std::atomic<std::uint8_t> condition{0};
+  std::atomic<std::uint8_t> fault{0};
+  std::atomic<std::uint32_t> fault_detail{0};
   std::atomic<std::uint64_t> truncated{0};
   std::atomic<std::uint64_t> no_data{0};
   std::atomic<std::uint64_t> driver_malformed{0};   ///< DriverCounters::malformed (telegrams)
@@ -104,6 +111,8 @@ class Daemon {
   };
   /// Health messages about the CAN link: bus state, silent cycles, errors (publisher thread).
   void add_can_messages(MonoTimeNs now_ns, CanSeen& seen, ipc::dds::HealthSample& health) const;
+  /// The condition sensor `sensor`'s thread stored last (any thread).
+  SensorReport sensor_report(std::size_t sensor) const;
   /// One line naming a depth camera's bad-frame counts.
   std::string depth_problems(std::size_t sensor) const;
   /// Health messages about odometry, joint states and the plan.

@@ -245,7 +245,8 @@ TEST_F(EmulatedLidarFixture, TracksArriveFromBothLidars) {
   EXPECT_NE(log.find("sensor 'rear_right': hokuyo at 127.0.0.1:"), std::string::npos) << log;
 }
 
-// A lost device: its emulator is killed, the sensor turns stale and health to FAULT naming it;
+// A lost device: its emulator is killed, the sensor turns faulted with its cause (the connection
+// lost, then refused) and health to FAULT naming it;
 // the emulator comes back on the same port, the driver reconnects by itself, the sensor is OK
 // again and its tracks resume.
 class EmulatorRestart : public EmulatedLidarFixture, public ::testing::WithParamInterface<Lidar> {};
@@ -266,13 +267,14 @@ TEST_P(EmulatorRestart, DisconnectIsStaleThenReconnectResumesTracks) {
   const auto stale = wait_for_sample(
       health, stamp(*ok),
       [&](const json& h) {
-        return h.at("state") == "fault" && sensor_of(h, lost).at("state") == "stale";
+        return h.at("state") == "fault" && sensor_of(h, lost).at("state") == "faulted";
       },
       15s);
-  ASSERT_TRUE(stale.has_value()) << "never reported stale: " << health.stdout_text()
+  ASSERT_TRUE(stale.has_value()) << "never reported faulted: " << health.stdout_text()
                                  << stop_daemon();
   const json& stale_sample = *stale;
-  EXPECT_NE(stale_sample.at("messages").dump().find(name), std::string::npos)
+  const std::string messages = stale_sample.at("messages").dump();
+  EXPECT_NE(messages.find("sensor '" + name + "' faulted: connection"), std::string::npos)
       << stale_sample.dump();
   EXPECT_EQ(sensor_of(stale_sample, other).at("state"), "ok") << stale_sample.dump();
 
@@ -293,7 +295,7 @@ TEST_P(EmulatorRestart, DisconnectIsStaleThenReconnectResumesTracks) {
   const auto samples = json_lines(tracks.stdout_text());
   EXPECT_GT(confirmed_seen_by(samples, lost), 0) << "no track from " << name << " after reconnect";
   EXPECT_NE(log.find("sensor '" + name + "' stale"), std::string::npos) << log;
-  EXPECT_NE(log.find("sensor '" + name + "': driver fault"), std::string::npos) << log;
+  EXPECT_NE(log.find("sensor '" + name + "': driver fault: connection"), std::string::npos) << log;
   EXPECT_NE(log.find("fusion healthy"), std::string::npos) << log;
 }
 
@@ -301,6 +303,46 @@ INSTANTIATE_TEST_SUITE_P(BothLidars, EmulatorRestart,
                          ::testing::Values(Lidar::kSick, Lidar::kHokuyo), [](const auto& info) {
                            return std::string(info.param == Lidar::kSick ? "Sick" : "Hokuyo");
                          });
+
+// A blinded required lidar (a covered window: fresh scans without a single echo) is not free
+// space: health names it blind with the cause, the command is the fail-safe one with reason
+// sensor_fault, and the log says why. The other lidar stays OK.
+TEST_F(EmulatedLidarFixture, BlindedRequiredLidarIsBlindAndFailsSafe) {
+  const int domain = unique_domain(35);
+  const std::string robot = "it_emu_blind_" + std::to_string(getpid());
+  start_all(robot, domain, {"--blinded"});
+  ChildProcess& health = start_echo("health", robot, domain, 0, 60);
+  ChildProcess& safety = start_echo("safety", robot, domain, 0, 60);
+  const auto blind = wait_for_sample(
+      health, 0,
+      [](const json& h) {
+        const json& s = sensor_of(h, Lidar::kSick);
+        return h.at("state") == "fault" && s.at("state") == "blind" &&
+               s.at("batches").get<std::uint64_t>() > 0 && sensor_ok(h, Lidar::kHokuyo);
+      },
+      30s);
+  ASSERT_TRUE(blind.has_value()) << "never blind: " << health.stdout_text() << stop_daemon();
+  EXPECT_NE(blind->at("messages")
+                .dump()
+                .find("sensor 'front_left' blind: too few valid returns (required: fail-safe)"),
+            std::string::npos)
+      << blind->dump();
+  // Every command decided on the blind sensor is the fail-safe one, never RUN.
+  const auto stop = wait_for_sample(
+      safety, stamp(*blind),
+      [](const json& c) {
+        return c.at("command") == "protective_stop" && c.at("reason") == "sensor_fault";
+      },
+      10s);
+  ASSERT_TRUE(stop.has_value()) << safety.stdout_text() << stop_daemon();
+  const std::string log = stop_daemon();
+  for (const json& c : json_lines(safety.stdout_text())) {
+    if (stamp(c) >= stamp(*blind)) {
+      EXPECT_NE(c.at("command"), "run") << c.dump();
+    }
+  }
+  EXPECT_NE(log.find("sensor 'front_left' blind: too few valid returns"), std::string::npos) << log;
+}
 
 // Corrupted telegrams (the emulators' --corrupt-every): each is skipped and counted by its
 // driver (health `malformed`, and the log), the sensors stay OK and tracking goes on.
