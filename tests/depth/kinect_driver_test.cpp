@@ -177,6 +177,24 @@ TEST(KinectDriverTest, KeepsTheLastJointPositionsAndIgnoresMismatches) {
   EXPECT_EQ(driver->kinect_counters().frames, 6U);
 }
 
+// A bad frame names its cause with the result (issue 11, item 12), held until a good frame: a
+// covered camera (no valid pixel) is blind. (A hung one, the same frame again, makes no batch
+// and goes stale, named by its stuck-frame count.)
+TEST(KinectDriverTest, BadFramesNameTheirCause) {
+  auto driver = make_driver();
+  std::vector<ObstaclePoint> out(2000);
+  std::vector<std::uint16_t> frame = scene::render(*driver, leaning_arm(driver->model()), {});
+  const std::vector<std::uint16_t> covered(frame.size(), 0);
+  AcquireResult r = driver->process_frame(1, covered, out);
+  EXPECT_NE(r.status, AcquireResult::Status::kBatch);
+  EXPECT_EQ(r.condition, SensorCondition::kBlind);
+  EXPECT_EQ(r.fault, SensorFault::kTooFewReturns);
+  r = driver->process_frame(2, frame, out);
+  ASSERT_EQ(r.status, AcquireResult::Status::kBatch);
+  EXPECT_EQ(r.condition, SensorCondition::kOk);
+  EXPECT_EQ(r.fault, SensorFault::kNone);
+}
+
 TEST(KinectDriverTest, CloseRangeEqualsBruteForce) {
   const KinectParams params = scene_params();
   auto driver = make_driver(params);

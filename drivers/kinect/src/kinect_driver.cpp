@@ -275,26 +275,37 @@ depth::KinectCamera::Poll KinectDriver::poll_frame(int timeout_ms) {
   return poll_pump(timeout_ms);
 }
 
+AcquireResult KinectDriver::report(AcquireResult r, SensorFault f) {
+  reported_ = f;
+  return report(r);
+}
+
+AcquireResult KinectDriver::report(AcquireResult r) const {
+  r.condition = condition_of(reported_);
+  r.fault = reported_;
+  return r;
+}
+
 AcquireResult KinectDriver::acquire(MonoTimeNs now_ns, std::span<ObstaclePoint> out) {
   AcquireResult r;
   if (!is_open()) {
-    if (now_ns < next_open_ns_) return r;  // waiting to reopen: no data
+    if (now_ns < next_open_ns_) return report(r);  // waiting to reopen: no data
     if (!open(now_ns)) {
       ++counters_.faults;
       r.status = AcquireResult::Status::kFault;
-      return r;
+      return report(r, SensorFault::kConnectFailed);
     }
   }
   switch (poll_frame(poll_timeout_ms_)) {
     case depth::KinectCamera::Poll::kNoFrame:
       ++kc_.no_data;
-      return r;
+      return report(r);
     case depth::KinectCamera::Poll::kError:
       close(now_ns,
             camera_ ? "libfreenect error (camera unplugged or replay ended)" : "pump stream ended");
       ++counters_.faults;
       r.status = AcquireResult::Status::kFault;
-      return r;
+      return report(r, SensorFault::kConnectionLost);
     case depth::KinectCamera::Poll::kFrame:
       break;
   }
@@ -353,21 +364,23 @@ AcquireResult KinectDriver::process_frame(MonoTimeNs stamp_ns,
     case depth::FrameStatus::kOk:
       break;
     case depth::FrameStatus::kStuck:
+      // A hung camera repeats its last frame: nothing new, which staleness and the health
+      // message about stuck frames already say.
       ++kc_.stuck;
       ++counters_.malformed;
-      return r;
-    case depth::FrameStatus::kAllInvalid:
+      return report(r);
+    case depth::FrameStatus::kAllInvalid:  // covered or dazzled: nothing it sees is measured
       ++kc_.all_invalid;
       ++counters_.malformed;
-      return r;
+      return report(r, SensorFault::kTooFewReturns);
     case depth::FrameStatus::kWrongSize:
       ++kc_.wrong_size;
       ++counters_.malformed;
-      return r;
-    case depth::FrameStatus::kBadLinkPoses:
+      return report(r, SensorFault::kProtocolError);
+    case depth::FrameStatus::kBadLinkPoses:  // the robot model cannot place the self-filter
       ++counters_.faults;
       r.status = AcquireResult::Status::kFault;
-      return r;
+      return report(r, SensorFault::kConfigError);
   }
   const auto& fp = filter_.params();
   const double origin = -0.5 * fp.grid_size_m;
@@ -398,7 +411,7 @@ AcquireResult KinectDriver::process_frame(MonoTimeNs stamp_ns,
   r.status = AcquireResult::Status::kBatch;
   r.point_count = n;
   r.stamp_ns = stamp_ns;
-  return r;
+  return report(r, SensorFault::kNone);
 }
 
 }  // namespace safetrack::drivers::kinect

@@ -136,6 +136,10 @@ class KinectDriver final : public SensorDriver {
   const robot::RobotModel& model() const { return model_; }
 
  private:
+  /// `r` with the condition of cause `f`, which is held from now on.
+  AcquireResult report(AcquireResult r, SensorFault f);
+  /// `r` with the cause held.
+  AcquireResult report(AcquireResult r) const;
   KinectDriver(const KinectParams& params, const SensorMount& mount, robot::RobotModel model,
                double rate_hz, std::vector<std::string> close_range_links,
                std::optional<depth::LinkDistanceMonitor> close_range);
@@ -174,6 +178,8 @@ class KinectDriver final : public SensorDriver {
   bool was_open_{false};
   std::string last_error_;
   DriverCounters counters_;
+  /// The cause reported with every result, until a good frame clears it.
+  SensorFault reported_{SensorFault::kNone};
   KinectDriverCounters kc_;
 };
 
