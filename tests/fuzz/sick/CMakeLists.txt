@@ -23,7 +23,8 @@ if(SAFETRACK_BUILD_FUZZ)
     ${PROJECT_SOURCE_DIR}/drivers/sick/src/cola.cpp
     ${PROJECT_SOURCE_DIR}/drivers/sick/src/scan_data.cpp
     ${PROJECT_SOURCE_DIR}/drivers/sick/src/scan_convert.cpp
-    ${PROJECT_SOURCE_DIR}/drivers/common/src/lidar_preprocess.cpp)
+    ${PROJECT_SOURCE_DIR}/drivers/common/src/lidar_preprocess.cpp
+    ${PROJECT_SOURCE_DIR}/drivers/common/src/plausibility.cpp)
   target_include_directories(fuzz_sick_parser PRIVATE
     ${PROJECT_SOURCE_DIR}/drivers/sick/include ${PROJECT_SOURCE_DIR}/drivers/common/include
     ${PROJECT_SOURCE_DIR}/core/include)

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "safetrack/drivers/lidar_scan.hpp"
+#include "safetrack/drivers/plausibility.hpp"
 #include "safetrack/drivers/sick/cola.hpp"
 #include "safetrack/drivers/sick/scan_convert.hpp"
 #include "safetrack/drivers/sick/scan_data.hpp"
@@ -42,15 +43,20 @@ void parse_everything(std::span<const std::byte> payload, Encoding enc) {
   if (!t) return;
   (void)parse_error_answer(*t);
   (void)parse_output_range(*t);
+  (void)parse_device_ident(*t);
   (void)parse_answer_byte(*t, t->type, t->name);
   const auto s = parse_scan_data(*t);
   if (!s) return;
+  (void)classify_device_status(s->header.device_status);
   for (const Channel& c : s->channels_16bit()) (void)c.decode(raw);
   for (const Channel& c : s->channels_8bit()) (void)c.decode(raw);
   for (int echo = 1; echo <= 2; ++echo) {
     const auto ls = to_lidar_scan(*s, angle_convention(SickFamily::kTim), 0,
                                   ScanBuffers{raw, ranges, intensities}, echo);
     if (!ls) continue;
+    const ScanReturns returns = count_returns(ls->ranges_m, 0.1);
+    if (returns.valid > returns.beams || returns.near_field > returns.valid) __builtin_trap();
+    (void)PlausibilityMonitor(PlausibilityParams{}).update(returns);
     PreprocessCounters pc;
     const std::size_t n = pre.run(*ls, points, pc);
     if (n > points.size()) __builtin_trap();
