@@ -245,6 +245,37 @@ bool RobotModel::forward_kinematics(std::span<const double> positions,
   return true;
 }
 
+bool RobotModel::forward_velocities(std::span<const double> positions,
+                                    std::span<const double> velocities,
+                                    std::span<Eigen::Isometry3d> link_poses,
+                                    std::span<LinkVelocity> link_velocities) const {
+  if (velocities.size() != joints_.size() || link_velocities.size() != links_.size() ||
+      !forward_kinematics(positions, link_poses)) {
+    return false;
+  }
+  link_velocities[root_link_] = LinkVelocity{};
+  for (std::size_t j : joint_order_) {  // parents first
+    const Joint& joint = joints_[j];
+    const std::size_t parent = joint_parent_[j];
+    const std::size_t child = joint_child_[j];
+    const LinkVelocity& vp = link_velocities[parent];
+    // The child origin rides on the parent's motion; the joint adds its own along its axis,
+    // which its own rotation leaves unchanged (so the joint frame's axis is the child's too).
+    const Eigen::Vector3d axis = (link_poses[parent] * joint.origin).linear() * joint.axis;
+    LinkVelocity vc;
+    vc.angular = vp.angular;
+    vc.linear = vp.linear + vp.angular.cross(link_poses[child].translation() -
+                                             link_poses[parent].translation());
+    if (joint.type == JointType::kRevolute || joint.type == JointType::kContinuous) {
+      vc.angular += velocities[j] * axis;
+    } else if (joint.type == JointType::kPrismatic) {
+      vc.linear += velocities[j] * axis;
+    }
+    link_velocities[child] = vc;
+  }
+  return true;
+}
+
 Expected<std::vector<Eigen::Isometry3d>, std::string> RobotModel::forward_kinematics(
     std::span<const NamedJointPosition> named) const {
   std::vector<double> q = zero_positions();

@@ -111,6 +111,40 @@ TEST(RobotModelTest, ForwardKinematicsByIndexChecksSpanSizes) {
   EXPECT_FALSE(m.forward_kinematics(q, poses));
 }
 
+// Link velocities from the joint velocities match the motion of the link frames between two
+// nearby joint positions (a central difference of forward kinematics), for revolute and
+// prismatic joints and the fixed tool frame they carry.
+TEST(RobotModelTest, ForwardVelocitiesMatchTheDifferenceOfPoses) {
+  const RobotModel m = three_joint_chain();
+  const std::vector<double> q{0.4, -0.7, 0.2, 0.0};
+  const std::vector<double> qdot{1.3, -0.8, 0.5, 0.0};
+  std::vector<Eigen::Isometry3d> poses(m.link_count());
+  std::vector<LinkVelocity> velocities(m.link_count());
+  ASSERT_TRUE(m.forward_velocities(q, qdot, poses, velocities));
+  constexpr double h = 1e-6;
+  std::vector<double> q_plus(q.size());
+  std::vector<double> q_minus(q.size());
+  for (std::size_t j = 0; j < q.size(); ++j) {
+    q_plus[j] = q[j] + h * qdot[j];
+    q_minus[j] = q[j] - h * qdot[j];
+  }
+  std::vector<Eigen::Isometry3d> plus(m.link_count());
+  std::vector<Eigen::Isometry3d> minus(m.link_count());
+  ASSERT_TRUE(m.forward_kinematics(q_plus, plus));
+  ASSERT_TRUE(m.forward_kinematics(q_minus, minus));
+  for (std::size_t l = 0; l < m.link_count(); ++l) {
+    const Eigen::Vector3d linear = (plus[l].translation() - minus[l].translation()) / (2 * h);
+    // d/dt R = [w]x R: the skew part of (R+ - R-) R^T / 2h.
+    const Eigen::Matrix3d w =
+        (plus[l].linear() - minus[l].linear()) / (2 * h) * poses[l].linear().transpose();
+    const Eigen::Vector3d angular(w(2, 1), w(0, 2), w(1, 0));
+    EXPECT_LT((velocities[l].linear - linear).norm(), 1e-6) << m.links()[l].name;
+    EXPECT_LT((velocities[l].angular - angular).norm(), 1e-6) << m.links()[l].name;
+  }
+  std::vector<double> short_qdot(qdot.begin(), qdot.end() - 1);
+  EXPECT_FALSE(m.forward_velocities(q, short_qdot, poses, velocities));
+}
+
 TEST(RobotModelTest, RpyIsFixedAxisXYZ) {
   // rpy (pi/2, 0, pi/2): Rz(90) Rx(90). Rx(90) maps y to z; then Rz(90) leaves z: y -> z.
   // x -> (Rx) x -> (Rz) y.

@@ -82,6 +82,13 @@ struct Joint {
   JointLimits limits{};
 };
 
+/// Velocity of a link frame in the root frame: angular velocity and the linear velocity of the
+/// link frame's origin [rad/s, m/s].
+struct LinkVelocity {
+  Eigen::Vector3d angular{Eigen::Vector3d::Zero()};
+  Eigen::Vector3d linear{Eigen::Vector3d::Zero()};
+};
+
 /// A joint position given by name (e.g. from a joint-state message).
 struct NamedJointPosition {
   std::string_view name;
@@ -137,6 +144,13 @@ class RobotModel {
   /// @return false if a span has the wrong size (nothing written then).
   bool forward_kinematics(std::span<const double> positions,
                           std::span<Eigen::Isometry3d> link_poses) const;
+
+  /// Link poses (as forward_kinematics) and each link's velocity relative to the root, from the
+  /// joint velocities `velocities` by joint index [rad/s or m/s] (joint_count() entries). Never
+  /// allocates. @return false if a span has the wrong size (nothing written then).
+  bool forward_velocities(std::span<const double> positions, std::span<const double> velocities,
+                          std::span<Eigen::Isometry3d> link_poses,
+                          std::span<LinkVelocity> link_velocities) const;
 
   /// Convenience for tests and tools: named positions (others 0) -> link poses by link index.
   Expected<std::vector<Eigen::Isometry3d>, std::string> forward_kinematics(
