@@ -53,6 +53,12 @@ Pose2D integrate_twist(const Twist2D& v, double t_s) {
   return {s * v.vx_mps - c * v.vy_mps, c * v.vx_mps + s * v.vy_mps, wrap_angle(yaw)};
 }
 
+// fastest = max(fastest, v), a NaN speed (an overflowing joint velocity) as infinitely fast:
+// std::max would keep the first argument and so the slower speed.
+void keep_faster(double& fastest, double v) {
+  fastest = std::isnan(v) ? kInf : std::max(fastest, v);
+}
+
 double point_segment_distance(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
                               const Eigen::Vector2d& b) {
   const Eigen::Vector2d ab = b - a;
@@ -116,6 +122,8 @@ std::string_view plan_status_name(PlanStatus status) {
       return "starts_away_from_robot";
     case PlanStatus::kEndsBeforeNow:
       return "ends_before_now";
+    case PlanStatus::kJointsMalformed:
+      return "joints_malformed";
   }
   return "unknown";
 }
@@ -179,7 +187,7 @@ PlanStatus validate_plan(const SafetyDecisionParams& p, std::span<const PlannedP
 
 SafetyDecision::SafetyDecision(const SafetyDecisionParams& params,
                                const PredictionParams& prediction,
-                               std::span<const Eigen::Vector2d> polygon)
+                               std::span<const Eigen::Vector2d> polygon, const ArmEnvelope* arm)
     : params_(params), step_s_(prediction.step_s) {
   rectangle_ = polygon.size() < 3;
   if (!rectangle_) {
@@ -198,7 +206,23 @@ SafetyDecision::SafetyDecision(const SafetyDecisionParams& params,
   to_footprint_.resize(steps);
   origin_.resize(steps);
   sample_margin_.resize(steps);
+  plan_segment_.resize(steps);
+  plan_u_.resize(steps);
+  arm_motion_.assign(steps, 0.0);
   assessments_.reserve(static_cast<std::size_t>(params_.max_obstacles));
+  if (arm != nullptr && arm->disc_count() > 0) {
+    arm_envelope_.emplace(*arm);
+    const std::size_t joints = arm->joint_count();
+    for (const robot::Joint& j : arm->model().joints()) {
+      continuous_.push_back(j.type == robot::JointType::kContinuous);
+    }
+    arm_now_.assign(joints, 0.0);
+    arm_q_.assign(joints, 0.0);
+    arm_qdot_.assign(joints, 0.0);
+    last_q_.assign(joints, 0.0);
+    measured_qdot_.assign(joints, 0.0);
+    arm_discs_.resize(steps * arm->disc_count());
+  }
 }
 
 void SafetyDecision::reset() {
@@ -219,12 +243,21 @@ void SafetyDecision::sweep(const SafetyInput& input, bool use_plan) {
       // Before the plan starts: from the robot (identity) towards the first pose.
       const PlannedPose here{0.0, Pose2D{}};
       poses_[k] = plan.front().t_s > 0.0 ? interpolate(here, plan.front(), t) : plan.front().pose;
+      plan_segment_[k] = -1;
+      plan_u_[k] = plan.front().t_s > 0.0 ? std::clamp(t / plan.front().t_s, 0.0, 1.0) : 1.0;
       continue;
     }
     while (segment + 1 < plan.size() && plan[segment + 1].t_s <= t) ++segment;
+    plan_segment_[k] = static_cast<std::ptrdiff_t>(segment);
+    plan_u_[k] =
+        segment + 1 < plan.size()
+            ? std::clamp((t - plan[segment].t_s) / (plan[segment + 1].t_s - plan[segment].t_s), 0.0,
+                         1.0)
+            : 0.0;
     poses_[k] = segment + 1 < plan.size() ? interpolate(plan[segment], plan[segment + 1], t)
                                           : plan.back().pose;  // held at its end
   }
+  sweep_arm(input, use_plan);
   for (std::size_t k = 0; k < poses_.size(); ++k) {
     to_footprint_[k] = Eigen::Rotation2Dd(poses_[k].yaw_rad).inverse().toRotationMatrix();
     origin_[k] = Eigen::Vector2d(poses_[k].x_m, poses_[k].y_m);
@@ -237,7 +270,8 @@ void SafetyDecision::sweep(const SafetyInput& input, bool use_plan) {
       const Pose2D& a = poses_[j - 1];
       const Pose2D& b = poses_[j];
       motion = std::max(motion, std::hypot(b.x_m - a.x_m, b.y_m - a.y_m) +
-                                    reach_m_ * std::abs(wrap_angle(b.yaw_rad - a.yaw_rad)));
+                                    reach_m_ * std::abs(wrap_angle(b.yaw_rad - a.yaw_rad)) +
+                                    arm_motion_[j]);
     }
     sample_margin_[k] = k == 0 ? 0.0 : 0.5 * motion;
   }
@@ -247,7 +281,7 @@ double SafetyDecision::distance_to_footprint(std::size_t k, const Eigen::Vector2
   // Into the footprint's frame at pose k.
   const Eigen::Vector2d q = to_footprint_[k] * (point - origin_[k]);
   double arm = kInf;
-  for (const RobotDisc& d : arm_)
+  for (const RobotDisc& d : arm_at(k))
     arm = std::min(arm, std::max(0.0, (q - d.centre).norm() - d.radius_m));
   if (rectangle_) {
     const RobotFootprintParams& f = params_.footprint;
@@ -268,6 +302,150 @@ double SafetyDecision::distance_to_footprint(std::size_t k, const Eigen::Vector2
     d = std::min(d, point_segment_distance(q, a, b));
   }
   return inside ? 0.0 : std::min(arm, d);
+}
+
+double SafetyDecision::joint_delta(std::size_t j, double a, double b) const {
+  return continuous_[j] ? wrap_angle(b - a) : b - a;
+}
+
+std::span<const RobotDisc> SafetyDecision::arm_at(std::size_t k) const {
+  if (!arm_envelope_) return {};
+  return {arm_discs_.data() + k * arm_stride_, arm_envelope_->disc_count()};
+}
+
+bool SafetyDecision::plan_joints_fit(const SafetyInput& input) const {
+  if (!arm_envelope_ || input.plan_joints.empty()) return true;  // nothing the arm would use
+  const std::size_t joints = arm_now_.size();
+  if (input.plan_joint_positions.size() != input.plan.size() * input.plan_joints.size()) {
+    return false;
+  }
+  for (std::size_t m = 0; m < input.plan_joints.size(); ++m) {
+    if (input.plan_joints[m] >= joints) return false;
+    for (std::size_t n = 0; n < m; ++n) {
+      if (input.plan_joints[n] == input.plan_joints[m]) return false;
+    }
+  }
+  return std::all_of(input.plan_joint_positions.begin(), input.plan_joint_positions.end(),
+                     [](double q) { return std::isfinite(q); });
+}
+
+std::uint32_t SafetyDecision::update_arm(const SafetyInput& input) {
+  if (!arm_envelope_) return 0U;
+  const std::span<const double> q = input.arm_positions;
+  const bool usable = q.size() == arm_now_.size() &&
+                      std::all_of(q.begin(), q.end(), [](double v) { return std::isfinite(v); });
+  if (!usable) {
+    // Nothing known of where the arm is: the home pose for the geometry, and fail safe.
+    std::fill(arm_now_.begin(), arm_now_.end(), 0.0);
+    last_arm_stamp_ns_ = 0;
+    measured_known_ = false;
+    return kCauseJointStateStale;
+  }
+  std::copy(q.begin(), q.end(), arm_now_.begin());
+  if (input.arm_stamp_ns == 0) {
+    // A fixed pose nobody measures (no joint-state input): it does not move.
+    last_arm_stamp_ns_ = 0;
+    std::fill(measured_qdot_.begin(), measured_qdot_.end(), 0.0);
+    measured_known_ = true;
+    return 0U;
+  }
+  if (last_arm_stamp_ns_ != 0 && input.arm_stamp_ns > last_arm_stamp_ns_) {
+    const double dt = 1e-9 * static_cast<double>(input.arm_stamp_ns - last_arm_stamp_ns_);
+    for (std::size_t j = 0; j < q.size(); ++j) {
+      measured_qdot_[j] = joint_delta(j, last_q_[j], q[j]) / dt;
+    }
+    measured_known_ = true;
+  } else if (input.arm_stamp_ns != last_arm_stamp_ns_) {
+    measured_known_ = false;  // the first sample, or a stamp that went back: speed unknown
+  }
+  if (input.arm_stamp_ns != last_arm_stamp_ns_) {
+    std::copy(q.begin(), q.end(), last_q_.begin());
+    last_arm_stamp_ns_ = input.arm_stamp_ns;
+  }
+  return measured_known_ ? 0U : kCauseJointStateStale;
+}
+
+void SafetyDecision::sweep_arm(const SafetyInput& input, bool use_plan) {
+  reach_m_ = circumradius_m_;
+  planned_arm_speed_ = 0.0;
+  std::fill(arm_motion_.begin(), arm_motion_.end(), 0.0);
+  if (!arm_envelope_) return;
+  ArmEnvelope& envelope = *arm_envelope_;
+  const std::size_t discs = envelope.disc_count();
+  const std::span<const std::uint16_t> joints = input.plan_joints;
+  const bool along_plan = use_plan && !joints.empty();
+  arm_stride_ = along_plan ? discs : 0;
+  const std::size_t rows = along_plan ? poses_.size() : 1;
+  const std::span<const PlannedPose> plan = input.plan;
+  const auto row = [&](std::size_t i) {
+    return input.plan_joint_positions.subspan(i * joints.size(), joints.size());
+  };
+  for (std::size_t k = 0; k < rows; ++k) {
+    std::copy(arm_now_.begin(), arm_now_.end(), arm_q_.begin());
+    std::fill(arm_qdot_.begin(), arm_qdot_.end(), 0.0);
+    if (along_plan) {
+      // The same interpolation as the base pose at t_k (sweep()).
+      const std::ptrdiff_t seg = plan_segment_[k];
+      const double u = plan_u_[k];
+      for (std::size_t m = 0; m < joints.size(); ++m) {
+        const std::size_t j = joints[m];
+        double a = arm_now_[j];
+        double b = row(0)[m];
+        if (seg >= 0) {
+          const auto i = static_cast<std::size_t>(seg);
+          a = row(i)[m];
+          b = i + 1 < plan.size() ? row(i + 1)[m] : a;
+        }
+        arm_q_[j] = a + u * joint_delta(j, a, b);
+      }
+    }
+    const std::span<RobotDisc> out(arm_discs_.data() + k * discs, discs);
+    (void)envelope.compute(arm_q_, out);  // sizes fixed in the constructor: cannot fail
+    for (const RobotDisc& d : out) reach_m_ = std::max(reach_m_, d.centre.norm() + d.radius_m);
+    if (k == 0) continue;
+    double& motion = arm_motion_[k];
+    for (std::size_t i = 0; i < discs; ++i) {
+      const RobotDisc& before = arm_discs_[(k - 1) * discs + i];
+      motion = std::max(motion, (out[i].centre - before.centre).norm() +
+                                    std::abs(out[i].radius_m - before.radius_m));
+    }
+  }
+  if (along_plan) planned_arm_speed_ = planned_arm_speed(input);
+}
+
+double SafetyDecision::planned_arm_speed(const SafetyInput& input) {
+  ArmEnvelope& envelope = *arm_envelope_;
+  const std::span<const std::uint16_t> joints = input.plan_joints;
+  const std::span<const PlannedPose> plan = input.plan;
+  // Positions at plan pose i (-1: now), the joints the plan does not name held.
+  const auto at = [&](std::ptrdiff_t i, std::span<double> q) {
+    std::copy(arm_now_.begin(), arm_now_.end(), q.begin());
+    if (i < 0) return;
+    const std::size_t first = static_cast<std::size_t>(i) * joints.size();
+    for (std::size_t m = 0; m < joints.size(); ++m) {
+      q[joints[m]] = input.plan_joint_positions[first + m];
+    }
+  };
+  // Every segment the arm moves along before a stop takes effect: from now (or the segment
+  // that contains now) to T_r, each judged at both of its ends (the lever arms change on it).
+  const double until_s = total_reaction_time(params_);
+  double fastest = 0.0;
+  for (std::ptrdiff_t i = -1; i + 1 < static_cast<std::ptrdiff_t>(plan.size()); ++i) {
+    const double start_s = i < 0 ? 0.0 : plan[static_cast<std::size_t>(i)].t_s;
+    const double end_s = plan[static_cast<std::size_t>(i + 1)].t_s;
+    if (end_s <= 0.0) continue;
+    if (start_s > until_s) break;
+    at(i, arm_q_);
+    at(i + 1, arm_qdot_);
+    const double dt = end_s - start_s;
+    for (std::size_t j = 0; j < arm_qdot_.size(); ++j) {
+      arm_qdot_[j] = joint_delta(j, arm_q_[j], arm_qdot_[j]) / dt;
+    }
+    keep_faster(fastest, envelope.point_speed_bound(arm_q_, arm_qdot_));
+    at(i + 1, arm_q_);
+    keep_faster(fastest, envelope.point_speed_bound(arm_q_, arm_qdot_));
+  }
+  return fastest;
 }
 
 ObstacleAssessment SafetyDecision::assess(const PredictedTrack& track, double robot_speed) const {
@@ -383,14 +561,12 @@ const SafetyOutput& SafetyDecision::decide(const SafetyInput& input) {
   out = SafetyOutput{};
   assessments_.clear();
 
-  // The arm, held at its current pose along the sweep, may reach beyond the footprint.
-  arm_ = input.arm_discs;
-  reach_m_ = circumradius_m_;
-  for (const RobotDisc& d : arm_) reach_m_ = std::max(reach_m_, d.centre.norm() + d.radius_m);
-
   out.plan_status = input.plan_available ? validate_plan(params_, input.plan) : PlanStatus::kAbsent;
+  if (out.plan_status == PlanStatus::kValid && !plan_joints_fit(input)) {
+    out.plan_status = PlanStatus::kJointsMalformed;
+  }
   out.velocity_held = out.plan_status != PlanStatus::kValid;
-  out.fail_safe_causes = input.fail_safe_causes;
+  out.fail_safe_causes = input.fail_safe_causes | update_arm(input);
   if (out.velocity_held && params_.plan_required) out.fail_safe_causes |= kCauseMissingPlan;
 
   Twist2D velocity = input.velocity;
@@ -404,8 +580,14 @@ const SafetyOutput& SafetyDecision::decide(const SafetyInput& input) {
   SafetyInput swept = input;
   swept.velocity = velocity;
   sweep(swept, !out.velocity_held);
-  out.robot_speed_mps =
-      std::hypot(velocity.vx_mps, velocity.vy_mps) + std::abs(velocity.wz_radps) * reach_m_;
+  // The arm's fastest point, measured or planned: whichever moves faster (an arm off its plan
+  // is caught by the measurement, an arm about to accelerate by the plan).
+  out.arm_speed_mps = planned_arm_speed_;
+  if (arm_envelope_ && measured_known_) {
+    keep_faster(out.arm_speed_mps, arm_envelope_->point_speed_bound(arm_now_, measured_qdot_));
+  }
+  out.robot_speed_mps = std::hypot(velocity.vx_mps, velocity.vy_mps) +
+                        std::abs(velocity.wz_radps) * reach_m_ + out.arm_speed_mps;
 
   Decided decided;
   const auto consider = [&](const ObstacleAssessment& a) {

@@ -14,14 +14,23 @@
 //   v_r,max(d) = sqrt((a T_r + v_h)^2 + 2 a (d - C_tot - v_h T_r)) - (a T_r + v_h)  (< 0: none).
 //   v_h = max(tracked speed, human_speed_floor_mps) for a moving track; the floor for a stationary
 //   one (it may be a person about to walk), for the close-range distance, and for every obstacle
-//   under assume_stationary. v_r = |(vx, vy)| + |yaw rate| * (the footprint's circumradius): the
-//   fastest point of the footprint, from the current velocity.
+//   under assume_stationary. v_r = |(vx, vy)| + |yaw rate| * R + v_arm: a bound of the speed of
+//   the robot's fastest point. R is the reach of footprint and arm (the farthest point of either
+//   from the base origin over the sweep); v_arm bounds the speed of the arm's fastest point
+//   relative to the base (ArmEnvelope::point_speed_bound: joint velocities through forward
+//   kinematics), the larger of the arm's speed measured now (joint velocities from the last two
+//   joint-state samples) and its planned speed (the plan's joint trajectory, over the plan
+//   segments at t_k <= T_r: what the arm does before a stop can take effect).
 //
 // Separation. The robot footprint is swept along the plan, sampled at the prediction's step
-// times t_k (k = 0 is now). D(t_k) is the distance between the footprint at its planned pose and
+// times t_k (k = 0 is now). D(t_k) is the distance between the robot at its planned pose and
 // the obstacle's predicted, enlarged shape (cell discs) at t_k, less a sampling margin for k > 0
-// (half the largest relative motion between two samples, so a contact between samples is not
-// missed). The separation that enters the formula is the equivalent current separation
+// (half the largest relative motion between two samples, base and arm, so a contact between
+// samples is not missed). The robot is the footprint plus, with an ArmEnvelope, the arm's discs
+// in the footprint frame of that step, computed at the plan's joint positions interpolated at
+// t_k (joints the plan does not name, and every joint without a valid plan or without joints in
+// it: held at the current positions). The separation that enters the formula is the equivalent
+// current separation
 //   d_eq = min_k ( D(t_k) + (v_r + v_h) t_k )
 // i.e. the current separation that, closing at ISO's worst-case speed v_r + v_h, would shrink to
 // the predicted D(t_k) at t_k. k = 0 gives the plain ISO current separation, so the prediction can
@@ -42,12 +51,17 @@
 // Plan. A plan is rejected (PlanStatus) when empty, longer than max_plan_poses, not finite, its
 // times not strictly increasing, two consecutive poses farther apart than plan_max_speed_mps /
 // plan_max_yaw_rate_radps allow, its pose at t = 0 farther from the robot than the start
-// tolerance, or when it ended before now. An absent or rejected plan is never used: the robot is
+// tolerance, when it ended before now, or (with an arm) when its joints do not fit the robot
+// model (an index beyond the model or named twice, a row count that is not the plan's, a value
+// not finite). An absent or rejected plan is never used: the robot is
 // swept with its current velocity held, the output says so, and with plan_required the cause
 // kMissingPlan is added. After its last pose the robot is held at that pose.
 //
 // Fail-safe. Any set cause (input bits, plus kMissingPlan above, plus kOdometryStale for a
-// non-finite current velocity, then taken as zero) makes the command at least as restrictive as
+// non-finite current velocity, then taken as zero, plus kJointStateStale for arm positions that
+// do not fit the model or are not finite, then taken as the home pose, or an arm speed not yet
+// known: one measured joint-state sample and no second one) makes the command at least as
+// restrictive as
 // fail_safe_command; the output names the causes.
 //
 // Hysteresis, on the caller's stamps (no clocks here): a more restrictive command (or a lower
@@ -60,6 +74,7 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <span>
 #include <string_view>
 #include <utility>
@@ -115,6 +130,7 @@ enum class PlanStatus : std::uint8_t {
   kJump,                 ///< two consecutive poses imply a speed or yaw rate beyond the bounds
   kStartsAwayFromRobot,  ///< its pose at t = 0 is not where the robot is
   kEndsBeforeNow,        ///< its last pose is in the past
+  kJointsMalformed,      ///< its joints do not fit the arm's robot model
 };
 std::string_view plan_status_name(PlanStatus status);
 
@@ -222,9 +238,18 @@ struct SafetyInput {
   /// Smallest 3D distance from the robot (arm included) to any obstacle at close range, from the
   /// depth cameras; NaN: none. Decided on like a stationary obstacle at that separation [m].
   double close_range_min_distance_m{std::numeric_limits<double>::quiet_NaN()};
-  /// The arm's outline now (ArmEnvelope), base frame; held at this pose along the sweep and part
-  /// of the robot for every distance. Empty: the footprint alone.
-  std::span<const RobotDisc> arm_discs;
+  /// The arm (with an ArmEnvelope given to the constructor, else ignored): its joint positions
+  /// by robot-model joint index (ArmEnvelope::joint_count() entries), measured at arm_stamp_ns.
+  std::span<const double> arm_positions;
+  /// Measurement time of arm_positions: a newer stamp than the last one is a new sample, and
+  /// the joint velocities are the difference of the last two samples. 0: a fixed pose, not
+  /// measured (no joint-state input), standing still.
+  MonoTimeNs arm_stamp_ns{0};
+  /// The joints the plan moves (PlannedTrajectory.joint_names), by robot-model joint index;
+  /// empty: the plan carries no joints, the arm is held at arm_positions along the sweep.
+  std::span<const std::uint16_t> plan_joints;
+  /// plan.size() rows of plan_joints.size() positions, row i the arm at plan[i] [rad or m].
+  std::span<const double> plan_joint_positions;
 };
 
 /// What the decision found for one obstacle.
@@ -255,6 +280,7 @@ struct SafetyOutput {
   PlanStatus plan_status{PlanStatus::kAbsent};
   bool velocity_held{true};     ///< the sweep used the current velocity, not the plan
   double robot_speed_mps{0.0};  ///< v_r [m/s]
+  double arm_speed_mps{0.0};    ///< v_arm, the arm's share of v_r [m/s]
   double min_stationary_distance_m{std::numeric_limits<double>::infinity()};        ///< now [m]
   double min_stationary_swept_distance_m{std::numeric_limits<double>::infinity()};  ///< plan [m]
   std::uint64_t obstacles_not_reported{0};        ///< beyond max_obstacles (still decided on)
@@ -277,9 +303,10 @@ class SafetyDecision {
   /// with fewer steps are compared over those; a track without steps is decided as in contact).
   /// `polygon`: footprint vertices in the base frame, in order (fewer than 3: the rectangle of
   /// params.footprint).
+  /// `arm`: the arm's envelope (copied; its robot model must outlive the decision), or none.
   /// @note Allocates everything here; decide() never allocates.
   SafetyDecision(const SafetyDecisionParams& params, const PredictionParams& prediction,
-                 std::span<const Eigen::Vector2d> polygon = {});
+                 std::span<const Eigen::Vector2d> polygon = {}, const ArmEnvelope* arm = nullptr);
 
   /// One cycle. The output's spans are valid until the next call.
   const SafetyOutput& decide(const SafetyInput& input);
@@ -299,6 +326,17 @@ class SafetyDecision {
   };
 
   void sweep(const SafetyInput& input, bool use_plan);
+  /// The arm's part of the sweep: positions now and their measured velocity, discs per step,
+  /// their motion between steps, the planned arm speed. @return causes it found.
+  std::uint32_t update_arm(const SafetyInput& input);
+  void sweep_arm(const SafetyInput& input, bool use_plan);
+  /// Bound of the arm's speed along the plan's segments up to T_r [m/s].
+  double planned_arm_speed(const SafetyInput& input);
+  bool plan_joints_fit(const SafetyInput& input) const;
+  /// The arm's discs at sweep pose k (empty without an arm).
+  std::span<const RobotDisc> arm_at(std::size_t k) const;
+  /// b - a, the short way round for a continuous joint j.
+  double joint_delta(std::size_t j, double a, double b) const;
   ObstacleAssessment assess(const PredictedTrack& track, double robot_speed) const;
   void decide_command(ObstacleAssessment& a, double robot_speed) const;
   /// Distance of a base-frame point to the robot (footprint and arm discs) at sweep pose k (0
@@ -309,11 +347,28 @@ class SafetyDecision {
   SafetyDecisionParams params_;
   double step_s_{0.1};
   std::vector<Eigen::Vector2d> polygon_;
-  double circumradius_m_{0.0};      ///< of the footprint
-  double reach_m_{0.0};             ///< of footprint and arm, this cycle
-  std::span<const RobotDisc> arm_;  ///< this cycle's arm discs
-  bool rectangle_{true};            ///< footprint from params.footprint: closed-form distance
-  std::vector<Pose2D> poses_;       ///< robot at t_k
+  double circumradius_m_{0.0};  ///< of the footprint
+  double reach_m_{0.0};         ///< of footprint and arm, this cycle
+  bool rectangle_{true};        ///< footprint from params.footprint: closed-form distance
+  std::vector<Pose2D> poses_;   ///< robot at t_k
+  /// Where t_k falls in the plan: -1 before its first pose, i < n - 1 between poses i and i + 1
+  /// (at fraction plan_u_), n - 1 held at its end. Set by sweep() with a plan.
+  std::vector<std::ptrdiff_t> plan_segment_;
+  std::vector<double> plan_u_;
+  // The arm: all sized in the constructor.
+  std::optional<ArmEnvelope> arm_envelope_;
+  std::vector<bool> continuous_;       ///< by joint index
+  std::vector<double> arm_now_;        ///< joint positions this cycle
+  std::vector<double> arm_q_;          ///< scratch: positions at t_k
+  std::vector<double> arm_qdot_;       ///< scratch: velocities at t_k
+  std::vector<double> last_q_;         ///< last measured sample
+  MonoTimeNs last_arm_stamp_ns_{0};    ///< 0: none
+  std::vector<double> measured_qdot_;  ///< from the last two samples
+  bool measured_known_{false};
+  std::vector<RobotDisc> arm_discs_;           ///< steps x discs; row 0 only when held
+  std::size_t arm_stride_{0};                  ///< discs from one step to the next: 0 held
+  std::vector<double> arm_motion_;             ///< largest disc motion from step k - 1 to k [m]
+  double planned_arm_speed_{0.0};              ///< this cycle [m/s]
   std::vector<Eigen::Matrix2d> to_footprint_;  ///< R(yaw_k)^T
   std::vector<Eigen::Vector2d> origin_;        ///< (x_k, y_k)
   std::vector<double> sample_margin_;          ///< robot part of the sampling margin at t_k [m]
