@@ -283,7 +283,9 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
   if (auto inputs = d->configure_inputs(); !inputs) return Unexpected{inputs.error()};
 
   d->predictor_.emplace(config.safety.prediction, GridGeometry::of(config.fusion.grid));
-  d->decision_.emplace(config.safety.decision, config.safety.prediction);
+  d->decision_.emplace(config.safety.decision, config.safety.prediction,
+                       std::span<const Eigen::Vector2d>{},
+                       d->arm_envelope_ ? &*d->arm_envelope_ : nullptr);
   if (config.safety.can.enabled) {
     auto link = ipc::can::CanSafetyLink::open(config.safety.can);
     if (!link) return Unexpected{"safety.can: " + link.error().message};
@@ -304,7 +306,6 @@ Status<std::string> Daemon::load_robot_model() {
   }
   robot_model_.emplace(std::move(*model));
   arm_envelope_.emplace(*robot_model_, config_.safety.arm);
-  arm_discs_.resize(arm_envelope_->disc_count());
   return {};
 }
 
@@ -564,7 +565,6 @@ void Daemon::fusion_loop() {
   const MonoTimeNs joints_deadline_ns = MonoTimeNs{in.joint_states.deadline_ms} * 1'000'000;
   const MonoTimeNs plan_deadline_ns = MonoTimeNs{in.plan.deadline_ms} * 1'000'000;
   const double step_s = config_.safety.prediction.step_s;
-  bool arm_ready = false;  ///< arm_discs_ hold the current joint positions
   // Sized here: the loop only fills it.
   std::vector<PlannedPose> planned(
       std::max<std::size_t>(kMaxPlanPoints, decision_->swept_poses().size()));
@@ -651,9 +651,8 @@ void Daemon::fusion_loop() {
     }
     cycle.finish(now, motion);
 
-    bool joints_changed = false;
     if (joints_enabled) {
-      joints_changed = joints_to_fusion_->take();
+      joints_to_fusion_->take();
       const drivers::JointPositions& joints = joints_to_fusion_->read();
       inputs.joints_age_ms = age_ms(joints.stamp_ns, now);
       inputs.joints_stale = stale(joints.stamp_ns, now, joints_deadline_ns);
@@ -683,6 +682,8 @@ void Daemon::fusion_loop() {
         const std::size_t n = plan_in_base_frame(plan, robot_odom, now, planned);
         safety_in.plan_available = true;
         safety_in.plan = {planned.data(), n};
+        safety_in.plan_joints = {plan.joint_index.data(), plan.joint_count};
+        safety_in.plan_joint_positions = {plan.joint_positions.data(), n * plan.joint_count};
       }
     }
 
@@ -702,12 +703,9 @@ void Daemon::fusion_loop() {
       }
     }
     inputs.close_range_min_distance_m = close_range_m;
-    if (arm_envelope_ && (joints_changed || !arm_ready)) {
-      const drivers::JointPositions& joints = joints_to_fusion_->read();
-      arm_ready = arm_envelope_->compute(
-          std::span<const double>(joints.by_joint_index.data(), joints.count), arm_discs_);
-    }
-    if (arm_ready) safety_in.arm_discs = arm_discs_;
+    const drivers::JointPositions& arm = joints_to_fusion_->read();
+    safety_in.arm_positions = {arm.by_joint_index.data(), arm.count};
+    safety_in.arm_stamp_ns = arm.stamp_ns;
     safety_in.stamp_ns = now;
     safety_in.tracks = predictor.tracks();
     safety_in.fail_safe_causes = causes;

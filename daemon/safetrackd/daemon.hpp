@@ -124,8 +124,7 @@ class Daemon {
   std::optional<SafetyDecision> decision_;
   std::unique_ptr<ipc::can::CanSafetyLink> can_link_;  ///< null when safety.can is disabled
   std::optional<robot::RobotModel> robot_model_;       ///< from config.urdf, if any
-  std::optional<ArmEnvelope> arm_envelope_;            ///< with the robot model
-  std::vector<RobotDisc> arm_discs_;                   ///< fusion thread only
+  std::optional<ArmEnvelope> arm_envelope_;  ///< with the robot model; the decision copies it
   // DDS inputs (readers exist only for enabled dds inputs) and their handoffs.
   std::optional<ipc::dds::OdometryReader> odometry_reader_;
   std::optional<ipc::dds::JointStateReader> joint_reader_;

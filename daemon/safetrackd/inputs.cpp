@@ -89,6 +89,7 @@ InputRejection to_plan_input(const ipc::dds::PlanSample& sample, const robot::Ro
   out.received_ns = now_ns;
   out.rejected = true;
   out.count = 0;
+  out.joint_count = 0;
   if (sample.stamp_ns() > now_ns + kMaxInputStampAheadNs) return InputRejection::kStampAhead;
   if (sample.point_count() > kMaxPlanPoints) {
     detail = fmt::format("{} points, at most {}", sample.point_count(), kMaxPlanPoints);
@@ -102,8 +103,11 @@ InputRejection to_plan_input(const ipc::dds::PlanSample& sample, const robot::Ro
         detail = fmt::format("'{}'", name);
         return InputRejection::kUnknownJoint;
       }
+      out.joint_index[i] = static_cast<std::uint16_t>(j);
     }
   }
+  // Without a model the names cannot be placed: the decision then holds the arm as it is.
+  const std::size_t joints = model != nullptr ? sample.joint_name_count() : 0;
   for (std::size_t k = 0; k < sample.point_count(); ++k) {
     const ipc::dds::TrajectoryPointData p = sample.point(k);
     if (p.joint_positions.size() != sample.joint_name_count()) {
@@ -118,8 +122,10 @@ InputRejection to_plan_input(const ipc::dds::PlanSample& sample, const robot::Ro
       return InputRejection::kNotFinite;
     }
     out.points[k] = {p.time_from_start_s, p.base_pose_odom};
+    std::copy_n(p.joint_positions.begin(), joints, out.joint_positions.begin() + k * joints);
   }
   out.count = static_cast<std::uint32_t>(sample.point_count());
+  out.joint_count = static_cast<std::uint32_t>(joints);
   out.rejected = false;
   return InputRejection::kNone;
 }

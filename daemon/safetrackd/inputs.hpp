@@ -34,6 +34,9 @@ struct OdometryInput {
 
 /// Plan points one handoff carries (the IDL's MAX_TRAJECTORY_POINTS).
 inline constexpr std::size_t kMaxPlanPoints = 1024;
+/// Joints per plan point (the IDL's MAX_JOINTS).
+inline constexpr std::size_t kMaxPlanJoints = drivers::kMaxJointPositions;
+static_assert(kMaxPlanJoints >= ipc::dds::limits::kMaxJoints);
 
 struct PlanPointInput {
   double t_s{0.0};  ///< after PlanInput::stamp_ns [s]
@@ -47,6 +50,13 @@ struct PlanInput {
   bool rejected{false};  ///< malformed: never used, it replaces (cancels) the previous plan
   std::uint32_t count{0};
   std::array<PlanPointInput, kMaxPlanPoints> points{};
+  /// Joints the plan names (0 without a robot model: then they are not used), and the robot
+  /// model's index of each, in PlannedTrajectory.joint_names order.
+  std::uint32_t joint_count{0};
+  std::array<std::uint16_t, kMaxPlanJoints> joint_index{};
+  /// `count` rows of `joint_count` positions, row k the arm at points[k] [rad or m]: the layout
+  /// SafetyInput::plan_joint_positions takes as it is.
+  std::array<double, kMaxPlanPoints * kMaxPlanJoints> joint_positions{};
 };
 
 /// Why the input thread refused a sample (counted, named in health, logged with details).
@@ -87,8 +97,9 @@ InputRejection to_joint_positions(const ipc::dds::JointStateSample& sample,
                                   std::vector<robot::NamedJointPosition>& scratch,
                                   drivers::JointPositions& out, std::string& detail);
 
-/// Plan sample -> PlanInput (odom-frame poses). Joint names are checked against `model` when
-/// there is one; every point must carry one position per joint name. Times and geometry are
+/// Plan sample -> PlanInput (odom-frame poses, and the joint trajectory by robot-model joint
+/// index when there is a model). Joint names are checked against `model` when there is one;
+/// every point must carry one position per joint name. Times and geometry are
 /// the decision's to check (validate_plan).
 InputRejection to_plan_input(const ipc::dds::PlanSample& sample, const robot::RobotModel* model,
                              MonoTimeNs now_ns, PlanInput& out, std::string& detail);

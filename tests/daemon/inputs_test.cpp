@@ -125,6 +125,27 @@ TEST_F(Plans, ValidPlanIsCopied) {
   EXPECT_EQ(out.received_ns, kNow);
 }
 
+// The plan's joints reach the decision by robot-model joint index, row by point, in the layout
+// SafetyInput::plan_joint_positions takes; without a model they are not placed (not used).
+TEST_F(Plans, JointTrajectoryIsKeptByJointIndex) {
+  sample.set_stamp(kNow);
+  ASSERT_TRUE(sample.add_joint_name("arm_joint2"));
+  ASSERT_TRUE(sample.add_joint_name("arm_joint1"));
+  add(0.0, {}, {0.2, 0.1});
+  add(0.5, {}, {0.4, 0.3});
+  ASSERT_EQ(to_plan_input(sample, &model, kNow, out, detail), InputRejection::kNone) << detail;
+  ASSERT_EQ(out.joint_count, 2U);
+  EXPECT_EQ(out.joint_index[0], model.joint_index("arm_joint2"));
+  EXPECT_EQ(out.joint_index[1], model.joint_index("arm_joint1"));
+  EXPECT_EQ(out.joint_positions[0], 0.2);
+  EXPECT_EQ(out.joint_positions[1], 0.1);
+  EXPECT_EQ(out.joint_positions[2], 0.4);
+  EXPECT_EQ(out.joint_positions[3], 0.3);
+  ASSERT_EQ(to_plan_input(sample, nullptr, kNow, out, detail), InputRejection::kNone) << detail;
+  EXPECT_EQ(out.joint_count, 0U);
+  EXPECT_EQ(out.count, 2U);
+}
+
 TEST_F(Plans, MalformedPlansAreMarkedRejected) {
   const auto expect = [&](InputRejection why) {
     EXPECT_EQ(to_plan_input(sample, &model, kNow, out, detail), why);
