@@ -222,6 +222,9 @@ SafetyDecision::SafetyDecision(const SafetyDecisionParams& params,
     last_q_.assign(joints, 0.0);
     measured_qdot_.assign(joints, 0.0);
     arm_discs_.resize(steps * arm->disc_count());
+    arm_row_.resize(arm->disc_count());
+    arm_prev_row_.resize(arm->disc_count());
+    arm_kept_.assign(steps, 0);
   }
 }
 
@@ -280,16 +283,51 @@ void SafetyDecision::sweep(const SafetyInput& input, bool use_plan) {
 double SafetyDecision::distance_to_footprint(std::size_t k, const Eigen::Vector2d& point) const {
   // Into the footprint's frame at pose k.
   const Eigen::Vector2d q = to_footprint_[k] * (point - origin_[k]);
-  double arm = kInf;
-  for (const RobotDisc& d : arm_at(k))
-    arm = std::min(arm, std::max(0.0, (q - d.centre).norm() - d.radius_m));
+  double d = 0.0;
   if (rectangle_) {
     const RobotFootprintParams& f = params_.footprint;
     const double dx = std::max({-f.rear_m - q.x(), 0.0, q.x() - f.front_m});
     const double dy = std::max({-f.right_m - q.y(), 0.0, q.y() - f.left_m});
-    return std::min(arm, std::hypot(dx, dy));
+    d = std::hypot(dx, dy);
+  } else {
+    bool inside = false;
+    d = polygon_boundary_distance(q, inside);
+    if (inside) return 0.0;
+  }
+  for (const RobotDisc& disc : arm_at(k)) {
+    // The root only for a disc that can come nearer (a NaN point goes on and stays NaN).
+    const double nearer = d + disc.radius_m;
+    const Eigen::Vector2d offset = q - disc.centre;
+    if (offset.squaredNorm() >= nearer * nearer) continue;
+    d = std::min(d, std::max(0.0, offset.norm() - disc.radius_m));
+  }
+  return d;
+}
+
+double SafetyDecision::joint_delta(std::size_t j, double a, double b) const {
+  return continuous_[j] ? wrap_angle(b - a) : b - a;
+}
+
+std::span<const RobotDisc> SafetyDecision::arm_at(std::size_t k) const {
+  if (!arm_envelope_) return {};
+  const std::size_t row = arm_stride_ > 0 ? k : 0;
+  return {arm_discs_.data() + row * arm_stride_, arm_kept_[row]};
+}
+
+bool SafetyDecision::inside_footprint(const RobotDisc& d) const {
+  const Eigen::Vector2d& c = d.centre;
+  const double r = d.radius_m;
+  if (rectangle_) {
+    const RobotFootprintParams& f = params_.footprint;
+    return c.x() - r >= -f.rear_m && c.x() + r <= f.front_m && c.y() - r >= -f.right_m &&
+           c.y() + r <= f.left_m;
   }
   bool inside = false;
+  return polygon_boundary_distance(c, inside) >= r && inside;
+}
+
+double SafetyDecision::polygon_boundary_distance(const Eigen::Vector2d& q, bool& inside) const {
+  inside = false;
   double d = kInf;
   const std::size_t n = polygon_.size();
   for (std::size_t i = 0, j = n - 1; i < n; j = i++) {
@@ -301,16 +339,7 @@ double SafetyDecision::distance_to_footprint(std::size_t k, const Eigen::Vector2
     }
     d = std::min(d, point_segment_distance(q, a, b));
   }
-  return inside ? 0.0 : std::min(arm, d);
-}
-
-double SafetyDecision::joint_delta(std::size_t j, double a, double b) const {
-  return continuous_[j] ? wrap_angle(b - a) : b - a;
-}
-
-std::span<const RobotDisc> SafetyDecision::arm_at(std::size_t k) const {
-  if (!arm_envelope_) return {};
-  return {arm_discs_.data() + k * arm_stride_, arm_envelope_->disc_count()};
+  return d;
 }
 
 bool SafetyDecision::plan_joints_fit(const SafetyInput& input) const {
@@ -399,16 +428,25 @@ void SafetyDecision::sweep_arm(const SafetyInput& input, bool use_plan) {
         arm_q_[j] = a + u * joint_delta(j, a, b);
       }
     }
-    const std::span<RobotDisc> out(arm_discs_.data() + k * discs, discs);
-    (void)envelope.compute(arm_q_, out);  // sizes fixed in the constructor: cannot fail
-    for (const RobotDisc& d : out) reach_m_ = std::max(reach_m_, d.centre.norm() + d.radius_m);
-    if (k == 0) continue;
-    double& motion = arm_motion_[k];
-    for (std::size_t i = 0; i < discs; ++i) {
-      const RobotDisc& before = arm_discs_[(k - 1) * discs + i];
-      motion = std::max(motion, (out[i].centre - before.centre).norm() +
-                                    std::abs(out[i].radius_m - before.radius_m));
+    (void)envelope.compute(arm_q_, arm_row_);  // sizes fixed in the constructor: cannot fail
+    for (const RobotDisc& d : arm_row_) {
+      reach_m_ = std::max(reach_m_, d.centre.norm() + d.radius_m);
     }
+    if (k > 0) {
+      double& motion = arm_motion_[k];
+      for (std::size_t i = 0; i < discs; ++i) {
+        motion = std::max(motion, (arm_row_[i].centre - arm_prev_row_[i].centre).norm() +
+                                      std::abs(arm_row_[i].radius_m - arm_prev_row_[i].radius_m));
+      }
+    }
+    // A disc inside the footprint is never nearer to a point than the footprint is: only the
+    // others are kept for the distances (most of an arm folded over its platform).
+    std::size_t kept = 0;
+    for (const RobotDisc& d : arm_row_) {
+      if (!inside_footprint(d)) arm_discs_[k * discs + kept++] = d;
+    }
+    arm_kept_[k] = kept;
+    std::swap(arm_row_, arm_prev_row_);
   }
   if (along_plan) planned_arm_speed_ = planned_arm_speed(input);
 }

@@ -179,6 +179,38 @@ TEST(ArmSweep, ArmBeyondTheFootprintIsPartOfTheRobot) {
   EXPECT_EQ(with.decided_command, SafetyCommand::kProtectiveStop);
 }
 
+// The footprint as a polygon gives the distances of the same rectangle, with the arm reaching
+// out (its disc counts) and with the arm inside a larger platform (only the platform counts).
+TEST(ArmSweep, PolygonFootprintWithTheArmMatchesTheRectangle) {
+  const auto distance = [](double half, bool polygon, double q) {
+    SafetyDecisionParams p = decision_params();
+    p.footprint = {half, half, half, half};
+    const std::vector<Eigen::Vector2d> corners{
+        {half, half}, {-half, half}, {-half, -half}, {half, -half}};
+    const robot::RobotModel model = swinging_arm();
+    ArmEnvelope envelope(model, ArmEnvelopeParams{true, 0.05});
+    Predictor predictor(prediction_params(), test::test_grid());
+    const std::array<GridCell, 1> cell{test::cell_at(kPersonX + 0.6, 0.3)};
+    predictor.add(test::make_track(1, kPersonX + 0.6, 0.3, 0.0, 0.0, false), cell);
+    SafetyDecision decision(
+        p, prediction_params(),
+        polygon ? std::span<const Eigen::Vector2d>(corners) : std::span<const Eigen::Vector2d>{},
+        &envelope);
+    const std::array<double, 1> positions{q};
+    SafetyInput in;
+    in.tracks = predictor.tracks();
+    in.arm_positions = positions;
+    return decision.decide(in).obstacles[0].current_distance_m;
+  };
+  for (const double q : {0.0, 0.3, kPi / 2}) {
+    EXPECT_NEAR(distance(0.4, true, q), distance(0.4, false, q), 1e-12) << q;
+    EXPECT_NEAR(distance(1.2, true, q), distance(1.2, false, q), 1e-12) << q;
+  }
+  // Reaching out, the arm is nearer than the small platform; inside the large one it is not.
+  EXPECT_LT(distance(0.4, false, 0.0), distance(0.4, false, kPi / 2) - 0.3);
+  EXPECT_NEAR(distance(1.2, false, 0.0), distance(1.2, false, kPi / 2), 1e-12);
+}
+
 // What the decision said before the arm entered the sweep and v_r: the same hand-over scene
 // with the arm held where it is now and standing still is RUN. So the STOP of the next test
 // comes from the arm's planned motion alone, which the old decision did not see.

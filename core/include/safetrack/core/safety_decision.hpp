@@ -335,6 +335,10 @@ class SafetyDecision {
   bool plan_joints_fit(const SafetyInput& input) const;
   /// The arm's discs at sweep pose k (empty without an arm).
   std::span<const RobotDisc> arm_at(std::size_t k) const;
+  /// The disc lies within the footprint (then it never sets a distance).
+  bool inside_footprint(const RobotDisc& d) const;
+  /// Distance of a footprint-frame point to the polygon's edges; `inside` says which side.
+  double polygon_boundary_distance(const Eigen::Vector2d& q, bool& inside) const;
   /// b - a, the short way round for a continuous joint j.
   double joint_delta(std::size_t j, double a, double b) const;
   ObstacleAssessment assess(const PredictedTrack& track, double robot_speed) const;
@@ -366,6 +370,9 @@ class SafetyDecision {
   std::vector<double> measured_qdot_;  ///< from the last two samples
   bool measured_known_{false};
   std::vector<RobotDisc> arm_discs_;           ///< steps x discs; row 0 only when held
+  std::vector<std::size_t> arm_kept_;          ///< discs of each row outside the footprint (used)
+  std::vector<RobotDisc> arm_row_;             ///< scratch: every disc at t_k
+  std::vector<RobotDisc> arm_prev_row_;        ///< and at t_(k-1)
   std::size_t arm_stride_{0};                  ///< discs from one step to the next: 0 held
   std::vector<double> arm_motion_;             ///< largest disc motion from step k - 1 to k [m]
   double planned_arm_speed_{0.0};              ///< this cycle [m/s]
