@@ -12,6 +12,16 @@
 //
 // Run (Release or RelWithDebInfo, not sanitized):
 //   bench_safety_decision --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+//
+// Figures (RelWithDebInfo, 2-core VM shared with other builds, load ~9: CPU time per decide(),
+// median of 5; wall time was 2-3x that under the load):
+//   tracks   no arm   arm held   arm swept
+//       10    20 us      47 us       95 us
+//      100   186 us     439 us      575 us
+//     1000  2.0 ms     4.2 ms      5.6 ms
+// Sweeping the arm costs a fixed ~45 us per cycle (forward kinematics of 21 steps and the
+// planned speed) plus the discs that leave the footprint; the held arm alone cost 6.7 ms at
+// 1000 tracks before the discs inside the footprint were dropped from the distances.
 #include <benchmark/benchmark.h>
 
 #include <array>
@@ -25,28 +35,13 @@
 #include "safetrack/core/prediction.hpp"
 #include "safetrack/core/safety_decision.hpp"
 #include "safetrack/robot_model/urdf_loader.hpp"
+#include "safety_test_support.hpp"
 
 namespace {
 
 using namespace safetrack;
 
 constexpr MonoTimeNs kCycleNs = 50'000'000;
-
-Track person(std::uint64_t id, double x, double y) {
-  Track t;
-  t.id = id;
-  t.state = TrackState::kConfirmed;
-  t.is_moving = true;
-  t.x_m = x;
-  t.y_m = y;
-  const double r = std::hypot(x, y);
-  t.vx_mps = -x / r;  // 1 m/s toward the robot
-  t.vy_mps = -y / r;
-  t.covariance.fill(0.0);
-  t.covariance[0] = t.covariance[5] = 0.05 * 0.05;
-  t.covariance[10] = t.covariance[15] = 0.1 * 0.1;
-  return t;
-}
 
 void BM_Decide(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
@@ -69,14 +64,19 @@ void BM_Decide(benchmark::State& state) {
     const double a = 2.0 * std::numbers::pi * i / n + 0.1 * (i % 11);
     const double x = r * std::cos(a);
     const double y = r * std::sin(a);
-    const auto cell = [&](double v, int d) {
-      return static_cast<std::int16_t>(std::floor((v - grid.origin_m) / grid.resolution_m) + d);
-    };
+    // 3 x 3 cells around it, walking toward the robot at 1 m/s.
+    const GridCell c = test::cell_at(x, y, grid);
     std::vector<GridCell> cells;
     for (int dx = -1; dx <= 1; ++dx) {
-      for (int dy = -1; dy <= 1; ++dy) cells.push_back({cell(x, dx), cell(y, dy)});
+      for (int dy = -1; dy <= 1; ++dy) {
+        cells.push_back(
+            {static_cast<std::int16_t>(c.ix + dx), static_cast<std::int16_t>(c.iy + dy)});
+      }
     }
-    predictor.add(person(static_cast<std::uint64_t>(i + 1), x, y), cells);
+    const double r_xy = std::hypot(x, y);
+    predictor.add(
+        test::make_track(static_cast<std::uint64_t>(i + 1), x, y, -x / r_xy, -y / r_xy, true),
+        cells);
   }
   SafetyDecision decision(params, prediction, {}, arm_case > 0 ? &envelope : nullptr);
 
