@@ -320,5 +320,51 @@ TEST_F(RobotInputsFixture, MalformedPlanIsRejectedAndTreatedAsMissing) {
   EXPECT_EQ(silent.back().command.reason, dds::SafetyReason::kPlanInvalid);
 }
 
+// The plan's joint trajectory reaches the decision: the base stands in the furniture-only scene
+// (nothing nearer than 3 m) while the plan swings the arm's shoulder forward at 2 rad/s (its
+// limit; the arm, 1 m long, reaches 1.15 m ahead), over and over (no joint states: the arm is
+// taken to be at its home pose, so every plan starts the swing again). v_r then holds the arm's
+// fastest point, over 2 m/s, and S_p is about 6 m: the standing robot is slowed. The same plan
+// with the arm still is RUN. Before the arm entered v_r and the sweep this was RUN throughout.
+TEST_F(RobotInputsFixture, ArmSwingInThePlanSlowsTheStandingRobot) {
+  open_dds();
+  auto writer = dds::PlanWriter::create(*context, dds::WriterOptions::for_robot(robot));
+  ASSERT_TRUE(writer) << writer.error().message;
+  dds::PlanSample plan(64, 8);
+  std::atomic<double> shoulder_radps{0.0};
+  const PublishersStop stop_guard{this};
+  publish_every(100ms, [&] {
+    plan.clear();
+    plan.set_stamp(now_ns());
+    plan.set_plan_id(1);
+    (void)plan.add_joint_name("arm_joint2");
+    for (int k = 0; k < 20; ++k) {
+      const double t = 0.1 * k;
+      const double q[1] = {std::min(1.5, shoulder_radps.load() * t)};
+      dds::TrajectoryPointData p;
+      p.time_from_start_s = t;
+      p.joint_positions = q;
+      (void)plan.add_point(p);
+    }
+    (void)writer->write(plan);
+  });
+  start_daemon(
+      write_config("  odometry: {enabled: false}\n"
+                   "  plan: {enabled: true, source: dds, deadline_ms: 600}\n"));
+  const auto still = observe(3000ms);
+  shoulder_radps.store(2.0);
+  (void)observe(500ms);
+  const auto swinging = observe(1500ms);
+  stop_publishing();
+  ASSERT_FALSE(still.empty()) << log();
+  ASSERT_FALSE(swinging.empty()) << log();
+  EXPECT_EQ(still.back().command.command, dds::SafetyCommandKind::kRun) << log();
+  for (const Observed& o : swinging) {
+    EXPECT_NE(o.command.command, dds::SafetyCommandKind::kRun)
+        << testing::PrintToString(o.messages);
+    EXPECT_LT(o.command.speed_scale, 1.0);
+  }
+}
+
 }  // namespace
 }  // namespace safetrack
