@@ -411,7 +411,6 @@ void SafetyDecision::sweep_arm(const SafetyInput& input, bool use_plan) {
   };
   for (std::size_t k = 0; k < rows; ++k) {
     std::copy(arm_now_.begin(), arm_now_.end(), arm_q_.begin());
-    std::fill(arm_qdot_.begin(), arm_qdot_.end(), 0.0);
     if (along_plan) {
       // The same interpolation as the base pose at t_k (sweep()).
       const std::ptrdiff_t seg = plan_segment_[k];

@@ -18,9 +18,10 @@
 //   the robot's fastest point. R is the reach of footprint and arm (the farthest point of either
 //   from the base origin over the sweep); v_arm bounds the speed of the arm's fastest point
 //   relative to the base (ArmEnvelope::point_speed_bound: joint velocities through forward
-//   kinematics), the larger of the arm's speed measured now (joint velocities from the last two
-//   joint-state samples) and its planned speed (the plan's joint trajectory, over the plan
-//   segments at t_k <= T_r: what the arm does before a stop can take effect).
+//   kinematics), the larger of the arm's speed measured now (joint velocities: the difference of
+//   the last two joint-state samples over their stamps) and its planned speed (the plan's joint
+//   velocities on every segment from now to T_r, each judged at both ends: what the arm does
+//   before a stop can take effect). A non-finite arm speed is taken as infinite.
 //
 // Separation. The robot footprint is swept along the plan, sampled at the prediction's step
 // times t_k (k = 0 is now). D(t_k) is the distance between the robot at its planned pose and
@@ -29,8 +30,8 @@
 // samples is not missed). The robot is the footprint plus, with an ArmEnvelope, the arm's discs
 // in the footprint frame of that step, computed at the plan's joint positions interpolated at
 // t_k (joints the plan does not name, and every joint without a valid plan or without joints in
-// it: held at the current positions). The separation that enters the formula is the equivalent
-// current separation
+// it: held at the current positions); discs inside the footprint are left out, they never come
+// nearer than it. The separation that enters the formula is the equivalent current separation
 //   d_eq = min_k ( D(t_k) + (v_r + v_h) t_k )
 // i.e. the current separation that, closing at ISO's worst-case speed v_r + v_h, would shrink to
 // the predicted D(t_k) at t_k. k = 0 gives the plain ISO current separation, so the prediction can
@@ -59,10 +60,9 @@
 //
 // Fail-safe. Any set cause (input bits, plus kMissingPlan above, plus kOdometryStale for a
 // non-finite current velocity, then taken as zero, plus kJointStateStale for arm positions that
-// do not fit the model or are not finite, then taken as the home pose, or an arm speed not yet
-// known: one measured joint-state sample and no second one) makes the command at least as
-// restrictive as
-// fail_safe_command; the output names the causes.
+// do not fit the model or are not finite, then taken as the home pose, or for an arm speed not
+// known yet: one measured joint-state sample and no second one, or a stamp that went back)
+// makes the command at least as restrictive as fail_safe_command; the output names the causes.
 //
 // Hysteresis, on the caller's stamps (no clocks here): a more restrictive command (or a lower
 // scale) is output at once; a less restrictive one only after release_hold_s of stamps in which
