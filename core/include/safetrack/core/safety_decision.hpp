@@ -17,15 +17,25 @@
 //   velocity covariance (an upper confidence bound of its speed: a vehicle at 3 m/s is not held at
 //   the floor until it has been classified moving; a new track's unconverged prior, 1.5 m/s sigma,
 //   raises it too). The floor alone (a standing object may be a person about to walk) for the
-//   close-range distance, the raw occupied cells, and every obstacle under assume_stationary. v_r =
-//   |(vx, vy)| + |yaw rate| * (the footprint's circumradius): the fastest point of the footprint,
-//   from the current velocity.
+//   close-range distance, the raw occupied cells, and every obstacle under assume_stationary.
+//   v_r = |(vx, vy)| + |yaw rate| * R + v_arm: a bound of the speed of
+//   the robot's fastest point. R is the reach of footprint and arm (the farthest point of either
+//   from the base origin over the sweep); v_arm bounds the speed of the arm's fastest point
+//   relative to the base (ArmEnvelope::point_speed_bound: joint velocities through forward
+//   kinematics), the larger of the arm's speed measured now (joint velocities: the difference of
+//   the last two joint-state samples over their stamps) and its planned speed (the plan's joint
+//   velocities on every segment from now to T_r, each judged at both ends: what the arm does
+//   before a stop can take effect). A non-finite arm speed is taken as infinite.
 //
 // Separation. The robot footprint is swept along the plan, sampled at the prediction's step
-// times t_k (k = 0 is now). D(t_k) is the distance between the footprint at its planned pose and
+// times t_k (k = 0 is now). D(t_k) is the distance between the robot at its planned pose and
 // the obstacle's predicted, enlarged shape (cell discs) at t_k, less a sampling margin for k > 0
-// (half the largest relative motion between two samples, so a contact between samples is not
-// missed). The separation that enters the formula is the equivalent current separation
+// (half the largest relative motion between two samples, base and arm, so a contact between
+// samples is not missed). The robot is the footprint plus, with an ArmEnvelope, the arm's discs
+// in the footprint frame of that step, computed at the plan's joint positions interpolated at
+// t_k (joints the plan does not name, and every joint without a valid plan or without joints in
+// it: held at the current positions); discs inside the footprint are left out, they never come
+// nearer than it. The separation that enters the formula is the equivalent current separation
 //   d_eq = min_k ( D(t_k) + (v_r + v_h) t_k )
 // i.e. the current separation that, closing at ISO's worst-case speed v_r + v_h, would shrink to
 // the predicted D(t_k) at t_k. k = 0 gives the plain ISO current separation, so the prediction can
@@ -71,13 +81,17 @@
 // Plan. A plan is rejected (PlanStatus) when empty, longer than max_plan_poses, not finite, its
 // times not strictly increasing, two consecutive poses farther apart than plan_max_speed_mps /
 // plan_max_yaw_rate_radps allow, its pose at t = 0 farther from the robot than the start
-// tolerance, or when it ended before now. An absent or rejected plan is never used: the robot is
+// tolerance, when it ended before now, or (with an arm) when its joints do not fit the robot
+// model (an index beyond the model or named twice, a row count that is not the plan's, a value
+// not finite). An absent or rejected plan is never used: the robot is
 // swept with its current velocity held, the output says so, and with plan_required the cause
 // kMissingPlan is added. After its last pose the robot is held at that pose.
 //
 // Fail-safe. Any set cause (input bits, plus kMissingPlan above, plus kOdometryStale and
 // kCauseNonFinite for a non-finite current velocity, then taken as zero, plus kCauseNonFinite
-// above) makes the command at least as restrictive as
+// above, plus kJointStateStale for arm positions that do not fit the model or are not finite,
+// then taken as the home pose, or for an arm speed not known yet: one measured joint-state sample
+// and no second one, or a stamp that went back) makes the command at least as restrictive as
 // fail_safe_command; the output names the causes.
 //
 // Hysteresis, on the caller's stamps (no clocks here): a more restrictive command (or a lower
@@ -90,6 +104,7 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <span>
 #include <string_view>
 #include <utility>
@@ -146,6 +161,7 @@ enum class PlanStatus : std::uint8_t {
   kJump,                 ///< two consecutive poses imply a speed or yaw rate beyond the bounds
   kStartsAwayFromRobot,  ///< its pose at t = 0 is not where the robot is
   kEndsBeforeNow,        ///< its last pose is in the past
+  kJointsMalformed,      ///< its joints do not fit the arm's robot model
 };
 std::string_view plan_status_name(PlanStatus status);
 
@@ -285,12 +301,21 @@ struct SafetyInput {
   /// This cycle's occupied grid cells (FusionCycle::occupied_discs()), base frame: the
   /// raw-occupancy backstop. Empty: none (a test of tracks alone).
   OccupiedCellDiscs occupied;
-  /// The arm's outline now (ArmEnvelope), base frame; held at this pose along the sweep and part
-  /// of the robot for every distance. Empty: the footprint alone.
-  std::span<const RobotDisc> arm_discs;
   /// Bit i: sensor i (Track::sensor_mask) is a depth camera, for depth_intrusion_distance_m.
   /// 0: none (every obstacle keeps intrusion_distance_m).
   std::uint32_t depth_sensor_mask{0};
+  /// The arm (with an ArmEnvelope given to the constructor, else ignored): its joint positions
+  /// by robot-model joint index (ArmEnvelope::joint_count() entries), measured at arm_stamp_ns.
+  std::span<const double> arm_positions;
+  /// Measurement time of arm_positions: a newer stamp than the last one is a new sample, and
+  /// the joint velocities are the difference of the last two samples. 0: a fixed pose, not
+  /// measured (no joint-state input), standing still.
+  MonoTimeNs arm_stamp_ns{0};
+  /// The joints the plan moves (PlannedTrajectory.joint_names), by robot-model joint index;
+  /// empty: the plan carries no joints, the arm is held at arm_positions along the sweep.
+  std::span<const std::uint16_t> plan_joints;
+  /// plan.size() rows of plan_joints.size() positions, row i the arm at plan[i] [rad or m].
+  std::span<const double> plan_joint_positions;
 };
 
 /// What the decision found for one obstacle.
@@ -324,6 +349,7 @@ struct SafetyOutput {
   PlanStatus plan_status{PlanStatus::kAbsent};
   bool velocity_held{true};     ///< the sweep used the current velocity, not the plan
   double robot_speed_mps{0.0};  ///< v_r [m/s]
+  double arm_speed_mps{0.0};    ///< v_arm, the arm's share of v_r [m/s]
   double min_stationary_distance_m{std::numeric_limits<double>::infinity()};        ///< now [m]
   double min_stationary_swept_distance_m{std::numeric_limits<double>::infinity()};  ///< plan [m]
   std::uint64_t obstacles_not_reported{0};        ///< beyond max_obstacles (still decided on)
@@ -360,9 +386,10 @@ class SafetyDecision {
   /// with fewer steps are compared over those; a track without steps is decided as in contact).
   /// `polygon`: footprint vertices in the base frame, in order (fewer than 3: the rectangle of
   /// params.footprint).
+  /// `arm`: the arm's envelope (copied; its robot model must outlive the decision), or none.
   /// @note Allocates everything here; decide() never allocates.
   SafetyDecision(const SafetyDecisionParams& params, const PredictionParams& prediction,
-                 std::span<const Eigen::Vector2d> polygon = {});
+                 std::span<const Eigen::Vector2d> polygon = {}, const ArmEnvelope* arm = nullptr);
 
   /// One cycle. The output's spans are valid until the next call.
   const SafetyOutput& decide(const SafetyInput& input);
@@ -382,6 +409,21 @@ class SafetyDecision {
   };
 
   void sweep(const SafetyInput& input, bool use_plan);
+  /// The arm's part of the sweep: positions now and their measured velocity, discs per step,
+  /// their motion between steps, the planned arm speed. @return causes it found.
+  std::uint32_t update_arm(const SafetyInput& input);
+  void sweep_arm(const SafetyInput& input, bool use_plan);
+  /// Bound of the arm's speed along the plan's segments up to T_r [m/s].
+  double planned_arm_speed(const SafetyInput& input);
+  bool plan_joints_fit(const SafetyInput& input) const;
+  /// The arm's discs at sweep pose k (empty without an arm).
+  std::span<const RobotDisc> arm_at(std::size_t k) const;
+  /// The disc lies within the footprint (then it never sets a distance).
+  bool inside_footprint(const RobotDisc& d) const;
+  /// Distance of a footprint-frame point to the polygon's edges; `inside` says which side.
+  double polygon_boundary_distance(const Eigen::Vector2d& q, bool& inside) const;
+  /// b - a, the short way round for a continuous joint j.
+  double joint_delta(std::size_t j, double a, double b) const;
   ObstacleAssessment assess(const PredictedTrack& track, double robot_speed) const;
   /// The raw occupied cells as one stationary obstacle at the floor speed (the least d_eq).
   ObstacleAssessment assess_occupancy(const OccupiedCellDiscs& cells, double robot_speed) const;
@@ -399,11 +441,31 @@ class SafetyDecision {
   std::uint32_t depth_sensor_mask_{0};     ///< this cycle's
   double step_s_{0.1};
   std::vector<Eigen::Vector2d> polygon_;
-  double circumradius_m_{0.0};      ///< of the footprint
-  double reach_m_{0.0};             ///< of footprint and arm, this cycle
-  std::span<const RobotDisc> arm_;  ///< this cycle's arm discs
-  bool rectangle_{true};            ///< footprint from params.footprint: closed-form distance
-  std::vector<Pose2D> poses_;       ///< robot at t_k
+  double circumradius_m_{0.0};  ///< of the footprint
+  double reach_m_{0.0};         ///< of footprint and arm, this cycle
+  bool rectangle_{true};        ///< footprint from params.footprint: closed-form distance
+  std::vector<Pose2D> poses_;   ///< robot at t_k
+  /// Where t_k falls in the plan: -1 before its first pose, i < n - 1 between poses i and i + 1
+  /// (at fraction plan_u_), n - 1 held at its end. Set by sweep() with a plan.
+  std::vector<std::ptrdiff_t> plan_segment_;
+  std::vector<double> plan_u_;
+  // The arm: all sized in the constructor.
+  std::optional<ArmEnvelope> arm_envelope_;
+  std::vector<bool> continuous_;       ///< by joint index
+  std::vector<double> arm_now_;        ///< joint positions this cycle
+  std::vector<double> arm_q_;          ///< scratch: positions at t_k
+  std::vector<double> arm_qdot_;       ///< scratch: velocities at t_k
+  std::vector<double> last_q_;         ///< last measured sample
+  MonoTimeNs last_arm_stamp_ns_{0};    ///< 0: none
+  std::vector<double> measured_qdot_;  ///< from the last two samples
+  bool measured_known_{false};
+  std::vector<RobotDisc> arm_discs_;           ///< steps x discs; row 0 only when held
+  std::vector<std::size_t> arm_kept_;          ///< discs of each row outside the footprint (used)
+  std::vector<RobotDisc> arm_row_;             ///< scratch: every disc at t_k
+  std::vector<RobotDisc> arm_prev_row_;        ///< and at t_(k-1)
+  std::size_t arm_stride_{0};                  ///< discs from one step to the next: 0 held
+  std::vector<double> arm_motion_;             ///< largest disc motion from step k - 1 to k [m]
+  double planned_arm_speed_{0.0};              ///< this cycle [m/s]
   std::vector<Eigen::Matrix2d> to_footprint_;  ///< R(yaw_k)^T
   std::vector<Eigen::Vector2d> origin_;        ///< (x_k, y_k)
   std::vector<double> sample_margin_;          ///< robot part of the sampling margin at t_k [m]
