@@ -11,6 +11,7 @@ add_library(safetrack_core
   src/shape_alignment.cpp
   src/prediction.cpp
   src/safety_decision.cpp
+  src/safety_policy.cpp
   src/robot_model.cpp
   src/arm_envelope.cpp
   src/track_alignment.cpp

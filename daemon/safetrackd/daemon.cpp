@@ -48,13 +48,18 @@ ipc::dds::TrackState to_dds(TrackState s) {
   return ipc::dds::TrackState::kTentative;
 }
 
-ipc::dds::SensorState to_dds(SensorStatus s) {
-  switch (s) {
-    case SensorStatus::kOk:
+ipc::dds::SensorState to_dds(SensorVerdict v) {
+  switch (v) {
+    case SensorVerdict::kOk:
       return ipc::dds::SensorState::kOk;
-    case SensorStatus::kStale:
+    case SensorVerdict::kWaiting:
+      return ipc::dds::SensorState::kWaiting;
+    case SensorVerdict::kStale:
+    case SensorVerdict::kStampAhead:  // its data's age is unknown: stale (a message says why)
       return ipc::dds::SensorState::kStale;
-    case SensorStatus::kFaulted:
+    case SensorVerdict::kBlind:
+      return ipc::dds::SensorState::kBlind;
+    case SensorVerdict::kFaulted:
       return ipc::dds::SensorState::kFaulted;
   }
   return ipc::dds::SensorState::kFaulted;
@@ -130,6 +135,21 @@ ipc::dds::SafetyReason main_reason(const SafetyOutput& out) {
   }
   if (out.command == SafetyCommand::kRun || !out.has_reason) return R::kNone;
   return out.reason.moving && !out.reason.close_range ? R::kTrack : R::kStationaryObstacle;
+}
+
+/// The tracking core's counters since start, as the snapshot carries them.
+PipelineCounters pipeline_counters(const FusionCycle& cycle) {
+  const TrackerCounters& tc = cycle.tracker().counters();
+  PipelineCounters c;
+  c.odometry_resets = tc.odometry_resets;
+  c.skipped_stamps = tc.skipped_stamps;
+  c.filter_resets = tc.filter_resets;
+  c.track_overflow = tc.overflow;
+  c.cluster_overflow = cycle.clustering().counters().overflow + tc.cluster_overflow;
+  c.hypothesis_overflow = tc.hypothesis_overflow + tc.overlap_overflow;
+  c.candidate_overflow = tc.candidate_overflow;
+  c.points_not_finite = cycle.grid().counters().not_finite;
+  return c;
 }
 
 /// std::visit over lambdas.
@@ -369,6 +389,9 @@ void Daemon::inputs_loop() {
   MonoTimeNs last_odometry_ns = 0;
   MonoTimeNs next_status_ns = 0;
   RateLimitedLog log(log_, std::chrono::seconds(5));
+  // Stamps are checked against the clock read after the take: a sample written after `now`
+  // is not ahead of it.
+  const MonoTimeNs lead = max_stamp_lead_ns(config_.safety.policy);
 
   const auto reject = [&](InputCounters& c, std::string_view input, InputRejection why,
                           MonoTimeNs now) {
@@ -405,7 +428,8 @@ void Daemon::inputs_loop() {
     const MonoTimeNs now = mono_now_ns();
     if (odometry_reader_ &&
         took(odometry_reader_->try_take_latest(odometry), odometry_counters_, "odometry", now)) {
-      if (const InputRejection why = check_odometry(odometry, now, last_odometry_ns);
+      if (const InputRejection why =
+              check_odometry(odometry, mono_now_ns(), last_odometry_ns, lead);
           why != InputRejection::kNone) {
         reject(odometry_counters_, "odometry", why, now);
       } else {
@@ -417,8 +441,8 @@ void Daemon::inputs_loop() {
     if (joint_reader_ &&
         took(joint_reader_->try_take_latest(joint_state), joint_counters_, "joint states", now)) {
       drivers::JointPositions next = positions;
-      if (const InputRejection why =
-              to_joint_positions(joint_state, *robot_model_, now, scratch, next, detail);
+      if (const InputRejection why = to_joint_positions(joint_state, *robot_model_, mono_now_ns(),
+                                                        lead, scratch, next, detail);
           why != InputRejection::kNone) {
         reject(joint_counters_, "joint states", why, now);
       } else {
@@ -429,8 +453,8 @@ void Daemon::inputs_loop() {
     if (plan_reader_ && took(plan_reader_->try_take_latest(plan), plan_counters_, "plan", now)) {
       // A rejected plan is handed on too: it cancels the previous one (never silently used).
       PlanInput& slot = plan_in_->write_slot();
-      const InputRejection why =
-          to_plan_input(plan, robot_model_ ? &*robot_model_ : nullptr, now, slot, detail);
+      const InputRejection why = to_plan_input(plan, robot_model_ ? &*robot_model_ : nullptr,
+                                               mono_now_ns(), lead, slot, detail);
       if (why != InputRejection::kNone) reject(plan_counters_, "plan", why, now);
       plan_in_->publish();
     }
@@ -536,15 +560,6 @@ void Daemon::sensor_loop(Sensor& sensor) {
   }
 }
 
-bool Daemon::stale(MonoTimeNs stamp_ns, MonoTimeNs now, MonoTimeNs deadline_ns) const {
-  // Before the first sample the deadline counts from the daemon's start.
-  return now - (stamp_ns != 0 ? stamp_ns : epoch_ns_) > deadline_ns;
-}
-
-bool Daemon::sensor_fresh(const Sensor& sensor, MonoTimeNs now) const {
-  return !stale(sensor.last_stamp_ns, now, MonoTimeNs{sensor.config.deadline_ms} * 1'000'000);
-}
-
 void Daemon::fusion_loop() {
   log_warnings(*log_, apply_thread_policy(config_.fusion.thread, "st-fusion"));
   const auto period =
@@ -560,26 +575,60 @@ void Daemon::fusion_loop() {
   const bool sim_plan =
       in.plan.enabled && world_.has_value() && in.plan.source == OdometrySource::kSim;
   const bool joints_enabled = in.joint_states.enabled;
-  const MonoTimeNs odometry_deadline_ns = MonoTimeNs{in.odometry.deadline_ms} * 1'000'000;
-  const MonoTimeNs joints_deadline_ns = MonoTimeNs{in.joint_states.deadline_ms} * 1'000'000;
   const MonoTimeNs plan_deadline_ns = MonoTimeNs{in.plan.deadline_ms} * 1'000'000;
   const double step_s = config_.safety.prediction.step_s;
   bool arm_ready = false;  ///< arm_discs_ hold the current joint positions
-  // Sized here: the loop only fills it.
+  // Sized here: the loop only fills them.
   std::vector<PlannedPose> planned(
       std::max<std::size_t>(kMaxPlanPoints, decision_->swept_poses().size()));
+  std::vector<PolicySensor> policy_sensors(sensors_.size());
+  std::vector<SensorVerdict> verdicts(sensors_.size(), SensorVerdict::kWaiting);
+  for (std::size_t i = 0; i < sensors_.size(); ++i) {
+    policy_sensors[i].required = sensors_[i]->config.required;
+    policy_sensors[i].deadline_ns = MonoTimeNs{sensors_[i]->config.deadline_ms} * 1'000'000;
+  }
+  // Simulated inputs are there from the first cycle; DDS ones once a sample was admitted.
+  const auto input_policy = [](bool enabled, bool from_sim, int deadline_ms) {
+    return PolicyInput{enabled, from_sim, 0, MonoTimeNs{deadline_ms} * 1'000'000, false};
+  };
+  PolicyInput odometry_policy =
+      input_policy(in.odometry.enabled, sim_odometry, in.odometry.deadline_ms);
+  PolicyInput joints_policy = input_policy(joints_enabled, false, in.joint_states.deadline_ms);
+  PolicyInput plan_policy = input_policy(in.plan.enabled, sim_plan, in.plan.deadline_ms);
+  // Several writers of one input: the inputs thread will tell (issue 11, item 15); until it is
+  // wired, no conflict is known and `conflict` stays false.
+  const MonoTimeNs lead_ns = max_stamp_lead_ns(config_.safety.policy);
+  std::uint64_t input_stamps_refused = 0;
+  // Every stamp entering this thread is checked against the clock read after it was taken (an
+  // honest stamp is never ahead of that); refused ones never become a newest stamp.
+  const auto admit_input = [&](PolicyInput& p, MonoTimeNs stamp_ns) {
+    if (const std::optional<MonoTimeNs> kept = admit_stamp(stamp_ns, mono_now_ns(), lead_ns)) {
+      p.seen = true;
+      p.stamp_ns = std::max(p.stamp_ns, *kept);
+    } else {
+      ++input_stamps_refused;
+    }
+  };
   const double stall_after_s = config_.fault_injection.fusion_stall_after_s;
   const double jump_after_s = config_.fault_injection.odometry_jump_after_s;
+  const FaultInjectionConfig& fi = config_.fault_injection;
+  const auto future_lead_ns = static_cast<MonoTimeNs>(fi.future_stamps_s * 1e9);
+  const MonoTimeNs future_until_ns =
+      epoch_ns_ + static_cast<MonoTimeNs>(fi.future_stamps_for_s * 1e9);
   bool jumped = false;
   Pose2D last_pose;
   bool have_pose = false;
   double time_sum_us = 0.0;
   double time_max_us = 0.0;
   std::uint64_t overruns = 0;
+  MonoTimeNs previous_cycle_ns = 0;  ///< the whole previous cycle, snapshot and CAN included
+  PipelineCounters previous_totals;  ///< for this cycle's overflows
+  std::uint64_t previous_predictor_not_finite = 0;
+  std::uint64_t previous_predictor_overflow = 0;
   Predictor& predictor = *predictor_;
   SafetyDecision& decision = *decision_;
   const double period_s = 1e-9 * static_cast<double>(period.count());
-  SafetySnapshot held_reason;  ///< of the last command the decision set itself
+  SafetySnapshot held_reason;  ///< of the last command set by an obstacle or a fail-safe cause
 
   while (!stop_requested_.load(std::memory_order_relaxed)) {
     const std::uint64_t missed = timer.wait_next();
@@ -590,9 +639,10 @@ void Daemon::fusion_loop() {
     }
 
     cycle.begin();
-    bool healthy = true;
     for (auto& sensor_ptr : sensors_) {
       Sensor& s = *sensor_ptr;
+      const bool stamps_run_ahead =
+          s.config.name == fi.future_stamps_sensor && now < future_until_ns;
       s.ring->consume_all([&](std::span<const std::byte> bytes) {
         BatchHeader h;
         if (bytes.size() < sizeof h) {
@@ -604,9 +654,17 @@ void Daemon::fusion_loop() {
           ++s.malformed;
           return;
         }
+        if (stamps_run_ahead) h.stamp_ns += future_lead_ns;  // fault injection: a clock jump
+        const std::optional<MonoTimeNs> kept = admit_stamp(h.stamp_ns, mono_now_ns(), lead_ns);
+        if (!kept) {
+          ++s.stamps_refused;
+          return;
+        }
+        h.stamp_ns = *kept;
         cycle.add_batch(
             h, {reinterpret_cast<const ObstaclePoint*>(bytes.data() + sizeof h), h.point_count});
         ++s.batches;
+        s.seen = true;
         if (h.stamp_ns >= s.last_stamp_ns && h.kind == SensorKind::kDepth3D) {
           s.close_range_m = static_cast<double>(h.close_range_m);
         }
@@ -619,7 +677,6 @@ void Daemon::fusion_loop() {
     Pose2D robot_odom;
     Twist2D velocity;
     InputsSnapshot inputs;
-    std::uint32_t causes = missed > 0 ? kCauseFusionOverrun : 0U;
     const double scenario_s = 1e-9 * static_cast<double>(now - epoch_ns_);
     if (sim_odometry) {
       robot_odom = world_->robot_pose(scenario_s);
@@ -630,19 +687,18 @@ void Daemon::fusion_loop() {
       }
       last_pose = robot_odom;
       have_pose = true;
+      odometry_policy.stamp_ns = now;
     } else if (dds_odometry) {
-      odometry_in_->take();
+      const bool new_odometry = odometry_in_->take();
       const OdometryInput& odo = odometry_in_->read();
-      inputs.odometry_age_ms = age_ms(odo.stamp_ns, now);
-      inputs.odometry_stale = stale(odo.stamp_ns, now, odometry_deadline_ns);
-      if (inputs.odometry_stale) causes |= kCauseOdometryStale;
+      if (new_odometry && odo.stamp_ns != 0) admit_input(odometry_policy, odo.stamp_ns);
+      inputs.odometry_age_ms = age_ms(odometry_policy.stamp_ns, now);
       if (odo.stamp_ns != 0) {
         if (have_pose) motion = relative_motion(last_pose, odo.pose_odom);
         last_pose = odo.pose_odom;
         have_pose = true;
         robot_odom = odo.pose_odom;
-        // A stale velocity is not held: the cause above already makes the output fail-safe.
-        if (!inputs.odometry_stale) velocity = odo.twist_base;
+        velocity = odo.twist_base;  // not held when stale: see the policy's verdict below
       }
     }
     if (jump_after_s > 0.0 && !jumped && scenario_s > jump_after_s) {
@@ -655,9 +711,8 @@ void Daemon::fusion_loop() {
     if (joints_enabled) {
       joints_changed = joints_to_fusion_->take();
       const drivers::JointPositions& joints = joints_to_fusion_->read();
-      inputs.joints_age_ms = age_ms(joints.stamp_ns, now);
-      inputs.joints_stale = stale(joints.stamp_ns, now, joints_deadline_ns);
-      if (inputs.joints_stale) causes |= kCauseJointStateStale;
+      if (joints_changed && joints.stamp_ns != 0) admit_input(joints_policy, joints.stamp_ns);
+      inputs.joints_age_ms = age_ms(joints_policy.stamp_ns, now);
     }
 
     // The plan, in the base frame at this cycle's stamp.
@@ -672,9 +727,13 @@ void Daemon::fusion_loop() {
       safety_in.plan_available = true;
       safety_in.plan = {planned.data(), n};
       inputs.plan_age_ms = 0.0;
+      plan_policy.stamp_ns = now;
     } else if (plan_reader_) {
-      plan_in_->take();
+      const bool new_plan = plan_in_->take();
       const PlanInput& plan = plan_in_->read();
+      if (new_plan && plan.received_ns != 0 && !plan.rejected) {
+        admit_input(plan_policy, plan.received_ns);
+      }
       inputs.plan_age_ms = age_ms(plan.received_ns, now);
       inputs.plan_stale = plan.received_ns == 0 || now - plan.received_ns > plan_deadline_ns;
       inputs.plan_rejected = plan.received_ns != 0 && plan.rejected;
@@ -686,19 +745,58 @@ void Daemon::fusion_loop() {
       }
     }
 
-    // Safety decision: predicted tracks against the robot's plan (or its velocity held).
     predictor.predict(cycle.tracker());
-    MonoTimeNs oldest_data_ns = 0;
+
+    // The safety policy: every fail-safe cause of this cycle, judged just before the decision
+    // so that the data's age covers fusion, tracking and prediction.
+    const PipelineCounters totals = pipeline_counters(cycle);
+    const PredictionCounters& pc = predictor.counters();
+    SafetyPolicyInput policy_in;
+    policy_in.now_ns = mono_now_ns();
+    policy_in.reaction_time_s = config_.safety.decision.reaction_time_s;
+    for (std::size_t i = 0; i < sensors_.size(); ++i) {
+      PolicySensor& p = policy_sensors[i];
+      p.seen = sensors_[i]->seen;
+      p.newest_stamp_ns = sensors_[i]->last_stamp_ns;
+      // The driver's own verdict (blind, faulted) arrives with issue 11 item 5; until the lead
+      // wires SensorThreadCounters' condition here, every driver counts as ok.
+      p.condition = SensorCondition::kOk;
+    }
+    policy_in.sensors = policy_sensors;
+    policy_in.odometry = odometry_policy;
+    policy_in.joint_states = joints_policy;
+    policy_in.plan = plan_policy;
+    policy_in.overflows = {totals.cluster_overflow - previous_totals.cluster_overflow,
+                           (totals.track_overflow - previous_totals.track_overflow) +
+                               (pc.track_overflow - previous_predictor_overflow),
+                           totals.hypothesis_overflow - previous_totals.hypothesis_overflow,
+                           totals.candidate_overflow - previous_totals.candidate_overflow};
+    // Non-finite on the way: points the grid dropped, filter results the tracker reset, tracks
+    // the predictor skipped (each of them leaves an obstacle unjudged this cycle).
+    policy_in.non_finite = totals.points_not_finite > previous_totals.points_not_finite ||
+                           totals.filter_resets > previous_totals.filter_resets ||
+                           pc.not_finite > previous_predictor_not_finite;
+    policy_in.missed_periods = missed;
+    policy_in.previous_cycle_ns = previous_cycle_ns;
+    policy_in.period_ns = period.count();
+    const SafetyPolicyOutput policy =
+        evaluate_safety_policy(config_.safety.policy, policy_in, verdicts);
+    previous_totals = totals;
+    previous_predictor_not_finite = pc.not_finite;
+    previous_predictor_overflow = pc.track_overflow;
+    inputs.odometry_stale =
+        policy.odometry != InputVerdict::kOk && policy.odometry != InputVerdict::kDisabled;
+    inputs.joints_stale =
+        policy.joint_states != InputVerdict::kOk && policy.joint_states != InputVerdict::kDisabled;
+    // A velocity that is not current is not held: the policy's cause makes the output fail-safe.
+    if (dds_odometry && policy.odometry != InputVerdict::kOk) velocity = {};
+
     double close_range_m = kNaN;
-    for (const auto& s : sensors_) {
-      const bool fresh = sensor_fresh(*s, now);
-      if (s->config.required && !fresh) causes |= kCauseRequiredSensorStale;
-      if (s->last_stamp_ns != 0 && (oldest_data_ns == 0 || s->last_stamp_ns < oldest_data_ns)) {
-        oldest_data_ns = s->last_stamp_ns;
-      }
-      if (fresh && !std::isnan(s->close_range_m)) {
-        close_range_m = std::isnan(close_range_m) ? s->close_range_m
-                                                  : std::min(close_range_m, s->close_range_m);
+    for (std::size_t i = 0; i < sensors_.size(); ++i) {
+      const Sensor& s = *sensors_[i];
+      if (verdicts[i] == SensorVerdict::kOk && !std::isnan(s.close_range_m)) {
+        close_range_m =
+            std::isnan(close_range_m) ? s.close_range_m : std::min(close_range_m, s.close_range_m);
       }
     }
     inputs.close_range_min_distance_m = close_range_m;
@@ -710,7 +808,7 @@ void Daemon::fusion_loop() {
     if (arm_ready) safety_in.arm_discs = arm_discs_;
     safety_in.stamp_ns = now;
     safety_in.tracks = predictor.tracks();
-    safety_in.fail_safe_causes = causes;
+    safety_in.fail_safe_causes = policy.causes;
     safety_in.velocity = velocity;
     safety_in.close_range_min_distance_m = close_range_m;
     const SafetyOutput& decided = decision.decide(safety_in);
@@ -721,13 +819,17 @@ void Daemon::fusion_loop() {
     safety.reason = main_reason(decided);
     safety.fail_safe_causes = decided.fail_safe_causes;
     safety.fault_bits = fault_bits_of(decided.fail_safe_causes);
-    safety.data_stamp_ns = oldest_data_ns;
-    if (decided.has_reason && decided.command == decided.decided_command) {
+    safety.data_stamp_ns = policy.data_stamp_ns;
+    if (decided.fail_safe_active) {
+      safety.min_distance_m = decided.min_stationary_distance_m;
+      // The release hold after the causes clear names the cause that stopped the robot.
+      held_reason = safety;
+    } else if (decided.has_reason && decided.command == decided.decided_command) {
       safety.track_id = decided.reason.track_id;
       safety.min_distance_m = decided.reason.current_distance_m;
       safety.time_to_collision_s = decided.reason.time_to_collision_s;
       held_reason = safety;
-    } else if (!decided.fail_safe_active && decided.command != SafetyCommand::kRun) {
+    } else if (decided.command != SafetyCommand::kRun) {
       // A command held through its release time keeps the reason that set it.
       safety.reason = held_reason.reason;
       safety.track_id = held_reason.track_id;
@@ -743,13 +845,9 @@ void Daemon::fusion_loop() {
     const double cycle_us = 1e-3 * static_cast<double>(done - now);
     time_sum_us += cycle_us;
     time_max_us = std::max(time_max_us, cycle_us);
-    bool degraded = false;
-    for (const auto& s : sensors_) {
-      const bool fresh = sensor_fresh(*s, now);
-      if (s->config.required && !fresh) healthy = false;
-      if (!s->config.required && !fresh) degraded = true;
-    }
-    if (in.plan.enabled && decided.plan_status != PlanStatus::kValid) degraded = true;
+    const bool healthy = policy.required_sensors_ok;
+    const bool degraded = policy.optional_sensor_down ||
+                          (in.plan.enabled && decided.plan_status != PlanStatus::kValid);
     // FAULT: protection not guaranteed, the command is the fail-safe one.
     const ipc::dds::HealthState health_state = !healthy || decided.fail_safe_active
                                                    ? ipc::dds::HealthState::kFault
@@ -757,7 +855,9 @@ void Daemon::fusion_loop() {
                                                           : ipc::dds::HealthState::kOk;
     if (can_link_) {
       // The CAN sender sends the latest command every period and stops once it is older than
-      // max_command_age_ms: a stalled loop trips the receiver.
+      // max_command_age_ms: a stalled loop trips the receiver. While a required sensor is not
+      // ok (waiting at the start, stale, blind, faulted) it is silent: the receiver's timeout
+      // stops the robot, and the status frame says why.
       ipc::dds::SafetyCommandData cmd;
       cmd.stamp_ns = now;
       cmd.command = safety.command;
@@ -771,7 +871,7 @@ void Daemon::fusion_loop() {
       ipc::can::CanCommand can_cmd = ipc::can::to_can_command(cmd, healthy, health_state);
       for (std::size_t i = 0; i < sensors_.size() && i < 8; ++i) {
         can_cmd.status.sensors_configured |= static_cast<std::uint8_t>(1U << i);
-        if (sensor_fresh(*sensors_[i], now)) {
+        if (verdicts[i] == SensorVerdict::kOk) {
           can_cmd.status.sensors_ok |= static_cast<std::uint8_t>(1U << i);
         }
       }
@@ -792,26 +892,34 @@ void Daemon::fusion_loop() {
       h.safety = safety;
       h.health = health_state;
       h.inputs = inputs;
-      const TrackerCounters& tc = cycle.tracker().counters();
-      h.counters.odometry_resets = tc.odometry_resets;
-      h.counters.skipped_stamps = tc.skipped_stamps;
-      h.counters.filter_resets = tc.filter_resets;
-      h.counters.track_overflow = tc.overflow;
-      h.counters.cluster_overflow = cycle.clustering().counters().overflow + tc.cluster_overflow;
-      h.counters.hypothesis_overflow = tc.hypothesis_overflow + tc.overlap_overflow;
-      h.counters.candidate_overflow = tc.candidate_overflow;
-      h.counters.points_not_finite = cycle.grid().counters().not_finite;
+      h.counters = totals;
+      PolicySnapshot& ps = h.policy;
+      ps.data_age_ns = policy.data_age_ns;
+      ps.oldest_sensor = static_cast<std::uint32_t>(policy.oldest_sensor);
+      ps.reaction_time_s = policy_in.reaction_time_s;
+      ps.overflows = policy.overflows;
+      ps.overrun_missed = policy.overrun_missed;
+      ps.overrun_late = policy.overrun_late;
+      ps.previous_cycle_ms = 1e-6 * static_cast<double>(previous_cycle_ns);
+      ps.missed_periods = missed;
+      ps.non_finite = policy_in.non_finite;
+      ps.odometry = policy.odometry;
+      ps.joint_states = policy.joint_states;
+      ps.plan = policy.plan;
+      ps.input_stamps_refused = input_stamps_refused;
       std::byte* p = slot.data() + sizeof h;
-      for (const auto& s : sensors_) {
+      for (std::size_t i = 0; i < sensors_.size(); ++i) {
+        const Sensor& s = *sensors_[i];
         SensorSnapshot ss;
-        ss.last_stamp_ns = s->last_stamp_ns;
-        ss.batches = s->batches;
-        const ipc::RingStatus rs = s->ring->status();
+        ss.last_stamp_ns = s.last_stamp_ns;
+        ss.batches = s.batches;
+        const ipc::RingStatus rs = s.ring->status();
         ss.ring_drops = rs.dropped_full + rs.dropped_oversize;
-        ss.malformed = s->malformed;
-        ss.driver_faults = s->counters.driver_faults.load(std::memory_order_relaxed);
-        ss.status = sensor_fresh(*s, now) ? SensorStatus::kOk : SensorStatus::kStale;
-        ss.required = s->config.required;
+        ss.malformed = s.malformed;
+        ss.driver_faults = s.counters.driver_faults.load(std::memory_order_relaxed);
+        ss.stamps_refused = s.stamps_refused;
+        ss.status = verdicts[i];
+        ss.required = s.config.required;
         std::memcpy(p, &ss, sizeof ss);
         p += sizeof ss;
       }
@@ -839,7 +947,10 @@ void Daemon::fusion_loop() {
       snapshots_published_.fetch_add(1, std::memory_order_release);
       snapshots_published_.notify_one();
     }
-    heartbeat_.beat(now, healthy);
+    // Alive and deciding, whatever the decision: a stale sensor is a fail-safe output, not a
+    // reason for systemd to restart us.
+    heartbeat_.beat(now);
+    previous_cycle_ns = mono_now_ns() - now;
   }
 }
 
@@ -886,6 +997,8 @@ void Daemon::publisher_loop() {
     MonoTimeNs until_ns{0};
   };
   std::vector<DepthSeen> depth_seen(sensors_.size());
+  // Batches refused for a stamp ahead: named in health for 5 s after the last one.
+  std::vector<MonoTimeNs> stamps_ahead_until(sensors_.size(), 0);
 
   while (!stop_requested_.load(std::memory_order_relaxed)) {
     snapshots_published_.wait(seen, std::memory_order_acquire);
@@ -961,10 +1074,14 @@ void Daemon::publisher_loop() {
             faults.log(spdlog::level::warn, name + ".depth", depth_problems(i), h.stamp_ns);
           }
         }
-        if (now_s.status != SensorStatus::kOk) {
+        if (now_s.stamps_refused > was.stamps_refused) {
+          stamps_ahead_until[i] = h.stamp_ns + kEventHoldNs;
+          faults.log(spdlog::level::err, name + ".ahead", stamps_ahead_message(i, now_s),
+                     h.stamp_ns);
+        }
+        if (now_s.status != SensorVerdict::kOk) {
           faults.log(spdlog::level::err, name + ".stale",
-                     fmt::format("sensor '{}' stale: no batch within {} ms{}", name,
-                                 config_.sensors[i].deadline_ms,
+                     fmt::format("sensor '{}' {}{}", name, sensor_state_text(i, now_s, h.stamp_ns),
                                  now_s.required ? " (required: output fail-safe)" : ""),
                      h.stamp_ns);
         }
@@ -999,12 +1116,16 @@ void Daemon::publisher_loop() {
           sd.malformed = s.malformed + tc.driver_malformed.load(std::memory_order_relaxed);
           sd.reconnects = tc.driver_reconnects.load(std::memory_order_relaxed);
           (void)health.add_sensor(sd);
-          if (s.status != SensorStatus::kOk) {
-            (void)health.add_message(fmt::format("sensor '{}' stale: no batch for {:.0f} ms{}",
-                                                 config_.sensors[i].name, sd.age_ms,
+          if (s.status != SensorVerdict::kOk) {
+            (void)health.add_message(fmt::format("sensor '{}' {}{}", config_.sensors[i].name,
+                                                 sensor_state_text(i, s, h.stamp_ns),
                                                  s.required ? " (required: fail-safe)" : ""));
           }
+          if (stamps_ahead_until[i] > h.stamp_ns) {
+            (void)health.add_message(stamps_ahead_message(i, s));
+          }
         }
+        add_cause_messages(latest, health);
         for (std::size_t i = 0; i < depth_seen.size(); ++i) {
           if (depth_seen[i].until_ns > h.stamp_ns) (void)health.add_message(depth_problems(i));
         }
@@ -1022,9 +1143,9 @@ void Daemon::publisher_loop() {
         if (!health_writer_->write(health)) ++write_errors;
         if (h.healthy != last_healthy) {
           if (h.healthy) {
-            log_->info("fusion healthy: every required sensor fresh");
+            log_->info("fusion healthy: every required sensor ok");
           } else {
-            log_->warn("fusion unhealthy: a required sensor is stale (see health)");
+            log_->warn("fusion unhealthy: a required sensor is not ok (see health)");
           }
         }
         if (h.health != last_state) {
@@ -1062,6 +1183,119 @@ void Daemon::publisher_loop() {
     }
   }
   if (write_errors > 0) log_->warn("publisher: {} DDS write errors", write_errors);
+}
+
+std::string Daemon::sensor_state_text(std::size_t sensor, const SensorSnapshot& s,
+                                      MonoTimeNs now_ns) const {
+  switch (s.status) {
+    case SensorVerdict::kOk:
+      return "ok";
+    case SensorVerdict::kWaiting:
+      return "waiting: no valid batch since start";
+    case SensorVerdict::kStale:
+      return fmt::format("stale: no batch for {:.0f} ms (deadline {} ms)",
+                         age_ms(s.last_stamp_ns, now_ns), config_.sensors[sensor].deadline_ms);
+    case SensorVerdict::kStampAhead:
+      return "stale: its newest stamp is ahead of the clock";
+    case SensorVerdict::kBlind:
+      return "blind: delivers too little to be trusted";
+    case SensorVerdict::kFaulted:
+      return "faulted: the device reports an error";
+  }
+  return "unknown state";
+}
+
+std::string Daemon::stamps_ahead_message(std::size_t sensor, const SensorSnapshot& s) const {
+  return fmt::format(
+      "sensor '{}': {} batch(es) stamped more than safety.policy.max_stamp_lead_ms ({} ms) ahead "
+      "of the clock refused since start (a driver clock that jumped?)",
+      config_.sensors[sensor].name, s.stamps_refused,
+      format_number(config_.safety.policy.max_stamp_lead_ms));
+}
+
+void Daemon::add_cause_messages(const SnapshotView& v, ipc::dds::HealthSample& health) const {
+  const SnapshotHeader& h = v.header;
+  const std::uint32_t causes = h.safety.fail_safe_causes;
+  if (causes == 0) return;
+  const PolicySnapshot& p = h.policy;
+  const auto add_name = [](std::string& list, std::string_view name) {
+    list += list.empty() ? "" : ", ";
+    list += name;
+  };
+  if (causes & kCauseStartup) {
+    std::string sensors;
+    for (std::size_t i = 0; i < v.sensors.size(); ++i) {
+      if (v.sensors[i].required && v.sensors[i].status == SensorVerdict::kWaiting) {
+        add_name(sensors, fmt::format("'{}'", config_.sensors[i].name));
+      }
+    }
+    std::string inputs;
+    if (p.odometry == InputVerdict::kWaiting) add_name(inputs, "odometry");
+    if (p.joint_states == InputVerdict::kWaiting) add_name(inputs, "joint states");
+    if (p.plan == InputVerdict::kWaiting) add_name(inputs, "plan");
+    (void)health.add_message(fmt::format(
+        "startup: waiting for {}{}{}{}: the output stays fail-safe until each has delivered a "
+        "valid sample",
+        sensors.empty() ? "" : "sensors ", sensors,
+        sensors.empty() || inputs.empty() ? "" : " and ",
+        inputs.empty() ? "" : "inputs " + inputs));
+  }
+  if (causes & kCauseLatencyExceeded) {
+    (void)health.add_message(fmt::format(
+        "latency exceeded: the data behind the decision is {:.0f} ms old (sensor '{}'), more "
+        "than safety.decision.reaction_time_s ({:.0f} ms)",
+        1e-6 * static_cast<double>(p.data_age_ns),
+        p.oldest_sensor < config_.sensors.size() ? config_.sensors[p.oldest_sensor].name : "?",
+        1e3 * p.reaction_time_s));
+  }
+  if (causes & kCauseFusionOverrun) {
+    const double period_ms = 1e3 / config_.fusion.rate_hz;
+    if (p.overrun_missed) {
+      (void)health.add_message(fmt::format("fusion overrun: {} period(s) of {:.1f} ms missed",
+                                           p.missed_periods, period_ms));
+    }
+    if (p.overrun_late) {
+      (void)health.add_message(
+          fmt::format("fusion overrun: the previous cycle took {:.1f} ms, longer than its "
+                      "{:.1f} ms period",
+                      p.previous_cycle_ms, period_ms));
+    }
+  }
+  if (causes & kCauseCapacityOverflow) {
+    std::string kinds;
+    if (p.overflows & kOverflowClusters)
+      add_name(kinds, "clusters (fusion.clustering.max_clusters)");
+    if (p.overflows & kOverflowTracks) {
+      add_name(kinds, "tracks (fusion.tracking.max_tracks, safety.prediction.max_tracks)");
+    }
+    if (p.overflows & kOverflowHypotheses) {
+      add_name(kinds, "hypotheses (fusion.tracking.hypotheses.max_extra_hypotheses)");
+    }
+    if (p.overflows & kOverflowCandidates) {
+      add_name(kinds, "association candidates (fusion.tracking.association.max_candidates)");
+    }
+    (void)health.add_message(fmt::format(
+        "capacity overflow this cycle: {}: an obstacle may not be tracked: fail-safe", kinds));
+  }
+  if (causes & kCauseNonFinite) {
+    (void)health.add_message(
+        "non-finite value on the way to the decision (a point, a filter result or a predicted "
+        "track): fail-safe");
+  }
+  if (causes & kCauseInputConflict) {
+    std::string inputs;
+    if (p.odometry == InputVerdict::kConflict) add_name(inputs, "odometry");
+    if (p.joint_states == InputVerdict::kConflict) add_name(inputs, "joint states");
+    if (p.plan == InputVerdict::kConflict) add_name(inputs, "plan");
+    (void)health.add_message(fmt::format("input conflict: several writers of {}: fail-safe",
+                                         inputs.empty() ? "an input" : inputs));
+  }
+  // Every active cause by name, also those only the lines above or other components explain.
+  std::string names;
+  for (std::uint32_t bit = 1; bit != 0; bit <<= 1U) {
+    if (causes & bit) add_name(names, fail_safe_cause_name(bit));
+  }
+  (void)health.add_message(fmt::format("fail-safe causes: {}", names));
 }
 
 std::string Daemon::depth_problems(std::size_t sensor) const {

@@ -17,6 +17,7 @@
 #include "safetrack/core/fusion_cycle.hpp"
 #include "safetrack/core/prediction.hpp"
 #include "safetrack/core/safety_decision.hpp"
+#include "safetrack/core/safety_policy.hpp"
 #include "safetrack/daemon/config.hpp"
 #include "safetrack/daemon/watchdog.hpp"
 #include "safetrack/drivers/kinect/kinect_driver.hpp"
@@ -59,8 +60,9 @@ class Daemon {
 
   /// Spawns the sensor, fusion and publisher threads.
   void start();
-  /// Main thread: waits for SIGINT/SIGTERM (or the configured duration), pings the systemd
-  /// watchdog while the fusion loop is healthy, then stops every thread.
+  /// Main thread: waits for SIGINT/SIGTERM (or the configured duration), sends READY=1 once the
+  /// safety output is live (the fusion loop has decided once, whatever it decided) and pings the
+  /// systemd watchdog while the fusion loop beats, then stops every thread.
   /// @return the process exit code.
   int run_until_stopped();
   /// Stops and joins every thread; logs the final counters. Idempotent.
@@ -73,9 +75,12 @@ class Daemon {
     std::unique_ptr<drivers::SensorDriver> driver;
     std::optional<ipc::ShmRing> ring;
     SensorThreadCounters counters;
-    std::uint64_t malformed{0};                                      ///< fusion thread only
-    std::uint64_t batches{0};                                        ///< fusion thread only
-    MonoTimeNs last_stamp_ns{0};                                     ///< fusion thread only
+    std::uint64_t malformed{0};  ///< fusion thread only
+    std::uint64_t batches{0};    ///< fusion thread only
+    bool seen{false};            ///< a batch was admitted since start (fusion thread only)
+    /// Batches refused for a stamp ahead of the clock (fusion thread only).
+    std::uint64_t stamps_refused{0};
+    MonoTimeNs last_stamp_ns{0};  ///< newest admitted batch, clamped to its arrival (fusion)
     double close_range_m{std::numeric_limits<double>::quiet_NaN()};  ///< fusion thread only
     /// The driver as a Kinect, for its own counters (null for other sensors).
     const drivers::kinect::KinectDriver* kinect{nullptr};
@@ -94,18 +99,21 @@ class Daemon {
   void inputs_loop();
   /// Publishes joint positions to the fusion thread and every depth camera.
   void publish_joint_positions(const drivers::JointPositions& positions);
-  /// Data stamped `stamp_ns` (0: none yet, counted from the daemon's start) is stale after
-  /// `deadline_ns`.
-  bool stale(MonoTimeNs stamp_ns, MonoTimeNs now, MonoTimeNs deadline_ns) const;
-  bool sensor_fresh(const Sensor& sensor, MonoTimeNs now) const;
   struct CanSeen {
     std::uint64_t errors{0};  ///< error frames + send errors last reported
     MonoTimeNs until_ns{0};   ///< report them until then
   };
   /// Health messages about the CAN link: bus state, silent cycles, errors (publisher thread).
   void add_can_messages(MonoTimeNs now_ns, CanSeen& seen, ipc::dds::HealthSample& health) const;
+  /// A sensor's state as health and the log say it, e.g. "stale: no batch for 812 ms".
+  std::string sensor_state_text(std::size_t sensor, const SensorSnapshot& s,
+                                MonoTimeNs now_ns) const;
+  /// One line naming a sensor's batches refused for a stamp ahead of the clock.
+  std::string stamps_ahead_message(std::size_t sensor, const SensorSnapshot& s) const;
   /// One line naming a depth camera's bad-frame counts.
   std::string depth_problems(std::size_t sensor) const;
+  /// Health messages naming every active fail-safe cause of the snapshot.
+  void add_cause_messages(const SnapshotView& s, ipc::dds::HealthSample& health) const;
   /// Health messages about odometry, joint states and the plan.
   void add_input_messages(const SnapshotHeader& h, ipc::dds::HealthSample& health) const;
 

@@ -39,22 +39,23 @@ std::string_view rejection_name(InputRejection why) {
 }
 
 InputRejection check_odometry(const ipc::dds::OdometryData& sample, MonoTimeNs now_ns,
-                              MonoTimeNs previous_stamp_ns) {
+                              MonoTimeNs previous_stamp_ns, MonoTimeNs max_lead_ns) {
   const Twist2D& t = sample.twist_base;
   if (!finite(sample.pose_odom) || !std::isfinite(t.vx_mps) || !std::isfinite(t.vy_mps) ||
       !std::isfinite(t.wz_radps)) {
     return InputRejection::kNotFinite;
   }
-  if (sample.stamp_ns > now_ns + kMaxInputStampAheadNs) return InputRejection::kStampAhead;
+  if (!admit_stamp(sample.stamp_ns, now_ns, max_lead_ns)) return InputRejection::kStampAhead;
   if (sample.stamp_ns <= previous_stamp_ns) return InputRejection::kStampNotIncreasing;
   return InputRejection::kNone;
 }
 
 InputRejection to_joint_positions(const ipc::dds::JointStateSample& sample,
                                   const robot::RobotModel& model, MonoTimeNs now_ns,
+                                  MonoTimeNs max_lead_ns,
                                   std::vector<robot::NamedJointPosition>& scratch,
                                   drivers::JointPositions& out, std::string& detail) {
-  if (sample.stamp_ns() > now_ns + kMaxInputStampAheadNs) return InputRejection::kStampAhead;
+  if (!admit_stamp(sample.stamp_ns(), now_ns, max_lead_ns)) return InputRejection::kStampAhead;
   if (sample.stamp_ns() <= out.stamp_ns) return InputRejection::kStampNotIncreasing;
   const std::span<const double> positions = sample.positions();
   scratch.clear();
@@ -83,13 +84,14 @@ InputRejection to_joint_positions(const ipc::dds::JointStateSample& sample,
 }
 
 InputRejection to_plan_input(const ipc::dds::PlanSample& sample, const robot::RobotModel* model,
-                             MonoTimeNs now_ns, PlanInput& out, std::string& detail) {
+                             MonoTimeNs now_ns, MonoTimeNs max_lead_ns, PlanInput& out,
+                             std::string& detail) {
   out.stamp_ns = sample.stamp_ns();
   out.plan_id = sample.plan_id();
   out.received_ns = now_ns;
   out.rejected = true;
   out.count = 0;
-  if (sample.stamp_ns() > now_ns + kMaxInputStampAheadNs) return InputRejection::kStampAhead;
+  if (!admit_stamp(sample.stamp_ns(), now_ns, max_lead_ns)) return InputRejection::kStampAhead;
   if (sample.point_count() > kMaxPlanPoints) {
     detail = fmt::format("{} points, at most {}", sample.point_count(), kMaxPlanPoints);
     return InputRejection::kTooManyPoints;

@@ -16,15 +16,13 @@
 #include "safetrack/core/pose2d.hpp"
 #include "safetrack/core/robot_model.hpp"
 #include "safetrack/core/safety_decision.hpp"
+#include "safetrack/core/safety_policy.hpp"
 #include "safetrack/core/types.hpp"
 #include "safetrack/drivers/joint_positions.hpp"
 #include "safetrack/ipc/can/can_safety_link.hpp"
 #include "safetrack/ipc/dds/messages.hpp"
 
 namespace safetrack::daemon {
-
-/// A sample stamped further ahead of the host clock than this is from another clock.
-inline constexpr MonoTimeNs kMaxInputStampAheadNs = 1'000'000'000;
 
 struct OdometryInput {
   MonoTimeNs stamp_ns{0};  ///< 0: none yet
@@ -75,15 +73,21 @@ struct InputCounters {
   std::atomic<std::uint32_t> missed_deadlines{0};
 };
 
+// Clock: `now_ns` is read after the sample was taken, so an honest sample is never ahead of it;
+// one stamped more than `max_lead_ns` (safety.policy.max_stamp_lead_ms) ahead is from another
+// clock and refused (kStampAhead). The fusion thread clamps what it takes to its own clock, so a
+// lead within the bound never makes a sample look fresher than it is.
+
 /// Checks an odometry sample. `previous_stamp_ns` is the last accepted one.
 InputRejection check_odometry(const ipc::dds::OdometryData& sample, MonoTimeNs now_ns,
-                              MonoTimeNs previous_stamp_ns);
+                              MonoTimeNs previous_stamp_ns, MonoTimeNs max_lead_ns);
 
 /// Joint state -> positions by joint index. `scratch` has room for every joint (kMaxJoints);
 /// `out` keeps the values of joints the sample does not name.
 /// @param detail set to the offending name or a short reason when rejected.
 InputRejection to_joint_positions(const ipc::dds::JointStateSample& sample,
                                   const robot::RobotModel& model, MonoTimeNs now_ns,
+                                  MonoTimeNs max_lead_ns,
                                   std::vector<robot::NamedJointPosition>& scratch,
                                   drivers::JointPositions& out, std::string& detail);
 
@@ -91,7 +95,8 @@ InputRejection to_joint_positions(const ipc::dds::JointStateSample& sample,
 /// there is one; every point must carry one position per joint name. Times and geometry are
 /// the decision's to check (validate_plan).
 InputRejection to_plan_input(const ipc::dds::PlanSample& sample, const robot::RobotModel* model,
-                             MonoTimeNs now_ns, PlanInput& out, std::string& detail);
+                             MonoTimeNs now_ns, MonoTimeNs max_lead_ns, PlanInput& out,
+                             std::string& detail);
 
 /// The plan in the base frame at `now_ns`, with the robot at `robot_odom` (PlannedPose t_s is
 /// relative to now). @return the number of poses written (at most out.size()).

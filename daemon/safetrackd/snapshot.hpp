@@ -11,13 +11,12 @@
 
 #include "safetrack/core/clustering.hpp"
 #include "safetrack/core/safety_decision.hpp"
+#include "safetrack/core/safety_policy.hpp"
 #include "safetrack/core/track.hpp"
 #include "safetrack/core/types.hpp"
 #include "safetrack/ipc/dds/messages.hpp"
 
 namespace safetrack::daemon {
-
-enum class SensorStatus : std::uint8_t { kOk = 0, kStale = 1, kFaulted = 2 };
 
 struct SensorSnapshot {
   MonoTimeNs last_stamp_ns{0};  ///< newest batch, 0 if none yet
@@ -25,7 +24,8 @@ struct SensorSnapshot {
   std::uint64_t ring_drops{0};  ///< batches the ring refused (full or oversize)
   std::uint64_t malformed{0};   ///< batches the fusion thread rejected
   std::uint64_t driver_faults{0};
-  SensorStatus status{SensorStatus::kOk};
+  std::uint64_t stamps_refused{0};  ///< batches refused for a stamp ahead of the clock
+  SensorVerdict status{SensorVerdict::kWaiting};  ///< the safety policy's verdict this cycle
   bool required{true};
 };
 
@@ -39,7 +39,25 @@ struct SafetySnapshot {
   double time_to_collision_s{ipc::dds::kInfinity};
   std::uint32_t fault_bits{0};
   std::uint32_t fail_safe_causes{0};  ///< FailSafeCause bits (safety_decision.hpp)
-  MonoTimeNs data_stamp_ns{0};        ///< oldest sensor data fused, 0 if none
+  /// Oldest of the newest batch stamps of the sensors the decision used (state ok), 0 if none.
+  MonoTimeNs data_stamp_ns{0};
+};
+
+/// What the safety policy found this cycle, for the health messages naming every cause.
+struct PolicySnapshot {
+  MonoTimeNs data_age_ns{0};        ///< age of the oldest required picture at the decision
+  std::uint32_t oldest_sensor{0};   ///< the sensor behind it
+  double reaction_time_s{0.0};      ///< the bound it was held to
+  std::uint8_t overflows{0};        ///< PolicyOverflowBit of this cycle
+  bool overrun_missed{false};       ///< whole fusion periods were missed
+  bool overrun_late{false};         ///< the previous cycle took longer than its period
+  double previous_cycle_ms{0.0};    ///< how long the previous cycle took [ms]
+  std::uint64_t missed_periods{0};  ///< this cycle
+  bool non_finite{false};           ///< a non-finite value on the way to the decision
+  InputVerdict odometry{InputVerdict::kDisabled};
+  InputVerdict joint_states{InputVerdict::kDisabled};
+  InputVerdict plan{InputVerdict::kDisabled};
+  std::uint64_t input_stamps_refused{0};  ///< input samples the fusion thread refused (ahead)
 };
 
 /// Counters of the tracking core since start (the publisher reports increases in health).
@@ -82,11 +100,12 @@ struct SnapshotHeader {
   double cycle_time_max_us{0.0};
   double cycle_time_mean_us{0.0};
   std::uint64_t overruns{0};
-  bool healthy{false};  ///< every required sensor fresh and the loop on time
+  bool healthy{false};  ///< every required sensor ok (SafetyPolicyOutput::required_sensors_ok)
   double grid_origin_m{0.0};
   double cell_size_m{0.0};
   ipc::dds::HealthState health{ipc::dds::HealthState::kFault};  ///< overall, for the health topic
   SafetySnapshot safety;
+  PolicySnapshot policy;
   PipelineCounters counters;
   InputsSnapshot inputs;
 };

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -16,6 +17,9 @@ namespace safetrack::daemon {
 namespace {
 
 constexpr MonoTimeNs kNow = 100'000'000'000;
+/// The shipped safety.policy.max_stamp_lead_ms.
+const MonoTimeNs kLead = max_stamp_lead_ns(SafetyPolicyParams{});
+constexpr MonoTimeNs kMs = 1'000'000;
 
 robot::RobotModel demo_model() {
   auto m = robot::load_urdf_file(SAFETRACK_SOURCE_DIR "/config/robot/demo_manipulator.urdf");
@@ -26,13 +30,30 @@ robot::RobotModel demo_model() {
 TEST(OdometryCheck, RefusesNonFiniteFutureAndRepeatedStamps) {
   ipc::dds::OdometryData o;
   o.stamp_ns = kNow - 1'000'000;
-  EXPECT_EQ(check_odometry(o, kNow, 0), InputRejection::kNone);
-  EXPECT_EQ(check_odometry(o, kNow, o.stamp_ns), InputRejection::kStampNotIncreasing);
+  EXPECT_EQ(check_odometry(o, kNow, 0, kLead), InputRejection::kNone);
+  EXPECT_EQ(check_odometry(o, kNow, o.stamp_ns, kLead), InputRejection::kStampNotIncreasing);
   o.twist_base.wz_radps = std::nan("");
-  EXPECT_EQ(check_odometry(o, kNow, 0), InputRejection::kNotFinite);
+  EXPECT_EQ(check_odometry(o, kNow, 0, kLead), InputRejection::kNotFinite);
   o.twist_base.wz_radps = 0.0;
-  o.stamp_ns = kNow + 2 * kMaxInputStampAheadNs;  // e.g. CLOCK_REALTIME stamps
-  EXPECT_EQ(check_odometry(o, kNow, 0), InputRejection::kStampAhead);
+  o.stamp_ns = kNow + 2'000 * kMs;  // e.g. CLOCK_REALTIME stamps
+  EXPECT_EQ(check_odometry(o, kNow, 0, kLead), InputRejection::kStampAhead);
+}
+
+// Item 11: the accepted lead is the configured few milliseconds, not a second; a 100 ms lead
+// (accepted before, and then fresh for 100 ms more than its deadline) is refused.
+TEST(OdometryCheck, TheAcceptedLeadIsTightAndConfigurable) {
+  EXPECT_LE(kLead, 10 * kMs) << "the shipped bound is a few milliseconds";
+  ipc::dds::OdometryData o;
+  o.stamp_ns = kNow + kLead;
+  EXPECT_EQ(check_odometry(o, kNow, 0, kLead), InputRejection::kNone);
+  o.stamp_ns = kNow + kLead + 1;
+  EXPECT_EQ(check_odometry(o, kNow, 0, kLead), InputRejection::kStampAhead);
+  o.stamp_ns = kNow + 100 * kMs;
+  EXPECT_EQ(check_odometry(o, kNow, 0, kLead), InputRejection::kStampAhead);
+  EXPECT_EQ(check_odometry(o, kNow, 0, 100 * kMs), InputRejection::kNone);
+  // A stamp near the end of the clock's range cannot wrap the comparison into acceptance.
+  o.stamp_ns = std::numeric_limits<MonoTimeNs>::max();
+  EXPECT_EQ(check_odometry(o, kNow, 0, kLead), InputRejection::kStampAhead);
 }
 
 struct JointStates : ::testing::Test {
@@ -47,7 +68,7 @@ struct JointStates : ::testing::Test {
     positions.count = static_cast<std::uint32_t>(model.joint_count());
   }
   InputRejection convert() {
-    return to_joint_positions(sample, model, kNow, scratch, positions, detail);
+    return to_joint_positions(sample, model, kNow, kLead, scratch, positions, detail);
   }
   double position(std::string_view joint) const {
     return positions.by_joint_index[static_cast<std::size_t>(model.joint_index(joint))];
@@ -88,6 +109,13 @@ TEST_F(JointStates, UnknownFixedNonFiniteAndOutOfLimitJointsAreRefusedWithoutEff
   refused("arm_joint2", 100.0, InputRejection::kJointOutOfLimits);
 }
 
+TEST_F(JointStates, StampAheadBeyondTheLeadIsRefused) {
+  sample.set_stamp(kNow + 100 * kMs);
+  ASSERT_TRUE(sample.add_joint("arm_joint1", 0.1));
+  EXPECT_EQ(convert(), InputRejection::kStampAhead);
+  EXPECT_EQ(positions.stamp_ns, 0);
+}
+
 TEST_F(JointStates, OlderStampIsRefused) {
   sample.set_stamp(kNow);
   ASSERT_TRUE(sample.add_joint("arm_joint1", 0.1));
@@ -116,7 +144,8 @@ TEST_F(Plans, ValidPlanIsCopied) {
   ASSERT_TRUE(sample.add_joint_name("arm_joint1"));
   add(0.0, {0.0, 0.0, 0.0}, {0.0});
   add(0.5, {0.1, 0.0, 0.0}, {0.1});
-  ASSERT_EQ(to_plan_input(sample, &model, kNow, out, detail), InputRejection::kNone) << detail;
+  ASSERT_EQ(to_plan_input(sample, &model, kNow, kLead, out, detail), InputRejection::kNone)
+      << detail;
   EXPECT_FALSE(out.rejected);
   EXPECT_EQ(out.plan_id, 7U);
   ASSERT_EQ(out.count, 2U);
@@ -127,7 +156,7 @@ TEST_F(Plans, ValidPlanIsCopied) {
 
 TEST_F(Plans, MalformedPlansAreMarkedRejected) {
   const auto expect = [&](InputRejection why) {
-    EXPECT_EQ(to_plan_input(sample, &model, kNow, out, detail), why);
+    EXPECT_EQ(to_plan_input(sample, &model, kNow, kLead, out, detail), why);
     EXPECT_TRUE(out.rejected);
     EXPECT_EQ(out.count, 0U);
     sample.clear();
@@ -147,7 +176,7 @@ TEST_F(Plans, MalformedPlansAreMarkedRejected) {
   add(0.0, {0.0, std::nan(""), 0.0}, {0.0});
   expect(InputRejection::kNotFinite);
 
-  sample.set_stamp(kNow + 2 * kMaxInputStampAheadNs);
+  sample.set_stamp(kNow + 100 * kMs);
   add(0.0, {}, {});
   expect(InputRejection::kStampAhead);
 }

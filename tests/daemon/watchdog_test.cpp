@@ -1,5 +1,5 @@
 // Tests of the watchdog supervision rule: WATCHDOG=1 only while the fusion heartbeat is fresh
-// and healthy. Times are injected; nothing sleeps.
+// (the loop is alive and deciding, whatever it decides). Times are injected; nothing sleeps.
 #include "safetrack/daemon/watchdog.hpp"
 
 #include <gtest/gtest.h>
@@ -32,7 +32,7 @@ TEST(WatchdogSupervisor, NoPingBeforeFirstBeat) {
 TEST(WatchdogSupervisor, StopsWhenStaleResumesWhenFresh) {
   FusionHeartbeat hb;
   WatchdogSupervisor sup(hb, 500ms);
-  hb.beat(kT0, true);
+  hb.beat(kT0);
   EXPECT_TRUE(sup.tick(kT0 + 100 * kMs).ping);
   EXPECT_TRUE(sup.tick(kT0 + 500 * kMs).ping);  // exactly at the limit: still fresh
 
@@ -44,7 +44,7 @@ TEST(WatchdogSupervisor, StopsWhenStaleResumesWhenFresh) {
   EXPECT_FALSE(sup.tick(kT0 + 2000 * kMs).ping);
   EXPECT_FALSE(sup.tick(kT0 + 2000 * kMs).changed);  // still stale: no new log line
 
-  hb.beat(kT0 + 2100 * kMs, true);
+  hb.beat(kT0 + 2100 * kMs);
   const WatchdogDecision resumed = sup.tick(kT0 + 2150 * kMs);
   EXPECT_TRUE(resumed.ping);
   EXPECT_TRUE(resumed.changed);
@@ -53,24 +53,11 @@ TEST(WatchdogSupervisor, StopsWhenStaleResumesWhenFresh) {
   EXPECT_EQ(sup.withheld(), 3U);
 }
 
-// Confirms a beating but unhealthy loop gets no ping, and gets it back once healthy.
-TEST(WatchdogSupervisor, StopsWhenUnhealthy) {
-  FusionHeartbeat hb;
-  WatchdogSupervisor sup(hb, 500ms);
-  hb.beat(kT0, true);
-  EXPECT_TRUE(sup.tick(kT0 + 10 * kMs).ping);
-  hb.beat(kT0 + 50 * kMs, false);
-  const WatchdogDecision d = sup.tick(kT0 + 60 * kMs);
-  EXPECT_FALSE(d.ping);
-  EXPECT_EQ(d.state, FusionState::kUnhealthy);
-  hb.set_healthy(true);
-  EXPECT_TRUE(sup.tick(kT0 + 70 * kMs).ping);
-}
-
-// Confirms stale wins over unhealthy, and a beat "from the future" counts as fresh.
+// Confirms the rule's edges, and a beat "from the future" counts as fresh.
 TEST(WatchdogSupervisor, DecisionRule) {
-  EXPECT_EQ(decide_watchdog(kT0, false, kT0 + 900 * kMs, 500ms).state, FusionState::kStale);
-  const WatchdogDecision future = decide_watchdog(kT0, true, kT0 - kMs, 500ms);
+  EXPECT_EQ(decide_watchdog(kT0, kT0 + 900 * kMs, 500ms).state, FusionState::kStale);
+  EXPECT_EQ(decide_watchdog(0, kT0, 500ms).state, FusionState::kNotStarted);
+  const WatchdogDecision future = decide_watchdog(kT0, kT0 - kMs, 500ms);
   EXPECT_TRUE(future.ping);
   EXPECT_EQ(future.heartbeat_age_ns, 0);
 }
@@ -79,7 +66,7 @@ TEST(WatchdogSupervisor, DecisionRule) {
 TEST(WatchdogSupervisor, DescribeNamesAgeAndLimit) {
   FusionHeartbeat hb;
   WatchdogSupervisor sup(hb, 500ms);
-  hb.beat(kT0, true);
+  hb.beat(kT0);
   const WatchdogDecision d = sup.tick(kT0 + 612 * kMs);
   EXPECT_EQ(sup.describe(d),
             "fusion loop stale: last heartbeat 612 ms ago (limit 500 ms); withholding "
@@ -95,7 +82,7 @@ TEST(WatchdogSupervisor, EndToEndWithFakeSystemd) {
   WatchdogSupervisor sup(hb, 500ms);
   const Notifier notifier;
   std::thread fusion([&hb] {
-    for (int i = 1; i <= 5; ++i) hb.beat(kT0 + i * 10 * kMs, true);  // beats up to t0 + 50 ms
+    for (int i = 1; i <= 5; ++i) hb.beat(kT0 + i * 10 * kMs);  // beats up to t0 + 50 ms
   });
   fusion.join();
   for (const MonoTimeNs t : {kT0 + 100 * kMs, kT0 + 400 * kMs, kT0 + 700 * kMs, kT0 + 900 * kMs}) {

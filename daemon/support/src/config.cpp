@@ -311,12 +311,15 @@ ConfigErrors check_consistency(const Config& config, const YamlReader* reader) {
             fmt::format("required key missing: {}", why));
     }
   }
-  const std::string& silenced = config.fault_injection.silence_sensor;
-  if (!silenced.empty() && c.usable({"fault_injection.silence_sensor"}) &&
-      std::none_of(config.sensors.begin(), config.sensors.end(),
-                   [&](const SensorConfig& s) { return s.name == silenced; })) {
-    c.add(ConfigErrorKind::kInconsistent, "fault_injection.silence_sensor",
-          fmt::format("no sensor is named '{}'", silenced));
+  const FaultInjectionConfig& fi = config.fault_injection;
+  for (const auto& [key, named] :
+       {std::pair{"fault_injection.silence_sensor", &fi.silence_sensor},
+        std::pair{"fault_injection.future_stamps_sensor", &fi.future_stamps_sensor}}) {
+    if (!named->empty() && c.usable({key}) &&
+        std::none_of(config.sensors.begin(), config.sensors.end(),
+                     [&](const SensorConfig& s) { return s.name == *named; })) {
+      c.add(ConfigErrorKind::kInconsistent, key, fmt::format("no sensor is named '{}'", *named));
+    }
   }
   return errors;
 }
@@ -422,6 +425,13 @@ std::vector<std::string> assumptions(const Config& config) {
     out.push_back(fmt::format("fault injection (tests only): sensor '{}' goes silent after {} s",
                               config.fault_injection.silence_sensor,
                               format_number(config.fault_injection.silence_sensor_after_s)));
+  }
+  if (!config.fault_injection.future_stamps_sensor.empty()) {
+    out.push_back(fmt::format(
+        "fault injection (tests only): sensor '{}' stamps its batches {} s ahead for {} s",
+        config.fault_injection.future_stamps_sensor,
+        format_number(config.fault_injection.future_stamps_s),
+        format_number(config.fault_injection.future_stamps_for_s)));
   }
   if (config.fault_injection.fusion_stall_after_s > 0.0) {
     out.push_back(

@@ -12,13 +12,11 @@ std::string_view to_string(FusionState state) {
       return "fresh";
     case FusionState::kStale:
       return "stale";
-    case FusionState::kUnhealthy:
-      return "unhealthy";
   }
   return "?";
 }
 
-WatchdogDecision decide_watchdog(MonoTimeNs last_beat_ns, bool healthy, MonoTimeNs now_ns,
+WatchdogDecision decide_watchdog(MonoTimeNs last_beat_ns, MonoTimeNs now_ns,
                                  std::chrono::nanoseconds stall_limit) {
   WatchdogDecision d;
   if (last_beat_ns <= 0) {
@@ -28,8 +26,6 @@ WatchdogDecision decide_watchdog(MonoTimeNs last_beat_ns, bool healthy, MonoTime
   d.heartbeat_age_ns = now_ns > last_beat_ns ? now_ns - last_beat_ns : 0;
   if (d.heartbeat_age_ns > stall_limit.count()) {
     d.state = FusionState::kStale;
-  } else if (!healthy) {
-    d.state = FusionState::kUnhealthy;
   } else {
     d.state = FusionState::kFresh;
     d.ping = true;
@@ -38,10 +34,7 @@ WatchdogDecision decide_watchdog(MonoTimeNs last_beat_ns, bool healthy, MonoTime
 }
 
 WatchdogDecision WatchdogSupervisor::tick(MonoTimeNs now_ns) {
-  // Read the beat first: a beat stored after it with a new healthy flag is only fresher.
-  const MonoTimeNs last = heartbeat_.last_beat_ns();
-  const bool healthy = heartbeat_.healthy();
-  WatchdogDecision d = decide_watchdog(last, healthy, now_ns, stall_limit_);
+  WatchdogDecision d = decide_watchdog(heartbeat_.last_beat_ns(), now_ns, stall_limit_);
   d.changed = d.state != state_;
   state_ = d.state;
   if (d.ping) {
@@ -66,11 +59,6 @@ std::string WatchdogSupervisor::describe(const WatchdogDecision& d) const {
           "fusion loop stale: last heartbeat {:.0f} ms ago (limit {:.0f} ms); withholding "
           "WATCHDOG=1",
           age_ms, limit_ms);
-    case FusionState::kUnhealthy:
-      return fmt::format(
-          "fusion loop reports unhealthy (last heartbeat {:.0f} ms ago); "
-          "withholding WATCHDOG=1",
-          age_ms);
   }
   return "?";
 }

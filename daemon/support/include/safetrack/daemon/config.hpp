@@ -28,6 +28,7 @@
 #include "safetrack/core/param_archive.hpp"
 #include "safetrack/core/prediction.hpp"
 #include "safetrack/core/safety_decision.hpp"
+#include "safetrack/core/safety_policy.hpp"
 #include "safetrack/core/types.hpp"
 #include "safetrack/daemon/config_archive.hpp"
 #include "safetrack/drivers/hokuyo/hokuyo_driver.hpp"
@@ -391,6 +392,9 @@ struct FaultInjectionConfig {
   std::string silence_sensor;  ///< name of a sensor to silence; empty = none
   double silence_sensor_after_s{0.0};
   double odometry_jump_after_s{0.0};
+  std::string future_stamps_sensor;  ///< name of a sensor whose batches are stamped ahead
+  double future_stamps_s{0.0};
+  double future_stamps_for_s{0.0};
 
   template <typename Archive>
   void serialize(Archive& a) {
@@ -402,6 +406,13 @@ struct FaultInjectionConfig {
       "tests only: when the named sensor goes silent [s]");
     a("odometry_jump_after_s", odometry_jump_after_s, Bounds{0.0},
       "tests only: > 0 adds one implausible 5 m jump to the odometry after this long [s]");
+    a("future_stamps_sensor", future_stamps_sensor, kAny,
+      "tests only: this sensor's batches arrive stamped future_stamps_s ahead (a driver clock "
+      "that jumped) for the first future_stamps_for_s");
+    a("future_stamps_s", future_stamps_s, Bounds{0.0, 1e7},
+      "tests only: how far ahead the named sensor's batches are stamped [s]");
+    a("future_stamps_for_s", future_stamps_for_s, Bounds{0.0},
+      "tests only: for how long after the start the named sensor's stamps run ahead [s]");
   }
 };
 
@@ -409,6 +420,7 @@ struct FaultInjectionConfig {
 struct SafetyConfig {
   PredictionParams prediction;
   SafetyDecisionParams decision{without_required_plan()};
+  SafetyPolicyParams policy;
   ArmEnvelopeParams arm;  ///< used when a urdf is given
   ipc::can::CanParams can;
 
@@ -416,6 +428,7 @@ struct SafetyConfig {
   void serialize(Archive& a) {
     a.nested("prediction", prediction);
     a.nested("decision", decision);
+    a.nested("policy", policy);
     a.nested("arm", arm);
     a.nested("can", can);
   }

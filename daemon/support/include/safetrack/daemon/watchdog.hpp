@@ -3,13 +3,16 @@
 //
 //   fusion thread                          supervisor (main thread)
 //   -------------                          ------------------------
-//   each cycle: heartbeat.beat(now, ok)    every watchdog_interval():
-//   (two atomic stores, no I/O)              d = supervisor.tick(mono_now_ns())
+//   each cycle: heartbeat.beat(now)        every watchdog_interval():
+//   (one atomic store, no I/O)               d = supervisor.tick(mono_now_ns())
 //                                            if (d.ping) notifier.watchdog();
 //                                            if (d.changed) log d's state
 //
-// WATCHDOG=1 goes out only while the last beat is at most `fusion.watchdog_stall_ms` old and the
-// loop reported itself healthy; otherwise systemd's WatchdogSec= runs out and it restarts us.
+// WATCHDOG=1 means "the fusion loop is alive and deciding": it goes out while the last beat is at
+// most `fusion.watchdog_stall_ms` old, whatever the loop decided; otherwise systemd's
+// WatchdogSec= runs out and it restarts us. A stale, missing or blind sensor is not a reason to
+// restart: the loop answers it with the fail-safe command (and a restart would only start over
+// without data).
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -23,31 +26,21 @@ namespace safetrack::daemon {
 /// What the fusion loop publishes about itself. Lock-free; one writer (the fusion thread).
 class FusionHeartbeat {
  public:
-  /// @concurrent fusion thread only. No I/O, no allocation, no locks.
-  void beat(MonoTimeNs now_ns, bool healthy) noexcept {
-    healthy_.store(healthy, std::memory_order_relaxed);
-    last_beat_ns_.store(now_ns, std::memory_order_release);
-  }
-  /// @concurrent fusion thread only: reports unhealthy without beating.
-  void set_healthy(bool healthy) noexcept { healthy_.store(healthy, std::memory_order_release); }
+  /// @concurrent fusion thread only, once per decided cycle. No I/O, no allocation, no locks.
+  void beat(MonoTimeNs now_ns) noexcept { last_beat_ns_.store(now_ns, std::memory_order_release); }
 
   /// @concurrent any thread. 0 = never beaten.
   MonoTimeNs last_beat_ns() const noexcept { return last_beat_ns_.load(std::memory_order_acquire); }
-  /// @concurrent any thread.
-  bool healthy() const noexcept { return healthy_.load(std::memory_order_acquire); }
 
  private:
   static_assert(std::atomic<MonoTimeNs>::is_always_lock_free);
-  static_assert(std::atomic<bool>::is_always_lock_free);
   std::atomic<MonoTimeNs> last_beat_ns_{0};
-  std::atomic<bool> healthy_{false};
 };
 
 enum class FusionState {
   kNotStarted,  ///< no beat yet
-  kFresh,       ///< beat recent enough and healthy: ping
+  kFresh,       ///< beat recent enough: ping
   kStale,       ///< last beat older than the stall limit
-  kUnhealthy,   ///< beating, but the loop says it is unhealthy
 };
 std::string_view to_string(FusionState state);
 
@@ -58,9 +51,9 @@ struct WatchdogDecision {
   bool changed{false};  ///< state differs from the previous tick: log it
 };
 
-/// The pure rule: ping iff there was a beat, its age is <= stall_limit and the loop is healthy.
+/// The pure rule: ping iff there was a beat and its age is <= stall_limit.
 /// A beat "from the future" (impossible on one monotonic clock) counts as age 0.
-WatchdogDecision decide_watchdog(MonoTimeNs last_beat_ns, bool healthy, MonoTimeNs now_ns,
+WatchdogDecision decide_watchdog(MonoTimeNs last_beat_ns, MonoTimeNs now_ns,
                                  std::chrono::nanoseconds stall_limit);
 
 /// Decides each tick whether to send WATCHDOG=1, and notices state changes for the log.

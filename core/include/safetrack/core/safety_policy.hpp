@@ -1,0 +1,169 @@
+#pragma once
+// The safety policy: which fail-safe causes (safety_decision.hpp) the daemon's cycle raises, from
+// what it knows about its sensors, its robot inputs, the tracking core's overflows, its own
+// timing and the clock. The daemon only gathers these facts; every judgement is here.
+//
+// Sensors. A sensor that has never delivered a valid batch is kWaiting; one whose newest batch is
+// older than its deadline is kStale; the driver's own verdict (kBlind, kFaulted) wins over both.
+// A required sensor in any state but kOk raises its cause: kWaiting -> kCauseStartup, kStale ->
+// kCauseRequiredSensorStale, kBlind -> kCauseRequiredSensorBlind, kFaulted ->
+// kCauseRequiredSensorFaulted. There is no grace period after the start: nothing is fresh before
+// it was seen.
+//
+// Inputs (odometry, joint states, plan), when enabled: not seen yet -> kCauseStartup; odometry or
+// joint states older than their deadline -> kCauseOdometryStale / kCauseJointStateStale (a stale
+// plan is the decision's to judge: it is then absent, kCauseMissingPlan with plan_required);
+// several writers -> kCauseInputConflict.
+//
+// Clock. Every stamp is compared with now: one more than max_stamp_lead_ms ahead is from another
+// clock or a clock that jumped, and is refused (admit_stamp) before it becomes a sensor's newest
+// stamp or an input's; one within the lead is clamped to now, so a lead never makes data look
+// fresher than it is. A stamp ahead that reaches the policy all the same counts as stale (it says
+// nothing about when the data was taken) and is reported as kStampAhead.
+//
+// Latency. The age of the data behind the decision is now - the oldest of the required sensors'
+// newest batch stamps (the acquisition stamps the drivers give), i.e. the age of the oldest
+// picture the decision relies on; over reaction_time_s -> kCauseLatencyExceeded. The caller
+// passes as `now` the time just before its decision, so the age covers sensing, the ring,
+// fusion, tracking and prediction.
+//
+// Cycle timing. Whole missed periods, and a previous cycle that took longer than its period
+// (late without skipping a deadline), raise kCauseFusionOverrun.
+//
+// Overflows. Any cluster, track, hypothesis or association-candidate overflow in this cycle
+// raises kCauseCapacityOverflow: an obstacle that never became a track is not decided on.
+//
+// Numerics. A non-finite value the caller found on the way to the decision raises
+// kCauseNonFinite.
+//
+// Pure, allocation-free, deterministic.
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string_view>
+
+#include "safetrack/core/param_archive.hpp"
+#include "safetrack/core/types.hpp"
+
+namespace safetrack {
+
+/// The driver's own verdict on its sensor (device status, plausibility of the returns).
+enum class SensorCondition : std::uint8_t {
+  kOk = 0,
+  kBlind,    ///< delivers, but too little to be trusted (no returns, blocked near field)
+  kFaulted,  ///< the device reports an error
+};
+
+/// A sensor's state as health reports it.
+enum class SensorVerdict : std::uint8_t {
+  kOk = 0,
+  kWaiting,     ///< no valid batch since start
+  kStale,       ///< newest batch older than the deadline
+  kBlind,       ///< SensorCondition::kBlind
+  kFaulted,     ///< SensorCondition::kFaulted
+  kStampAhead,  ///< newest stamp ahead of now beyond the allowed lead
+};
+std::string_view sensor_verdict_name(SensorVerdict verdict);
+
+/// An input's state as health reports it.
+enum class InputVerdict : std::uint8_t {
+  kDisabled = 0,
+  kOk,
+  kWaiting,     ///< enabled, nothing accepted since start
+  kStale,       ///< newest older than the deadline
+  kStampAhead,  ///< newest stamp ahead of now beyond the allowed lead
+  kConflict,    ///< several writers
+};
+std::string_view input_verdict_name(InputVerdict verdict);
+
+struct SafetyPolicyParams {
+  double max_stamp_lead_ms{5.0};  ///< a stamp further ahead of now is refused [ms]
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("max_stamp_lead_ms", max_stamp_lead_ms, Bounds{0.0, 100.0},
+      "a sensor batch or robot input stamped further ahead of the host clock is refused "
+      "(counted, named in health); one within it is taken as stamped now [ms]");
+  }
+};
+
+struct PolicySensor {
+  bool required{true};
+  bool seen{false};               ///< delivered a valid batch since start
+  MonoTimeNs newest_stamp_ns{0};  ///< acquisition stamp of the newest accepted batch
+  MonoTimeNs deadline_ns{0};      ///< stale when the newest batch is older
+  SensorCondition condition{SensorCondition::kOk};
+};
+
+struct PolicyInput {
+  bool enabled{false};
+  bool seen{false};           ///< a valid sample accepted since start
+  MonoTimeNs stamp_ns{0};     ///< of the newest accepted sample
+  MonoTimeNs deadline_ns{0};  ///< stale when the newest sample is older
+  bool conflict{false};       ///< several writers of this robot's input
+};
+
+/// Overflows of the tracking core in this cycle (increments, not totals).
+struct PolicyOverflows {
+  std::uint64_t clusters{0};
+  std::uint64_t tracks{0};
+  std::uint64_t hypotheses{0};
+  std::uint64_t candidates{0};
+};
+
+struct SafetyPolicyInput {
+  MonoTimeNs now_ns{0};         ///< just before the decision
+  double reaction_time_s{0.1};  ///< SafetyDecisionParams::reaction_time_s [s]
+  std::span<const PolicySensor> sensors;
+  PolicyInput odometry;
+  PolicyInput joint_states;
+  PolicyInput plan;
+  PolicyOverflows overflows;
+  std::uint64_t missed_periods{0};  ///< deadlines the cycle timer skipped before this cycle
+  MonoTimeNs previous_cycle_ns{0};  ///< how long the previous cycle took
+  MonoTimeNs period_ns{0};          ///< the cycle period
+  bool non_finite{false};           ///< a non-finite value on the way to the decision
+};
+
+/// Overflow kinds, as bits of SafetyPolicyOutput::overflows.
+enum PolicyOverflowBit : std::uint8_t {
+  kOverflowClusters = 1U << 0,
+  kOverflowTracks = 1U << 1,
+  kOverflowHypotheses = 1U << 2,
+  kOverflowCandidates = 1U << 3,
+};
+
+struct SafetyPolicyOutput {
+  std::uint32_t causes{0};  ///< FailSafeCause bits
+  InputVerdict odometry{InputVerdict::kDisabled};
+  InputVerdict joint_states{InputVerdict::kDisabled};
+  InputVerdict plan{InputVerdict::kDisabled};
+  bool required_sensors_ok{false};   ///< every required sensor kOk
+  bool optional_sensor_down{false};  ///< an optional sensor not kOk (degraded)
+  std::uint8_t overflows{0};         ///< PolicyOverflowBit of this cycle
+  bool overrun_missed{false};        ///< whole periods were missed
+  bool overrun_late{false};          ///< the previous cycle took longer than its period
+  /// Oldest of the newest batch stamps of the sensors in state kOk: the data the decision uses
+  /// (0: none).
+  MonoTimeNs data_stamp_ns{0};
+  /// now - the oldest newest-batch stamp of the required sensors seen (0: none seen) [ns].
+  MonoTimeNs data_age_ns{0};
+  std::size_t oldest_sensor{0};  ///< the required sensor behind data_age_ns
+};
+
+/// The stamp to keep for data stamped `stamp_ns` arriving at `now_ns`: nullopt when it is more
+/// than `max_lead_ns` ahead (refuse it), else min(stamp_ns, now_ns).
+std::optional<MonoTimeNs> admit_stamp(MonoTimeNs stamp_ns, MonoTimeNs now_ns,
+                                      MonoTimeNs max_lead_ns);
+
+/// max_stamp_lead_ms in ns.
+MonoTimeNs max_stamp_lead_ns(const SafetyPolicyParams& params);
+
+/// One cycle's verdict. `sensor_states` receives one verdict per input sensor (its size must be
+/// at least input.sensors.size(); extra entries are left alone).
+SafetyPolicyOutput evaluate_safety_policy(const SafetyPolicyParams& params,
+                                          const SafetyPolicyInput& input,
+                                          std::span<SensorVerdict> sensor_states);
+
+}  // namespace safetrack

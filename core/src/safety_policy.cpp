@@ -1,0 +1,185 @@
+#include "safetrack/core/safety_policy.hpp"
+
+#include <cmath>
+
+#include "safetrack/core/safety_decision.hpp"
+
+namespace safetrack {
+
+std::string_view sensor_verdict_name(SensorVerdict verdict) {
+  switch (verdict) {
+    case SensorVerdict::kOk:
+      return "ok";
+    case SensorVerdict::kWaiting:
+      return "waiting";
+    case SensorVerdict::kStale:
+      return "stale";
+    case SensorVerdict::kBlind:
+      return "blind";
+    case SensorVerdict::kFaulted:
+      return "faulted";
+    case SensorVerdict::kStampAhead:
+      return "stamp_ahead";
+  }
+  return "unknown";
+}
+
+std::string_view input_verdict_name(InputVerdict verdict) {
+  switch (verdict) {
+    case InputVerdict::kDisabled:
+      return "disabled";
+    case InputVerdict::kOk:
+      return "ok";
+    case InputVerdict::kWaiting:
+      return "waiting";
+    case InputVerdict::kStale:
+      return "stale";
+    case InputVerdict::kStampAhead:
+      return "stamp_ahead";
+    case InputVerdict::kConflict:
+      return "conflict";
+  }
+  return "unknown";
+}
+
+std::optional<MonoTimeNs> admit_stamp(MonoTimeNs stamp_ns, MonoTimeNs now_ns,
+                                      MonoTimeNs max_lead_ns) {
+  // Written so that no stamp, however far ahead, can overflow the comparison.
+  if (stamp_ns > now_ns && stamp_ns - now_ns > max_lead_ns) return std::nullopt;
+  return stamp_ns < now_ns ? stamp_ns : now_ns;
+}
+
+MonoTimeNs max_stamp_lead_ns(const SafetyPolicyParams& params) {
+  return static_cast<MonoTimeNs>(std::llround(params.max_stamp_lead_ms * 1e6));
+}
+
+namespace {
+
+bool ahead(MonoTimeNs stamp_ns, MonoTimeNs now_ns, MonoTimeNs max_lead_ns) {
+  return stamp_ns > now_ns && stamp_ns - now_ns > max_lead_ns;
+}
+
+/// now - stamp, never negative (a stamp within the lead counts as now).
+MonoTimeNs age(MonoTimeNs stamp_ns, MonoTimeNs now_ns) {
+  return stamp_ns < now_ns ? now_ns - stamp_ns : 0;
+}
+
+SensorVerdict judge(const PolicySensor& s, MonoTimeNs now_ns, MonoTimeNs max_lead_ns) {
+  // The driver's verdict wins: a blind sensor's fresh batches say nothing about its sector.
+  if (s.condition == SensorCondition::kFaulted) return SensorVerdict::kFaulted;
+  if (s.condition == SensorCondition::kBlind) return SensorVerdict::kBlind;
+  if (!s.seen) return SensorVerdict::kWaiting;
+  if (ahead(s.newest_stamp_ns, now_ns, max_lead_ns)) return SensorVerdict::kStampAhead;
+  if (age(s.newest_stamp_ns, now_ns) > s.deadline_ns) return SensorVerdict::kStale;
+  return SensorVerdict::kOk;
+}
+
+InputVerdict judge(const PolicyInput& in, MonoTimeNs now_ns, MonoTimeNs max_lead_ns) {
+  if (!in.enabled) return InputVerdict::kDisabled;
+  // A conflict first: with two writers even a fresh sample may be the other robot's.
+  if (in.conflict) return InputVerdict::kConflict;
+  if (!in.seen) return InputVerdict::kWaiting;
+  if (ahead(in.stamp_ns, now_ns, max_lead_ns)) return InputVerdict::kStampAhead;
+  if (age(in.stamp_ns, now_ns) > in.deadline_ns) return InputVerdict::kStale;
+  return InputVerdict::kOk;
+}
+
+std::uint32_t sensor_cause(SensorVerdict v) {
+  switch (v) {
+    case SensorVerdict::kOk:
+      return 0;
+    case SensorVerdict::kWaiting:
+      return kCauseStartup;
+    case SensorVerdict::kStale:
+    case SensorVerdict::kStampAhead:
+      return kCauseRequiredSensorStale;
+    case SensorVerdict::kBlind:
+      return kCauseRequiredSensorBlind;
+    case SensorVerdict::kFaulted:
+      return kCauseRequiredSensorFaulted;
+  }
+  return kCauseRequiredSensorFaulted;
+}
+
+/// `stale_cause`: the cause of a stale (or ahead) sample; 0 when staleness is not the policy's.
+std::uint32_t input_cause(InputVerdict v, std::uint32_t stale_cause) {
+  switch (v) {
+    case InputVerdict::kDisabled:
+    case InputVerdict::kOk:
+      return 0;
+    case InputVerdict::kWaiting:
+      return kCauseStartup;
+    case InputVerdict::kStale:
+    case InputVerdict::kStampAhead:
+      return stale_cause;
+    case InputVerdict::kConflict:
+      return kCauseInputConflict;
+  }
+  return kCauseInputConflict;
+}
+
+}  // namespace
+
+SafetyPolicyOutput evaluate_safety_policy(const SafetyPolicyParams& params,
+                                          const SafetyPolicyInput& input,
+                                          std::span<SensorVerdict> sensor_states) {
+  SafetyPolicyOutput out;
+  const MonoTimeNs now = input.now_ns;
+  const MonoTimeNs lead = max_stamp_lead_ns(params);
+  out.required_sensors_ok = true;
+  bool have_oldest = false;
+  MonoTimeNs oldest_required = 0;
+  for (std::size_t i = 0; i < input.sensors.size(); ++i) {
+    const PolicySensor& s = input.sensors[i];
+    const SensorVerdict v = judge(s, now, lead);
+    if (i < sensor_states.size()) sensor_states[i] = v;
+    if (v == SensorVerdict::kOk &&
+        (out.data_stamp_ns == 0 || s.newest_stamp_ns < out.data_stamp_ns)) {
+      out.data_stamp_ns = s.newest_stamp_ns;
+    }
+    if (s.required) {
+      out.causes |= sensor_cause(v);
+      if (v != SensorVerdict::kOk) out.required_sensors_ok = false;
+      // A stamp ahead tells nothing about the data's age; it is already a cause above.
+      if (s.seen && v != SensorVerdict::kStampAhead &&
+          (!have_oldest || s.newest_stamp_ns < oldest_required)) {
+        have_oldest = true;
+        oldest_required = s.newest_stamp_ns;
+        out.oldest_sensor = i;
+      }
+    } else if (v != SensorVerdict::kOk) {
+      out.optional_sensor_down = true;
+    }
+  }
+  if (input.sensors.empty()) out.required_sensors_ok = false;  // nothing sees anything
+
+  if (have_oldest) {
+    out.data_age_ns = age(oldest_required, now);
+    // Compared in seconds as configured; NaN or a negative bound cannot pass.
+    const double age_s = 1e-9 * static_cast<double>(out.data_age_ns);
+    if (!(age_s <= input.reaction_time_s)) out.causes |= kCauseLatencyExceeded;
+  }
+
+  out.odometry = judge(input.odometry, now, lead);
+  out.joint_states = judge(input.joint_states, now, lead);
+  out.plan = judge(input.plan, now, lead);
+  out.causes |= input_cause(out.odometry, kCauseOdometryStale);
+  out.causes |= input_cause(out.joint_states, kCauseJointStateStale);
+  out.causes |= input_cause(out.plan, 0U);
+
+  out.overrun_missed = input.missed_periods > 0;
+  out.overrun_late = input.period_ns > 0 && input.previous_cycle_ns > input.period_ns;
+  if (out.overrun_missed || out.overrun_late) out.causes |= kCauseFusionOverrun;
+
+  const PolicyOverflows& o = input.overflows;
+  if (o.clusters > 0) out.overflows |= kOverflowClusters;
+  if (o.tracks > 0) out.overflows |= kOverflowTracks;
+  if (o.hypotheses > 0) out.overflows |= kOverflowHypotheses;
+  if (o.candidates > 0) out.overflows |= kOverflowCandidates;
+  if (out.overflows != 0) out.causes |= kCauseCapacityOverflow;
+
+  if (input.non_finite) out.causes |= kCauseNonFinite;
+  return out;
+}
+
+}  // namespace safetrack
