@@ -288,6 +288,8 @@ safety:
       rear_m: 0.4  # robot base origin to the footprint's rear, [-10, 10] m
       left_m: 0.3  # robot base origin to the footprint's left, [-10, 10] m
       right_m: 0.3  # robot base origin to the footprint's right, [-10, 10] m
+  policy:
+    max_stamp_lead_ms: 5  # a batch or input stamped further ahead of the clock is refused, [0, 100] ms
   arm:                    # the arm's links (urdf) swept with the footprint, as discs from above
     enabled: true         # false: the footprint alone
     padding_m: 0.05       # the discs are grown by this, [0, 1] m
@@ -318,3 +320,7 @@ fault_injection:
   silence_sensor: ""      # a sensor name: it stops delivering after silence_sensor_after_s (lost-sensor test)
   silence_sensor_after_s: 0
   odometry_jump_after_s: 0 # > 0: one implausible 5 m odometry jump after this long (health test)
+  future_stamps_sensor: "" # a sensor name: its batches are stamped future_stamps_s ahead (clock test)
+  future_stamps_s: 0
+  future_stamps_after_s: 0
+  future_stamps_for_s: 0

@@ -613,8 +613,10 @@ void Daemon::fusion_loop() {
   const double jump_after_s = config_.fault_injection.odometry_jump_after_s;
   const FaultInjectionConfig& fi = config_.fault_injection;
   const auto future_lead_ns = static_cast<MonoTimeNs>(fi.future_stamps_s * 1e9);
+  const MonoTimeNs future_from_ns =
+      epoch_ns_ + static_cast<MonoTimeNs>(fi.future_stamps_after_s * 1e9);
   const MonoTimeNs future_until_ns =
-      epoch_ns_ + static_cast<MonoTimeNs>(fi.future_stamps_for_s * 1e9);
+      future_from_ns + static_cast<MonoTimeNs>(fi.future_stamps_for_s * 1e9);
   bool jumped = false;
   Pose2D last_pose;
   bool have_pose = false;
@@ -641,8 +643,8 @@ void Daemon::fusion_loop() {
     cycle.begin();
     for (auto& sensor_ptr : sensors_) {
       Sensor& s = *sensor_ptr;
-      const bool stamps_run_ahead =
-          s.config.name == fi.future_stamps_sensor && now < future_until_ns;
+      const bool stamps_run_ahead = s.config.name == fi.future_stamps_sensor &&
+                                    now >= future_from_ns && now < future_until_ns;
       s.ring->consume_all([&](std::span<const std::byte> bytes) {
         BatchHeader h;
         if (bytes.size() < sizeof h) {
@@ -1403,8 +1405,11 @@ int Daemon::run_until_stopped() {
     }
     const WatchdogDecision decision = supervisor.tick(now);
     if (!ready_sent && heartbeat_.last_beat_ns() != 0) {
-      // READY once every sensor thread runs and the fusion loop has completed a cycle.
-      (void)notifier.ready(fmt::format("tracking with {} sensor(s)", sensors_.size()));
+      // READY: the safety output is live, i.e. the fusion loop has decided once, whatever it
+      // decided (until every required sensor and input has delivered, that is the fail-safe
+      // command with reason startup, and health says what it is waiting for).
+      (void)notifier.ready(
+          fmt::format("safety output live, {} sensor(s) configured", sensors_.size()));
       ready_sent = true;
       log_->info("ready");
     }

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "child_process.hpp"
@@ -50,9 +51,53 @@ struct DaemonFixture : ::testing::Test {
                         << "    mount: {x_m: 0.4, y_m: 0.3, z_m: 0.2, yaw_deg: 45}\n"
                         << "  - name: rear_right\n    type: sim_lidar\n    rate_hz: 15\n"
                         << "    mount: {x_m: -0.4, y_m: -0.3, z_m: 0.2, yaw_deg: -135}\n"
+                        << rear_right_extra
                         << "simulation: {scenario: walk_around, duration_s: 0}\n"
-                        << extra;
+                        << safety << extra;
     return path;
+  }
+
+  /// What a run of the daemon with a config said: `commands` safety commands (in the order
+  /// they were decided) and `health_samples` health samples, heard over DDS, and its log.
+  struct Heard {
+    std::vector<nlohmann::json> commands;
+    std::vector<nlohmann::json> health;
+    std::string log;
+  };
+  Heard run_and_listen(const std::filesystem::path& config, const std::string& robot, int domain,
+                       int commands, int health_samples) {
+    const auto echo_args = [&](const char* topic, int count) {
+      return std::vector<std::string>{"--topic",     topic,
+                                      "--robot-id",  robot,
+                                      "--domain",    std::to_string(domain),
+                                      "--count",     std::to_string(count),
+                                      "--timeout-s", "40"};
+    };
+    ChildProcess daemon(SAFETRACKD_PATH, {"--config", config.string()}, dds_env(), dir,
+                        "safetrackd");
+    ChildProcess echo(SAFETRACK_ECHO_PATH, echo_args("safety", commands), dds_env(), dir, "echo");
+    ChildProcess health(SAFETRACK_ECHO_PATH, echo_args("health", health_samples), dds_env(), dir,
+                        "health");
+    EXPECT_TRUE(echo.wait_for_exit(50s).has_value());
+    EXPECT_TRUE(health.wait_for_exit(50s).has_value());
+    daemon.send_signal(SIGTERM);
+    EXPECT_TRUE(daemon.wait_for_exit(10s).has_value());
+    Heard heard{sorted_commands(echo.stdout_text()), json_lines(health.stdout_text()),
+                daemon.stdout_text() + daemon.stderr_text()};
+    EXPECT_EQ(heard.commands.size(), static_cast<std::size_t>(commands)) << echo.stderr_text();
+    EXPECT_EQ(heard.health.size(), static_cast<std::size_t>(health_samples))
+        << health.stderr_text();
+    return heard;
+  }
+
+  /// The safety commands of a safetrack-echo run, in the order they were decided.
+  static std::vector<nlohmann::json> sorted_commands(const std::string& text) {
+    auto samples = json_lines(text);
+    std::sort(samples.begin(), samples.end(), [](const auto& a, const auto& b) {
+      return a.at("stamp_ns").template get<std::int64_t>() <
+             b.at("stamp_ns").template get<std::int64_t>();
+    });
+    return samples;
   }
 
   std::map<std::string, std::string> dds_env() const {
@@ -69,6 +114,14 @@ struct DaemonFixture : ::testing::Test {
   }
 
   std::filesystem::path dir;
+  /// More keys of the rear_right sensor (indented by 4).
+  std::string rear_right_extra;
+  /// The data behind a decision may be this old before latency_exceeded: 0.3 s here, not the
+  /// shipped 0.1 s, because sanitizer builds in CI run 5-15x slower (the 67 ms lidar period and
+  /// the 50 ms fusion period do not slow down, the processing does) and tests that expect RUN
+  /// must not flake on them. Not more: reaction_time_s is also part of T_r in S_p, and the walker
+  /// at 2.2 m must still allow RUN. Tests of the bound itself set their own.
+  std::string safety = "safety: {decision: {reaction_time_s: 0.3}}\n";
 };
 
 // Tracks published by the daemon arrive in another process, and they describe the simulated
@@ -197,12 +250,8 @@ TEST_F(DaemonFixture, SafetyCommandFailsSafeWhenARequiredSensorIsLost) {
   ASSERT_TRUE(echo.wait_for_exit(40s).has_value());
   daemon.send_signal(SIGTERM);
   ASSERT_TRUE(daemon.wait_for_exit(10s).has_value());
-  auto samples = json_lines(echo.stdout_text());
+  const auto samples = sorted_commands(echo.stdout_text());
   ASSERT_EQ(samples.size(), 100U) << echo.stderr_text();
-  std::sort(samples.begin(), samples.end(), [](const auto& a, const auto& b) {
-    return a.at("stamp_ns").template get<std::int64_t>() <
-           b.at("stamp_ns").template get<std::int64_t>();
-  });
   const auto first_run = std::find_if(samples.begin(), samples.end(),
                                       [](const auto& s) { return s.at("command") == "run"; });
   ASSERT_NE(first_run, samples.end()) << "never RUN while every sensor was fresh";
@@ -280,6 +329,154 @@ TEST_F(DaemonFixture, NotifiesSystemdAndStopsPingingWhenFusionStalls) {
   systemd.poll(100ms);
   EXPECT_GE(systemd.count("STOPPING=1"), 1U);
   EXPECT_NE(daemon.stderr_text().find("watchdog"), std::string::npos);
+}
+
+// Item 1 of issue 11: no RUN before data. A required sensor that never delivers (silenced from
+// the start; its 3 s deadline was, before, 3 s of RUN counted from the start) holds the output
+// in PROTECTIVE_STOP with reason startup from the first command on, while READY=1 says the
+// safety output is live and health says which sensor it waits for.
+TEST_F(DaemonFixture, StartsFailSafeUntilEveryRequiredSensorHasDelivered) {
+  testing::FakeSystemd systemd;
+  auto env = dds_env();
+  for (const std::string& kv : systemd.child_env(std::chrono::microseconds(400'000))) {
+    env[kv.substr(0, kv.find('='))] = kv.substr(kv.find('=') + 1);
+  }
+  const int domain = unique_domain(14);
+  const std::string robot = "it_startup_" + std::to_string(getpid());
+  rear_right_extra = "    deadline_ms: 3000\n";
+  const auto config = write_config(
+      robot, domain, "fault_injection: {silence_sensor: rear_right, silence_sensor_after_s: 0}\n");
+  // The readers first, so that they hear the first commands.
+  ChildProcess echo(SAFETRACK_ECHO_PATH,
+                    {"--topic", "safety", "--robot-id", robot, "--domain", std::to_string(domain),
+                     "--count", "60", "--timeout-s", "30"},
+                    dds_env(), dir, "echo");
+  ChildProcess health(SAFETRACK_ECHO_PATH,
+                      {"--topic", "health", "--robot-id", robot, "--domain", std::to_string(domain),
+                       "--count", "4", "--timeout-s", "30"},
+                      dds_env(), dir, "health");
+  std::this_thread::sleep_for(500ms);
+  ChildProcess daemon(SAFETRACKD_PATH, {"--config", config.string()}, env, dir, "safetrackd");
+  const auto ready = systemd.wait_for("READY=1", 20s);
+  ASSERT_TRUE(ready) << daemon.stderr_text();
+  EXPECT_NE(ready->value("STATUS").value_or("").find("safety output live"), std::string::npos);
+  // Read the notify socket all along, as systemd does (an unread queue blocks the sender).
+  const auto give_up = std::chrono::steady_clock::now() + 40s;
+  while ((echo.running() || health.running()) && std::chrono::steady_clock::now() < give_up) {
+    systemd.poll(50ms);
+  }
+  ASSERT_TRUE(echo.wait_for_exit(1s).has_value());
+  ASSERT_TRUE(health.wait_for_exit(1s).has_value());
+  daemon.send_signal(SIGTERM);
+  ASSERT_TRUE(daemon.wait_for_exit(10s).has_value());
+
+  const auto commands = sorted_commands(echo.stdout_text());
+  ASSERT_EQ(commands.size(), 60U) << echo.stderr_text();
+  EXPECT_EQ(commands.front().at("sequence_number").get<std::uint64_t>(), 1U)
+      << "the first command was not heard";
+  for (const auto& c : commands) {
+    EXPECT_EQ(c.at("command"), "protective_stop") << c.dump();
+    EXPECT_EQ(c.at("reason"), "startup") << c.dump();
+    EXPECT_FALSE(c.at("command") == "run" && c.at("data_stamp_ns").get<std::int64_t>() == 0)
+        << c.dump();
+  }
+  const auto samples = json_lines(health.stdout_text());
+  ASSERT_EQ(samples.size(), 4U) << health.stderr_text();
+  for (const auto& h : samples) {
+    EXPECT_EQ(h.at("state"), "fault") << h.dump();
+    EXPECT_EQ(h.at("sensors")[1].at("state"), "waiting") << h.dump();
+    const std::string messages = h.at("messages").dump();
+    const auto waiting = messages.find("startup: waiting for sensors ");
+    ASSERT_NE(waiting, std::string::npos) << h.dump();
+    EXPECT_NE(messages.find("'rear_right'", waiting), std::string::npos) << h.dump();
+  }
+}
+
+// Item 2 of issue 11: WATCHDOG=1 means "the fusion loop is alive and deciding". A required sensor
+// absent for 15 s is a fail-safe output, not a reason for systemd to restart the daemon: the
+// pings go on throughout and the command stays PROTECTIVE_STOP.
+TEST_F(DaemonFixture, KeepsPingingTheWatchdogWhileARequiredSensorIsAbsent) {
+  testing::FakeSystemd systemd;
+  auto env = dds_env();
+  for (const std::string& kv : systemd.child_env(std::chrono::microseconds(400'000))) {
+    env[kv.substr(0, kv.find('='))] = kv.substr(kv.find('=') + 1);
+  }
+  const int domain = unique_domain(15);
+  const std::string robot = "it_absent_" + std::to_string(getpid());
+  const auto config = write_config(
+      robot, domain, "fault_injection: {silence_sensor: rear_right, silence_sensor_after_s: 0}\n");
+  ChildProcess daemon(SAFETRACKD_PATH, {"--config", config.string()}, env, dir, "safetrackd");
+  ASSERT_TRUE(systemd.wait_for("READY=1", 20s)) << daemon.stderr_text();
+  ChildProcess echo(SAFETRACK_ECHO_PATH,
+                    {"--topic", "safety", "--robot-id", robot, "--domain", std::to_string(domain),
+                     "--timeout-s", "15"},
+                    dds_env(), dir, "echo");
+  // Five windows of 3 s: each must see pings (one every 200 ms is sent; systemd would restart
+  // the daemon after 400 ms without one). Read the socket all along, as systemd does.
+  for (int window = 0; window < 5; ++window) {
+    systemd.clear();
+    const auto until = std::chrono::steady_clock::now() + 3s;
+    while (std::chrono::steady_clock::now() < until) systemd.poll(50ms);
+    EXPECT_GT(systemd.count("WATCHDOG=1"), 0U) << "no ping in window " << window;
+  }
+  ASSERT_TRUE(echo.wait_for_exit(30s).has_value());
+  daemon.send_signal(SIGTERM);
+  ASSERT_TRUE(daemon.wait_for_exit(10s).has_value());
+  const auto commands = sorted_commands(echo.stdout_text());
+  ASSERT_GT(commands.size(), 100U) << echo.stderr_text();
+  for (const auto& c : commands) {
+    ASSERT_EQ(c.at("command"), "protective_stop") << c.dump();
+  }
+  EXPECT_EQ(daemon.stderr_text().find("withholding WATCHDOG=1"), std::string::npos)
+      << daemon.stderr_text();
+}
+
+// Item 13 of issue 11: a driver clock that jumps 10^6 s ahead for a second, then silence. The
+// batches stamped ahead are refused (named in health) and never become the sensor's newest stamp,
+// so the silence is seen: once stopped, the output never runs again.
+TEST_F(DaemonFixture, BatchesStampedAheadAreRefusedAndSilenceStillStops) {
+  const int domain = unique_domain(16);
+  const std::string robot = "it_ahead_" + std::to_string(getpid());
+  const auto config =
+      write_config(robot, domain,
+                   "fault_injection: {future_stamps_sensor: rear_right, future_stamps_s: 1000000,\n"
+                   "  future_stamps_after_s: 1.5, future_stamps_for_s: 1,\n"
+                   "  silence_sensor: rear_right, silence_sensor_after_s: 2.5}\n");
+  // 20 commands a second: 120 cover the start, the second stamped ahead and 2.5 s of silence.
+  const Heard heard = run_and_listen(config, robot, domain, 120, 10);
+  const auto& commands = heard.commands;
+  ASSERT_EQ(commands.size(), 120U);
+  const auto first_stale = std::find_if(commands.begin(), commands.end(), [](const auto& c) {
+    return c.at("reason") == "sensor_stale";
+  });
+  ASSERT_NE(first_stale, commands.end()) << "the refused stamps never made the sensor stale";
+  for (auto c = first_stale; c != commands.end(); ++c) {
+    EXPECT_EQ(c->at("command"), "protective_stop") << c->dump();
+  }
+  const auto named = std::count_if(heard.health.begin(), heard.health.end(), [](const auto& h) {
+    return h.at("messages").dump().find("ahead of the clock refused") != std::string::npos;
+  });
+  EXPECT_GT(named, 0) << heard.log;
+  EXPECT_NE(heard.log.find("sensor 'rear_right': "), std::string::npos) << heard.log;
+}
+
+// Item 10 of issue 11: the data behind each decision must be younger than
+// safety.decision.reaction_time_s; with a bound no lidar at 15 Hz can meet, every command is the
+// fail-safe one and health names the cause with the measured age.
+TEST_F(DaemonFixture, DataOlderThanTheReactionTimeFailsSafe) {
+  const int domain = unique_domain(17);
+  const std::string robot = "it_latency_" + std::to_string(getpid());
+  safety = "safety: {decision: {reaction_time_s: 0.005}}\n";
+  const Heard heard = run_and_listen(write_config(robot, domain), robot, domain, 60, 6);
+  const auto& commands = heard.commands;
+  ASSERT_EQ(commands.size(), 60U);
+  for (const auto& c : commands) EXPECT_EQ(c.at("command"), "protective_stop") << c.dump();
+  EXPECT_TRUE(std::any_of(commands.begin(), commands.end(), [](const auto& c) {
+    return c.at("reason") == "latency_exceeded";
+  })) << heard.log;
+  EXPECT_TRUE(std::any_of(heard.health.begin(), heard.health.end(), [](const auto& h) {
+    return h.at("messages").dump().find("latency exceeded") != std::string::npos;
+  })) << heard.log;
 }
 
 // SIGINT and SIGTERM stop the daemon cleanly, with its final counters in the log.

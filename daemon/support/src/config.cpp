@@ -427,11 +427,13 @@ std::vector<std::string> assumptions(const Config& config) {
                               format_number(config.fault_injection.silence_sensor_after_s)));
   }
   if (!config.fault_injection.future_stamps_sensor.empty()) {
-    out.push_back(fmt::format(
-        "fault injection (tests only): sensor '{}' stamps its batches {} s ahead for {} s",
-        config.fault_injection.future_stamps_sensor,
-        format_number(config.fault_injection.future_stamps_s),
-        format_number(config.fault_injection.future_stamps_for_s)));
+    out.push_back(
+        fmt::format("fault injection (tests only): sensor '{}' stamps its batches {} s ahead from "
+                    "{} s for {} s",
+                    config.fault_injection.future_stamps_sensor,
+                    format_number(config.fault_injection.future_stamps_s),
+                    format_number(config.fault_injection.future_stamps_after_s),
+                    format_number(config.fault_injection.future_stamps_for_s)));
   }
   if (config.fault_injection.fusion_stall_after_s > 0.0) {
     out.push_back(

@@ -394,6 +394,7 @@ struct FaultInjectionConfig {
   double odometry_jump_after_s{0.0};
   std::string future_stamps_sensor;  ///< name of a sensor whose batches are stamped ahead
   double future_stamps_s{0.0};
+  double future_stamps_after_s{0.0};
   double future_stamps_for_s{0.0};
 
   template <typename Archive>
@@ -408,11 +409,13 @@ struct FaultInjectionConfig {
       "tests only: > 0 adds one implausible 5 m jump to the odometry after this long [s]");
     a("future_stamps_sensor", future_stamps_sensor, kAny,
       "tests only: this sensor's batches arrive stamped future_stamps_s ahead (a driver clock "
-      "that jumped) for the first future_stamps_for_s");
+      "that jumped) from future_stamps_after_s for future_stamps_for_s");
     a("future_stamps_s", future_stamps_s, Bounds{0.0, 1e7},
       "tests only: how far ahead the named sensor's batches are stamped [s]");
+    a("future_stamps_after_s", future_stamps_after_s, Bounds{0.0},
+      "tests only: when the named sensor's stamps start to run ahead [s]");
     a("future_stamps_for_s", future_stamps_for_s, Bounds{0.0},
-      "tests only: for how long after the start the named sensor's stamps run ahead [s]");
+      "tests only: for how long the named sensor's stamps run ahead [s]");
   }
 };
 
