@@ -39,14 +39,14 @@ fusion:
     ceiling_height_m: 2   # points at or above this height are ceiling, [0.1, 10] m; > floor
   clustering:
     min_cells: 1          # connected components with fewer cells are noise, [1, 1000]
-    max_clusters: 512     # clusters kept per cycle; more are counted as overflow, [1, 65535]
+    max_clusters: 2048    # clusters kept per cycle; more are counted as overflow, [1, 65535]
   # Lidar feet are seen intermittently: fuse each sensor's last batches, odometry-corrected.
   aggregate_scans: 2      # batches per sensor fused together, [1, 16]
   max_batch_age_s: 0.25   # older held batches are not fused, (0, 10] s
   # The full method (docs/ARCHITECTURE.md); the baseline of docs/EVALUATION.md is
   # tracking.hypotheses.{composite,split}_enabled and alignment.enabled set to false.
   tracking:
-    max_tracks: 256  # most tracks kept, [1, 65535]
+    max_tracks: 1024 # most tracks kept, [1, 65535]
     confirm_hits: 3  # consecutive hits to confirm a track, [1, 100]
     tentative_max_misses: 1  # consecutive misses after which a tentative track is deleted, [1, 100]
     coast_max_s: 1  # a confirmed track not measured for this long is deleted, (0, 60] s
@@ -82,7 +82,7 @@ fusion:
       composite_max_clusters: 4  # most clusters joined into one composite hypothesis ..., [2, 8]
       split_min_track_share: 0.4  # a cluster overlaps a track largely when it covers at ..., (0, 1] 1
       split_max_parts: 4  # most tracks one cluster is split between (largest ..., [2, 16]
-      max_extra_hypotheses: 1024  # most composite and split hypotheses per cycle, [0, 65535]
+      max_extra_hypotheses: 4096  # most composite and split hypotheses per cycle, [0, 65535]
     association:
       neighbourhood_m: 0.5  # k-d tree search radius around a track's predicted ..., [0, 10] m
       max_neighbourhood_m: 3  # largest k-d tree search radius around a track, (0, 50] m
@@ -260,7 +260,7 @@ safety:
     step_s: 0.1  # time between two predicted positions, [0.001, 1] s
     accel_sigma_mps2: 1  # standard deviation of an object's unknown acceleration, ..., [0, 20] m/s^2
     enlargement_sigmas: 2  # a predicted shape is enlarged by this many standard ..., [0, 10] 1
-    max_tracks: 256  # most tracks predicted per cycle, [1, 65535] 1
+    max_tracks: 1024 # most tracks predicted per cycle, [1, 65535] 1
     max_shape_cells: 16384  # footprint cells kept per cycle over all tracks, [1, 1000000] 1
   decision:
     human_speed_floor_mps: 1.6  # human speed v_h is at least this, [0, 10] m/s

@@ -68,11 +68,10 @@ void BM_TrackingCycle(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
   const bool one_track_per_object = state.range(1) != 0;
   const auto frames = make_frames(n);
-  FusionParams fusion;  // the default 16 m grid at 0.1 m, every step of the method on
-  fusion.clustering.max_clusters = 4096;
+  // The shipped defaults throughout (the 16 m grid at 0.1 m, every step of the method on, the
+  // capacities sized for 1000 objects): at 3000 objects they overflow, which the counters show.
+  FusionParams fusion;
   TrackerParams& params = fusion.tracking;
-  params.max_tracks = 4096;
-  params.hypotheses.max_extra_hypotheses = 4096;
   if (one_track_per_object) {
     // Objects closer than a person's feet are joined by the fragment, birth-grouping and
     // duplicate steps (as two feet would be); without them every object keeps a track of its own.
@@ -82,9 +81,7 @@ void BM_TrackingCycle(benchmark::State& state) {
   }
   const std::size_t max_points = frames.front().size() + 64;
   FusionCycle cycle(fusion, std::span<const std::size_t>(&max_points, 1));
-  PredictionParams prediction_params;
-  prediction_params.max_tracks = 4096;
-  prediction_params.max_shape_cells = 1 << 17;
+  const PredictionParams prediction_params;
   Predictor predictor(prediction_params, GridGeometry::of(fusion.grid));
   const Tracker& tracker = cycle.tracker();
   MonoTimeNs now = kCycleNs;
@@ -117,6 +114,7 @@ void BM_TrackingCycle(benchmark::State& state) {
   };
   for (int k = 0; k < kFrames; ++k) step();  // warm-up: all objects tracked
   const TrackerCounters before = tracker.counters();
+  const std::uint64_t clusters_dropped_before = cycle.clustering().counters().overflow;
   wall_s = 0.0;
   predict_s = 0.0;
   std::int64_t cycles = 0;
@@ -142,6 +140,9 @@ void BM_TrackingCycle(benchmark::State& state) {
   state.counters["hyp_overflow"] = per_cycle(after.hypothesis_overflow, before.hypothesis_overflow);
   state.counters["overlap_overflow"] = per_cycle(after.overlap_overflow, before.overlap_overflow);
   state.counters["cand_overflow"] = per_cycle(after.candidate_overflow, before.candidate_overflow);
+  state.counters["cluster_overflow"] =
+      per_cycle(cycle.clustering().counters().overflow, clusters_dropped_before);
+  state.counters["pred_overflow"] = static_cast<double>(predictor.counters().track_overflow);
 }
 BENCHMARK(BM_TrackingCycle)
     ->ArgNames({"objects", "per_object"})

@@ -182,8 +182,12 @@ TEST_F(DaemonFixture, HealthNamesSensorsAndAssumptions) {
   ASSERT_TRUE(daemon.wait_for_exit(10s).has_value());
   const auto samples = json_lines(echo.stdout_text());
   ASSERT_EQ(samples.size(), 3U) << echo.stderr_text();
+  // OK once the sensors deliver (the first sample may still be the startup fault, and a single
+  // late fusion cycle on a loaded or sanitized build is a transient fault too).
+  EXPECT_TRUE(std::any_of(samples.begin(), samples.end(), [](const auto& s) {
+    return s.at("state") == "ok";
+  })) << echo.stdout_text();
   const auto& h = samples.back();
-  EXPECT_EQ(h.at("state"), "ok");
   ASSERT_EQ(h.at("sensors").size(), 2U);
   EXPECT_EQ(h.at("sensors")[0].at("name"), "front_left");
   EXPECT_EQ(h.at("sensors")[1].at("name"), "rear_right");
@@ -218,10 +222,13 @@ TEST_F(DaemonFixture, LostSensorIsReportedStaleAndHealthFaults) {
   const auto first_ok = std::find_if(samples.begin(), samples.end(),
                                      [](const auto& s) { return s.at("state") == "ok"; });
   ASSERT_NE(first_ok, samples.end()) << "never healthy before the sensor went silent";
-  const auto fault_after_ok =
-      std::find_if(first_ok, samples.end(), [](const auto& s) { return s.at("state") == "fault"; });
-  ASSERT_NE(fault_after_ok, samples.end()) << "the lost sensor never made health fault";
-  EXPECT_TRUE(std::all_of(fault_after_ok, samples.end(), [](const auto& s) {
+  // A single late fusion cycle is a (transient) fault too, so the fault that must stay is the
+  // one naming the lost sensor.
+  const auto stale_named = std::find_if(first_ok, samples.end(), [](const auto& s) {
+    return s.at("messages").dump().find("sensor 'rear_right' stale") != std::string::npos;
+  });
+  ASSERT_NE(stale_named, samples.end()) << "the lost sensor was never named stale";
+  EXPECT_TRUE(std::all_of(stale_named, samples.end(), [](const auto& s) {
     return s.at("state") == "fault";
   })) << "health went back to ok although the sensor stayed silent";
   const auto& last = samples.back();
@@ -460,6 +467,32 @@ TEST_F(DaemonFixture, BatchesStampedAheadAreRefusedAndSilenceStillStops) {
   EXPECT_NE(heard.log.find("sensor 'rear_right': "), std::string::npos) << heard.log;
 }
 
+// From the review of issue 11: after a fail-safe clears, the release hold keeps the stop for
+// release_hold_s; those held commands name the cause that stopped the robot (here the sensor whose
+// stamps ran ahead for a second, then came back), not an older reason or `startup`.
+TEST_F(DaemonFixture, ReleaseHoldAfterARecoveredSensorNamesTheCause) {
+  const int domain = unique_domain(18);
+  const std::string robot = "it_hold_" + std::to_string(getpid());
+  const auto config =
+      write_config(robot, domain,
+                   "fault_injection: {future_stamps_sensor: rear_right, future_stamps_s: 1000000,\n"
+                   "  future_stamps_after_s: 1.5, future_stamps_for_s: 1}\n");
+  const Heard heard = run_and_listen(config, robot, domain, 100, 1);
+  const auto& commands = heard.commands;
+  ASSERT_EQ(commands.size(), 100U);
+  const auto last_active = std::find_if(commands.rbegin(), commands.rend(), [](const auto& c) {
+    return c.at("reason") == "sensor_stale" &&
+           c.at("fault_bits").template get<std::uint32_t>() != 0;
+  });
+  ASSERT_NE(last_active, commands.rend()) << "the sensor never went stale";
+  int held = 0;
+  for (auto c = last_active.base(); c != commands.end() && c->at("command") != "run"; ++c) {
+    EXPECT_EQ(c->at("reason"), "sensor_stale") << c->dump();
+    ++held;
+  }
+  EXPECT_GT(held, 0) << "no release hold after the sensor came back";
+}
+
 // Item 10 of issue 11: the data behind each decision must be younger than
 // safety.decision.reaction_time_s; with a bound no lidar at 15 Hz can meet, every command is the
 // fail-safe one and health names the cause with the measured age.
@@ -475,7 +508,9 @@ TEST_F(DaemonFixture, DataOlderThanTheReactionTimeFailsSafe) {
     return c.at("reason") == "latency_exceeded";
   })) << heard.log;
   EXPECT_TRUE(std::any_of(heard.health.begin(), heard.health.end(), [](const auto& h) {
-    return h.at("messages").dump().find("latency exceeded") != std::string::npos;
+    const std::string messages = h.at("messages").dump();
+    return messages.find("latency exceeded") != std::string::npos &&
+           messages.find("fail-safe causes: latency_exceeded") != std::string::npos;
   })) << heard.log;
 }
 

@@ -2,6 +2,8 @@
 
 #include "safetrack/core/pose2d.hpp"
 #include "safetrack/core/prediction.hpp"
+#include "safetrack/core/safety_decision.hpp"
+#include "safetrack/core/safety_policy.hpp"
 
 #include <gtest/gtest.h>
 
@@ -508,8 +510,21 @@ TEST_F(TrackerFixture, CoastingTrackWithAWalkingVelocityCoastsOnIt) {
   }
 }
 
+/// The fail-safe causes the safety policy raises for this cycle's overflows (the increments of
+/// the tracker's counters from `before`), everything else being fine.
+std::uint32_t overflow_causes(const TrackerCounters& before, const TrackerCounters& after) {
+  SafetyPolicyInput in;
+  in.overflows = {after.cluster_overflow - before.cluster_overflow,
+                  after.overflow - before.overflow,
+                  (after.hypothesis_overflow + after.overlap_overflow) -
+                      (before.hypothesis_overflow + before.overlap_overflow),
+                  after.candidate_overflow - before.candidate_overflow};
+  return evaluate_safety_policy(SafetyPolicyParams{}, in, {}).causes;
+}
+
 // More objects than max_tracks: the extra ones are counted as overflow every cycle, never a
-// crash; too many extra hypotheses and candidates are counted too.
+// crash, and each such cycle is the fail-safe cause capacity_overflow (an object without a track
+// is not decided on); too many extra hypotheses and candidates are counted and fail safe too.
 TEST_F(TrackerFixture, OverflowIsCountedNeverACrash) {
   TrackerParams p;
   p.max_tracks = 3;
@@ -518,15 +533,34 @@ TEST_F(TrackerFixture, OverflowIsCountedNeverACrash) {
   reset(p);
   std::vector<Box> objects;
   for (int i = 0; i < 6; ++i) objects.push_back({10 + 10 * i, 10, 11 + 10 * i, 11});
-  for (int k = 0; k < 10; ++k) cycle(objects);
+  for (int k = 0; k < 10; ++k) {
+    const TrackerCounters before = tracker_->counters();
+    cycle(objects);
+    EXPECT_EQ(overflow_causes(before, tracker_->counters()) & kCauseCapacityOverflow,
+              kCauseCapacityOverflow)
+        << "cycle " << k;
+  }
   EXPECT_EQ(tracker_->tracks().size(), 3U);
   EXPECT_EQ(tracker_->counters().overflow, 30U);  // 3 objects without a slot, 10 cycles
   EXPECT_GT(tracker_->counters().candidate_overflow, 0U);
-  // A composite that does not fit max_extra_hypotheses is counted.
+  // A composite that does not fit max_extra_hypotheses is counted, in the cycle it happens.
   reset(p);
-  for (int k = 0; k < 3; ++k) cycle({{50, 50, 56, 51}});
+  for (int k = 0; k < 3; ++k) {
+    const TrackerCounters before = tracker_->counters();
+    cycle({{50, 50, 56, 51}});
+    EXPECT_EQ(overflow_causes(before, tracker_->counters()), 0U) << "cycle " << k;
+  }
+  const TrackerCounters before = tracker_->counters();
   cycle({{50, 50, 51, 51}, {55, 50, 56, 51}});
   EXPECT_EQ(tracker_->counters().hypothesis_overflow, 1U);
+  EXPECT_EQ(overflow_causes(before, tracker_->counters()), kCauseCapacityOverflow);
+}
+
+// The shipped defaults hold 1000 objects: clusters, tracks and predicted tracks.
+TEST(TrackerDefaults, CapacitiesHoldAThousandObjects) {
+  EXPECT_GE(ClusteringParams{}.max_clusters, 1000);
+  EXPECT_GE(TrackerParams{}.max_tracks, 1000);
+  EXPECT_GE(PredictionParams{}.max_tracks, 1000);
 }
 
 // A stamp that repeats or goes backwards is skipped and counted (never a dt <= 0), the robot

@@ -12,7 +12,7 @@ namespace safetrack {
 
 struct ClusteringParams {
   int min_cells{1};       ///< smaller components are noise [cells]
-  int max_clusters{512};  ///< clusters beyond this are counted as overflow
+  int max_clusters{2048};  ///< clusters beyond this are counted as overflow
 
   template <typename Archive>
   void serialize(Archive& a) {

@@ -136,7 +136,7 @@ struct HypothesisParams {
   int composite_max_clusters{4};      ///< most clusters joined into one composite
   double split_min_track_share{0.4};  ///< share of a track's predicted cells a cluster covers [1]
   int split_max_parts{4};             ///< most tracks one cluster is split between
-  int max_extra_hypotheses{1024};     ///< composite and split hypotheses per cycle; more: overflow
+  int max_extra_hypotheses{4096};     ///< composite and split hypotheses per cycle; more: overflow
 
   template <typename Archive>
   void serialize(Archive& a) {

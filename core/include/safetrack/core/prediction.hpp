@@ -41,7 +41,7 @@ struct PredictionParams {
   double step_s{0.1};              ///< time between two predicted positions [s]
   double accel_sigma_mps2{1.0};    ///< std deviation of an object's unknown acceleration [m/s^2]
   double enlargement_sigmas{2.0};  ///< shapes grow by this many position std deviations [1]
-  int max_tracks{256};             ///< tracks predicted per cycle; more are counted [1]
+  int max_tracks{1024};            ///< tracks predicted per cycle; more are counted [1]
   int max_shape_cells{16384};      ///< footprint cells kept per cycle, all tracks together [1]
 
   template <typename Archive>

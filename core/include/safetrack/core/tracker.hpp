@@ -88,7 +88,7 @@
 namespace safetrack {
 
 struct TrackerParams {
-  int max_tracks{256};               ///< tracks beyond this are not started; counted as overflow
+  int max_tracks{1024};              ///< tracks beyond this are not started; counted as overflow
   int confirm_hits{3};               ///< consecutive hits to confirm a tentative track
   int tentative_max_misses{1};       ///< consecutive misses that delete a tentative track
   double coast_max_s{1.0};           ///< a track not measured for this long is deleted [s]
