@@ -1318,13 +1318,23 @@ void Daemon::add_input_messages(const SnapshotHeader& h, ipc::dds::HealthSample&
   const auto age = [](double ms) {
     return std::isfinite(ms) ? fmt::format("newest {:.0f} ms old", ms) : std::string("none yet");
   };
-  if (s.odometry_stale) {
-    (void)health.add_message(fmt::format("odometry stale: {} (deadline {} ms): fail-safe",
-                                         age(s.odometry_age_ms), in.odometry.deadline_ms));
-  }
-  if (s.joints_stale) {
-    (void)health.add_message(fmt::format("joint states stale: {} (deadline {} ms): fail-safe",
-                                         age(s.joints_age_ms), in.joint_states.deadline_ms));
+  // Waiting inputs are named in the startup line (add_cause_messages), conflicts in theirs.
+  const auto stale = [&](InputVerdict v, std::string_view input, double age_ms, int deadline_ms) {
+    if (v == InputVerdict::kStale) {
+      (void)health.add_message(
+          fmt::format("{} stale: {} (deadline {} ms): fail-safe", input, age(age_ms), deadline_ms));
+    } else if (v == InputVerdict::kStampAhead) {
+      (void)health.add_message(
+          fmt::format("{} stale: its newest stamp is ahead of the clock: fail-safe", input));
+    }
+  };
+  stale(h.policy.odometry, "odometry", s.odometry_age_ms, in.odometry.deadline_ms);
+  stale(h.policy.joint_states, "joint states", s.joints_age_ms, in.joint_states.deadline_ms);
+  if (h.policy.input_stamps_refused > 0) {
+    (void)health.add_message(fmt::format(
+        "{} input sample(s) stamped more than safety.policy.max_stamp_lead_ms ahead of the fusion "
+        "thread's clock refused since start",
+        h.policy.input_stamps_refused));
   }
   const auto rejected = [&](const InputCounters& c, std::string_view input) {
     const std::uint64_t n = c.rejected.load(std::memory_order_relaxed);

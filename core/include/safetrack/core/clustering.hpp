@@ -11,7 +11,7 @@
 namespace safetrack {
 
 struct ClusteringParams {
-  int min_cells{1};       ///< smaller components are noise [cells]
+  int min_cells{1};        ///< smaller components are noise [cells]
   int max_clusters{2048};  ///< clusters beyond this are counted as overflow
 
   template <typename Archive>
