@@ -565,6 +565,23 @@ TEST(ConfigErrors, PriorityMustFitPolicy) {
   EXPECT_EQ(fifo.message, "must be in [1, 99] for policy 'fifo', got 0");
 }
 
+// Confirms a fault injection naming a sensor that is not configured is refused, for each key
+// that names one, and the stamp-lead bound is a configured key with bounds.
+TEST(ConfigErrors, FaultInjectionNamesAConfiguredSensor) {
+  for (const std::string key : {"silence_sensor", "future_stamps_sensor"}) {
+    const ConfigError e = only_error(minimal_with("fault_injection: {" + key + ": rear}\n"));
+    EXPECT_EQ(e.kind, ConfigErrorKind::kInconsistent) << key;
+    EXPECT_EQ(e.path, "fault_injection." + key);
+    EXPECT_EQ(e.message, "no sensor is named 'rear'") << key;
+  }
+  auto ok = load(minimal_with("safety: {policy: {max_stamp_lead_ms: 2}}\n"));
+  ASSERT_TRUE(ok.has_value()) << dump(ok.error());
+  EXPECT_EQ(ok->safety.policy.max_stamp_lead_ms, 2.0);
+  const ConfigError bound =
+      only_error(minimal_with("safety: {policy: {max_stamp_lead_ms: 1000}}\n"));
+  EXPECT_EQ(bound.path, "safety.policy.max_stamp_lead_ms");
+}
+
 // Confirms a CPU listed twice is reported.
 TEST(ConfigErrors, CpuListedTwice) {
   const ConfigError e = only_error(minimal_with("fusion: {thread: {cpus: [1, 1]}}\n"));
