@@ -17,6 +17,7 @@
 #include "safetrack/core/fusion_cycle.hpp"
 #include "safetrack/core/prediction.hpp"
 #include "safetrack/core/safety_decision.hpp"
+#include "safetrack/core/safety_policy.hpp"
 #include "safetrack/daemon/config.hpp"
 #include "safetrack/daemon/watchdog.hpp"
 #include "safetrack/drivers/kinect/kinect_driver.hpp"
@@ -74,8 +75,9 @@ class Daemon {
   /// Spawns the sensor, fusion and publisher threads (and the CAN sender). When one cannot be
   /// created, stops and joins those already running and names the thread.
   Status<std::string> start();
-  /// Main thread: waits for SIGINT/SIGTERM (or the configured duration), pings the systemd
-  /// watchdog while the fusion loop is healthy, then stops every thread.
+  /// Main thread: waits for SIGINT/SIGTERM (or the configured duration), sends READY=1 once the
+  /// safety output is live (the fusion loop has decided once, whatever it decided) and pings the
+  /// systemd watchdog while the fusion loop beats, then stops every thread.
   /// @return the process exit code.
   int run_until_stopped();
   /// Stops and joins every thread; logs the final counters. Idempotent.
@@ -88,9 +90,12 @@ class Daemon {
     std::unique_ptr<drivers::SensorDriver> driver;
     std::optional<ipc::ShmRing> ring;
     SensorThreadCounters counters;
-    std::uint64_t malformed{0};                                      ///< fusion thread only
-    std::uint64_t batches{0};                                        ///< fusion thread only
-    MonoTimeNs last_stamp_ns{0};                                     ///< fusion thread only
+    std::uint64_t malformed{0};  ///< fusion thread only
+    std::uint64_t batches{0};    ///< fusion thread only
+    bool seen{false};            ///< a batch was admitted since start (fusion thread only)
+    /// Batches refused for a stamp ahead of the clock (fusion thread only).
+    std::uint64_t stamps_refused{0};
+    MonoTimeNs last_stamp_ns{0};  ///< newest admitted batch, clamped to its arrival (fusion)
     double close_range_m{std::numeric_limits<double>::quiet_NaN()};  ///< fusion thread only
     /// The driver as a Kinect, for its own counters (null for other sensors).
     const drivers::kinect::KinectDriver* kinect{nullptr};
@@ -109,10 +114,6 @@ class Daemon {
   void inputs_loop();
   /// Publishes joint positions to the fusion thread and every depth camera.
   void publish_joint_positions(const drivers::JointPositions& positions);
-  /// Data stamped `stamp_ns` (0: none yet, counted from the daemon's start) is stale after
-  /// `deadline_ns`.
-  bool stale(MonoTimeNs stamp_ns, MonoTimeNs now, MonoTimeNs deadline_ns) const;
-  bool sensor_fresh(const Sensor& sensor, MonoTimeNs now) const;
   struct CanSeen {
     std::uint64_t errors{0};  ///< error frames + send errors last reported
     MonoTimeNs until_ns{0};   ///< report them until then
@@ -121,8 +122,18 @@ class Daemon {
   void add_can_messages(MonoTimeNs now_ns, CanSeen& seen, ipc::dds::HealthSample& health) const;
   /// The condition sensor `sensor`'s thread stored last (any thread).
   SensorReport sensor_report(std::size_t sensor) const;
+  /// A sensor's state as health and the log say it, e.g. "stale: no batch for 812 ms".
+  std::string sensor_state_text(std::size_t sensor, const SensorSnapshot& s,
+                                MonoTimeNs now_ns) const;
+  /// The same without the driver's cause.
+  std::string sensor_state_plain(std::size_t sensor, const SensorSnapshot& s,
+                                 MonoTimeNs now_ns) const;
+  /// One line naming a sensor's batches refused for a stamp ahead of the clock.
+  std::string stamps_ahead_message(std::size_t sensor, const SensorSnapshot& s) const;
   /// One line naming a depth camera's bad-frame counts.
   std::string depth_problems(std::size_t sensor) const;
+  /// Health messages naming every active fail-safe cause of the snapshot.
+  void add_cause_messages(const SnapshotView& s, ipc::dds::HealthSample& health) const;
   /// Health messages about odometry, joint states and the plan.
   void add_input_messages(const SnapshotHeader& h, ipc::dds::HealthSample& health) const;
 
