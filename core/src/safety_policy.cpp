@@ -127,6 +127,7 @@ SafetyPolicyOutput evaluate_safety_policy(const SafetyPolicyParams& params,
   const MonoTimeNs now = input.now_ns;
   const MonoTimeNs lead = max_stamp_lead_ns(params);
   out.required_sensors_ok = true;
+  out.cyclic_output_allowed = true;
   bool have_oldest = false;
   MonoTimeNs oldest_required = 0;
   for (std::size_t i = 0; i < input.sensors.size(); ++i) {
@@ -140,6 +141,9 @@ SafetyPolicyOutput evaluate_safety_policy(const SafetyPolicyParams& params,
     if (s.required) {
       out.causes |= sensor_cause(v);
       if (v != SensorVerdict::kOk) out.required_sensors_ok = false;
+      if (v != SensorVerdict::kOk && v != SensorVerdict::kWaiting) {
+        out.cyclic_output_allowed = false;
+      }
       // A stamp ahead tells nothing about the data's age; it is already a cause above.
       if (s.seen && v != SensorVerdict::kStampAhead &&
           (!have_oldest || s.newest_stamp_ns < oldest_required)) {
@@ -151,7 +155,10 @@ SafetyPolicyOutput evaluate_safety_policy(const SafetyPolicyParams& params,
       out.optional_sensor_down = true;
     }
   }
-  if (input.sensors.empty()) out.required_sensors_ok = false;  // nothing sees anything
+  if (input.sensors.empty()) {
+    out.required_sensors_ok = false;  // nothing sees anything
+    out.cyclic_output_allowed = false;
+  }
 
   if (have_oldest) {
     out.data_age_ns = age(oldest_required, now);

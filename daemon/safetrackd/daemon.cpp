@@ -958,9 +958,10 @@ void Daemon::fusion_loop() {
                                                           : ipc::dds::HealthState::kOk;
     if (can_link_) {
       // The CAN sender sends the latest command every period and stops once it is older than
-      // max_command_age_ms: a stalled loop trips the receiver. While a required sensor is not
-      // ok (waiting at the start, stale, blind, faulted) it is silent: the receiver's timeout
-      // stops the robot, and the status frame says why.
+      // max_command_age_ms: a stalled loop trips the receiver. At start-up, while required
+      // sensors are still waiting for their first batch, it carries the fail-safe command (reason
+      // startup); once a required sensor is lost (stale, blind, faulted) it is silent: the
+      // receiver's timeout stops the robot, and the status frame says why.
       ipc::dds::SafetyCommandData cmd;
       cmd.stamp_ns = now;
       cmd.command = safety.command;
@@ -971,7 +972,8 @@ void Daemon::fusion_loop() {
       cmd.time_to_collision_s = safety.time_to_collision_s;
       cmd.fault_bits = safety.fault_bits;
       cmd.data_stamp_ns = safety.data_stamp_ns;
-      ipc::can::CanCommand can_cmd = ipc::can::to_can_command(cmd, healthy, health_state);
+      ipc::can::CanCommand can_cmd =
+          ipc::can::to_can_command(cmd, policy.cyclic_output_allowed, health_state);
       for (std::size_t i = 0; i < sensors_.size() && i < 8; ++i) {
         can_cmd.status.sensors_configured |= static_cast<std::uint8_t>(1U << i);
         if (verdicts[i] == SensorVerdict::kOk) {
@@ -1185,7 +1187,9 @@ void Daemon::publisher_loop() {
                      h.stamp_ns);
         }
         if (now_s.status != SensorVerdict::kOk) {
-          faults.log(spdlog::level::err, name + ".state",
+          // One rate-limit key per state: a sensor going from waiting to blind says so at once.
+          faults.log(spdlog::level::err,
+                     fmt::format("{}.{}", name, sensor_verdict_name(now_s.status)),
                      fmt::format("sensor '{}' {}{}", name, sensor_state_text(i, now_s, h.stamp_ns),
                                  now_s.required ? " (required: output fail-safe)" : ""),
                      h.stamp_ns);

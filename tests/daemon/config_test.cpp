@@ -588,7 +588,11 @@ TEST(ConfigErrors, PriorityMustFitPolicy) {
 // that names one, and the stamp-lead bound is a configured key with bounds.
 TEST(ConfigErrors, FaultInjectionNamesAConfiguredSensor) {
   for (const std::string key : {"silence_sensor", "future_stamps_sensor"}) {
-    const ConfigError e = only_error(minimal_with("fault_injection: {" + key + ": rear}\n"));
+    // Fault injection is accepted only with unsafe_for_robot_use (ConfigUnsafe.*).
+    const ConfigError e =
+        only_error(minimal_with("safety: {unsafe_for_robot_use: true}\n"
+                                "fault_injection: {" +
+                                key + ": rear}\n"));
     EXPECT_EQ(e.kind, ConfigErrorKind::kInconsistent) << key;
     EXPECT_EQ(e.path, "fault_injection." + key);
     EXPECT_EQ(e.message, "no sensor is named 'rear'") << key;

@@ -162,7 +162,8 @@ TEST_F(Plans, JointTrajectoryIsKeptByJointIndex) {
   ASSERT_TRUE(sample.add_joint_name("arm_joint1"));
   add(0.0, {}, {0.2, 0.1});
   add(0.5, {}, {0.4, 0.3});
-  ASSERT_EQ(to_plan_input(sample, &model, kNow, out, detail), InputRejection::kNone) << detail;
+  ASSERT_EQ(to_plan_input(sample, &model, kNow, kLead, out, detail), InputRejection::kNone)
+      << detail;
   ASSERT_EQ(out.joint_count, 2U);
   EXPECT_EQ(out.joint_index[0], model.joint_index("arm_joint2"));
   EXPECT_EQ(out.joint_index[1], model.joint_index("arm_joint1"));
@@ -170,7 +171,8 @@ TEST_F(Plans, JointTrajectoryIsKeptByJointIndex) {
   EXPECT_EQ(out.joint_positions[1], 0.1);
   EXPECT_EQ(out.joint_positions[2], 0.4);
   EXPECT_EQ(out.joint_positions[3], 0.3);
-  ASSERT_EQ(to_plan_input(sample, nullptr, kNow, out, detail), InputRejection::kNone) << detail;
+  ASSERT_EQ(to_plan_input(sample, nullptr, kNow, kLead, out, detail), InputRejection::kNone)
+      << detail;
   EXPECT_EQ(out.joint_count, 0U);
   EXPECT_EQ(out.count, 2U);
 }

@@ -53,7 +53,7 @@ struct DaemonFixture : ::testing::Test {
                         << "    mount: {x_m: -0.4, y_m: -0.3, z_m: 0.2, yaw_deg: -135}\n"
                         << rear_right_extra
                         << "simulation: {scenario: walk_around, duration_s: 0}\n"
-                        << safety << extra;
+                        << with_fault_injection_allowed(safety, extra) << extra;
     return path;
   }
 
@@ -122,6 +122,22 @@ struct DaemonFixture : ::testing::Test {
   /// must not flake on them. Not more: reaction_time_s is also part of T_r in S_p, and the walker
   /// at 2.2 m must still allow RUN. Tests of the bound itself set their own.
   std::string safety = "safety: {decision: {reaction_time_s: 0.3}}\n";
+  /// Fault injection is refused on a robot: a config that injects one says it is a test
+  /// (safety.unsafe_for_robot_use), in the one safety mapping of the file. These tests are about
+  /// what a fault does to the output, and they need RUN before it: with ISO 13855's C for the
+  /// 0.2 m lidar planes (1.12 m) and T_r 0.3 s the person walking 2.2 m around the robot never
+  /// allows RUN, so they use C = 0.1 m (below the standard: allowed only because of the flag).
+  static std::string with_fault_injection_allowed(const std::string& safety_line,
+                                                  const std::string& extra) {
+    if (extra.find("fault_injection:") == std::string::npos) return safety_line;
+    std::string line = safety_line;
+    const std::string open = "safety: {";
+    const std::string decision = "decision: {";
+    const auto d = line.find(decision);
+    if (line.rfind(open, 0) != 0 || d == std::string::npos) return line;
+    line.insert(d + decision.size(), "intrusion_distance_m: 0.1, ");
+    return open + "unsafe_for_robot_use: true, " + line.substr(open.size());
+  }
 };
 
 // Tracks published by the daemon arrive in another process, and they describe the simulated
@@ -204,8 +220,7 @@ TEST_F(DaemonFixture, LostSensorIsReportedStaleAndHealthFaults) {
   const std::string robot = "it_lost_" + std::to_string(getpid());
   const auto config =
       write_config(robot, domain,
-                   "fault_injection: {silence_sensor: rear_right, silence_sensor_after_s: 1.5}\n"
-                   "safety: {unsafe_for_robot_use: true}\n");
+                   "fault_injection: {silence_sensor: rear_right, silence_sensor_after_s: 1.5}\n");
   ChildProcess daemon(SAFETRACKD_PATH, {"--config", config.string()}, dds_env(), dir, "safetrackd");
   // Health comes every 0.5 s and at once on a change; the sensor goes silent after 1.5 s and is
   // stale 200 ms later (deadline_ms default).
@@ -248,8 +263,7 @@ TEST_F(DaemonFixture, SafetyCommandFailsSafeWhenARequiredSensorIsLost) {
   const std::string robot = "it_safety_" + std::to_string(getpid());
   const auto config =
       write_config(robot, domain,
-                   "fault_injection: {silence_sensor: rear_right, silence_sensor_after_s: 2.5}\n"
-                   "safety: {unsafe_for_robot_use: true}\n");
+                   "fault_injection: {silence_sensor: rear_right, silence_sensor_after_s: 2.5}\n");
   ChildProcess daemon(SAFETRACKD_PATH, {"--config", config.string()}, dds_env(), dir, "safetrackd");
   // 20 commands a second: 100 cover the healthy start and well over a second of the fault.
   ChildProcess echo(SAFETRACK_ECHO_PATH,
@@ -282,9 +296,7 @@ TEST_F(DaemonFixture, SafetyCommandFailsSafeWhenARequiredSensorIsLost) {
 TEST_F(DaemonFixture, OdometryJumpIsReportedInHealth) {
   const int domain = unique_domain(13);
   const std::string robot = "it_jump_" + std::to_string(getpid());
-  const auto config = write_config(robot, domain,
-                                   "fault_injection: {odometry_jump_after_s: 2}\n"
-                                   "safety: {unsafe_for_robot_use: true}\n");
+  const auto config = write_config(robot, domain, "fault_injection: {odometry_jump_after_s: 2}\n");
   ChildProcess daemon(SAFETRACKD_PATH, {"--config", config.string()}, dds_env(), dir, "safetrackd");
   ChildProcess echo(SAFETRACK_ECHO_PATH,
                     {"--topic", "health", "--robot-id", robot, "--domain", std::to_string(domain),
@@ -326,9 +338,8 @@ TEST_F(DaemonFixture, NotifiesSystemdAndStopsPingingWhenFusionStalls) {
     env[kv.substr(0, kv.find('='))] = kv.substr(kv.find('=') + 1);
   }
   const std::string robot = "it_notify_" + std::to_string(getpid());
-  const auto config = write_config(robot, unique_domain(3),
-                                   "fault_injection: {fusion_stall_after_s: 3}\n"
-                                   "safety: {unsafe_for_robot_use: true}\n");
+  const auto config =
+      write_config(robot, unique_domain(3), "fault_injection: {fusion_stall_after_s: 3}\n");
   ChildProcess daemon(SAFETRACKD_PATH, {"--config", config.string()}, env, dir, "safetrackd");
 
   const auto ready = systemd.wait_for("READY=1", 10s);

@@ -295,7 +295,8 @@ TEST_P(EmulatorRestart, DisconnectIsStaleThenReconnectResumesTracks) {
   const std::string log = stop_daemon();
   const auto samples = json_lines(tracks.stdout_text());
   EXPECT_GT(confirmed_seen_by(samples, lost), 0) << "no track from " << name << " after reconnect";
-  EXPECT_NE(log.find("sensor '" + name + "' stale"), std::string::npos) << log;
+  // The loss is logged with its cause (the driver's verdict wins over plain staleness).
+  EXPECT_NE(log.find("sensor '" + name + "' faulted: connection"), std::string::npos) << log;
   EXPECT_NE(log.find("sensor '" + name + "': driver fault: connection"), std::string::npos) << log;
   EXPECT_NE(log.find("fusion healthy"), std::string::npos) << log;
 }

@@ -452,7 +452,8 @@ TEST_F(RobotInputsFixture, ArmSwingInThePlanSlowsTheStandingRobot) {
   });
   start_daemon(
       write_config("  odometry: {enabled: false}\n"
-                   "  plan: {enabled: true, source: dds, deadline_ms: 600}\n"));
+                   "  plan: {enabled: true, source: dds, deadline_ms: 600}\n",
+                   "robot: {mobile: false}\n"));  // the base stands: no odometry needed
   const auto still = observe(3000ms);
   shoulder_radps.store(2.0);
   (void)observe(500ms);

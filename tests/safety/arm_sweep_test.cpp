@@ -49,10 +49,12 @@ PredictionParams prediction_params() {
   return p;
 }
 
-// The defaults (T_r 0.15 s, a 1 m/s^2, C_tot 0.2 m, floor 1.6 m/s); a missing plan is no cause
-// here, so that the arm alone decides.
+// The defaults (T_r 0.15 s, a 1 m/s^2, floor 1.6 m/s), with C 0.1 m (C_tot 0.2 m) rather than
+// ISO 13855's default for a floor lidar, so that the scenes' distances are about the arm; a
+// missing plan is no cause here, so that the arm alone decides.
 SafetyDecisionParams decision_params() {
   SafetyDecisionParams p;
+  p.intrusion_distance_m = 0.1;
   p.plan_required = false;
   return p;
 }

@@ -131,14 +131,8 @@ TEST(FailClosed, CloseRangeWithoutValueDiffersFromANonFiniteValue) {
 }
 
 TEST(FailClosed, NonFiniteRobotSideValuesAreContact) {
-  {
-    Fixture f;
-    const std::array<RobotDisc, 1> arm{{{Eigen::Vector2d(kNaN, 0.0), 0.2}}};
-    f.in.arm_discs = arm;
-    const SafetyOutput& out = f.decide();
-    EXPECT_EQ(out.decided_command, SafetyCommand::kProtectiveStop);
-    EXPECT_TRUE(out.fail_safe_causes & kCauseNonFinite);
-  }
+  // Non-finite arm joint positions fail safe in the arm's sweep (joint_state_stale, the arm at
+  // its home pose): ArmSweep.UnusableArmPositionsFailSafe.
   {
     Fixture f;
     const SafetyOutput& out = f.decide({kNaN, 0.0, 0.0});

@@ -72,6 +72,22 @@ TEST_F(PolicyTest, RequiredSensorNeverSeenIsStartupFromTheFirstCycle) {
   EXPECT_EQ(out.data_stamp_ns, kNow - 10 * kMs);
 }
 
+// At start-up the CAN safety frame carries the fail-safe command (issue 11 item 1: the receiver
+// sees STOP from its first frame); once a required sensor is lost it goes silent, so the
+// receiver's timeout stops the robot.
+TEST_F(PolicyTest, CyclicOutputCarriesTheStartupStopButNotALostSensor) {
+  EXPECT_TRUE(evaluate().cyclic_output_allowed);
+  sensors[1] = {true, false, 0, kDeadline, SensorCondition::kOk};  // waiting
+  EXPECT_TRUE(evaluate().cyclic_output_allowed);
+  sensors[1] = fresh_sensor(kDeadline + kMs);  // stale
+  EXPECT_FALSE(evaluate().cyclic_output_allowed);
+  sensors[1] = fresh_sensor();
+  sensors[1].condition = SensorCondition::kBlind;
+  EXPECT_FALSE(evaluate().cyclic_output_allowed);
+  sensors[1] = fresh_sensor(kDeadline + kMs, false);  // an optional sensor lost: still sent
+  EXPECT_TRUE(evaluate().cyclic_output_allowed);
+}
+
 TEST_F(PolicyTest, NoSensorSeenYetIsStartupWithoutDataStamp) {
   for (PolicySensor& s : sensors) s = {true, false, 0, kDeadline, SensorCondition::kOk};
   in.odometry = {true, false, 0, kDeadline, false};

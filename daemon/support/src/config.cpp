@@ -254,6 +254,10 @@ std::vector<UnsafeSetting> unsafe_settings(const Config& config, const YamlReade
   injected("silence_sensor", fi.silence_sensor != none.silence_sensor);
   injected("silence_sensor_after_s", fi.silence_sensor_after_s != none.silence_sensor_after_s);
   injected("odometry_jump_after_s", fi.odometry_jump_after_s != none.odometry_jump_after_s);
+  injected("future_stamps_sensor", fi.future_stamps_sensor != none.future_stamps_sensor);
+  injected("future_stamps_s", fi.future_stamps_s != none.future_stamps_s);
+  injected("future_stamps_after_s", fi.future_stamps_after_s != none.future_stamps_after_s);
+  injected("future_stamps_for_s", fi.future_stamps_for_s != none.future_stamps_for_s);
   return out;
 }
 

@@ -28,6 +28,8 @@ using safetrack::MonoTimeNs;
 using safetrack::fuzz::Reader;
 
 constexpr MonoTimeNs kLoosestLeadNs = 1'000'000'000;  // the bound may only get tighter
+/// The accepted lead the checks are run with (the default of safety.policy.max_stamp_lead_ms).
+constexpr MonoTimeNs kLeadNs = 5'000'000;
 
 const robot::RobotModel& model() {
   return safetrack::fuzz::shipped_robot();
@@ -56,7 +58,7 @@ safetrack::Pose2D odometry(Reader& in, MonoTimeNs now_ns) {
   odo.pose_odom = pose(in);
   odo.twist_base = {in.real(), in.real(), in.real()};
   const auto previous = in.value<MonoTimeNs>();
-  const d::InputRejection why = d::check_odometry(odo, now_ns, previous);
+  const d::InputRejection why = d::check_odometry(odo, now_ns, previous, kLeadNs);
   (void)d::rejection_name(why);
   if (why != d::InputRejection::kNone) return {};
   SAFETRACK_FUZZ_CHECK(finite(odo.pose_odom));
@@ -83,7 +85,7 @@ void joint_states(Reader& in, MonoTimeNs now_ns) {
   out.stamp_ns = in.value<MonoTimeNs>();
   std::string detail;
   const d::InputRejection why =
-      d::to_joint_positions(sample, model(), now_ns, scratch, out, detail);
+      d::to_joint_positions(sample, model(), now_ns, kLeadNs, scratch, out, detail);
   if (why != d::InputRejection::kNone) return;
   SAFETRACK_FUZZ_CHECK(out.stamp_ns == sample.stamp_ns());
   SAFETRACK_FUZZ_CHECK(sample.stamp_ns() <= now_ns + kLoosestLeadNs);
@@ -120,7 +122,7 @@ void plan(Reader& in, MonoTimeNs now_ns, const safetrack::Pose2D& robot_odom) {
   }
   const robot::RobotModel* m = (in.byte() & 1U) != 0 ? &model() : nullptr;
   std::string detail;
-  const d::InputRejection why = d::to_plan_input(sample, m, now_ns, out, detail);
+  const d::InputRejection why = d::to_plan_input(sample, m, now_ns, kLeadNs, out, detail);
   SAFETRACK_FUZZ_CHECK(out.plan_id == sample.plan_id());
   if (why != d::InputRejection::kNone) {
     SAFETRACK_FUZZ_CHECK(out.rejected && out.count == 0);

@@ -139,7 +139,10 @@ struct SafetyPolicyOutput {
   InputVerdict odometry{InputVerdict::kDisabled};
   InputVerdict joint_states{InputVerdict::kDisabled};
   InputVerdict plan{InputVerdict::kDisabled};
-  bool required_sensors_ok{false};   ///< every required sensor kOk
+  bool required_sensors_ok{false};  ///< every required sensor kOk
+  /// Every required sensor kOk or still kWaiting (none lost): the CAN safety frame may carry the
+  /// command (at start-up that is the fail-safe one, reason startup); false: it goes silent.
+  bool cyclic_output_allowed{false};
   bool optional_sensor_down{false};  ///< an optional sensor not kOk (degraded)
   std::uint8_t overflows{0};         ///< PolicyOverflowBit of this cycle
   bool overrun_missed{false};        ///< whole periods were missed
