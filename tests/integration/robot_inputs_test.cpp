@@ -56,6 +56,12 @@ struct RobotInputsFixture : ::testing::Test {
     std::filesystem::remove_all(dir);
   }
 
+  /// A sanitized build (CI runs these tests under TSan and ASan) is several times slower: with
+  /// the shipped 0.1 s the data's age could exceed reaction_time_s now and then
+  /// (latency_exceeded, a fail-safe cycle these tests do not look for). 0.3 s still lets the
+  /// standing robot RUN among the static_only furniture.
+  static constexpr const char* kSafety = "safety: {decision: {reaction_time_s: 0.3}}\n";
+
   std::filesystem::path write_config(const std::string& inputs, const std::string& extra = "") {
     const auto path = dir / "config.yaml";
     std::ofstream(path) << "robot_id: " << robot << "\n"
@@ -68,7 +74,8 @@ struct RobotInputsFixture : ::testing::Test {
                         << "    mount: {x_m: 0.4, y_m: 0.3, z_m: 0.2, yaw_deg: 45}\n"
                         << "simulation: {scenario: static_only, duration_s: 0}\n"
                         << "inputs:\n"
-                        << inputs << extra;
+                        << inputs << extra
+                        << (extra.find("safety:") == std::string::npos ? kSafety : "");
     return path;
   }
 
@@ -385,7 +392,8 @@ TEST_F(RobotInputsFixture, MalformedPlanIsRejectedAndTreatedAsMissing) {
   start_daemon(
       write_config("  odometry: {enabled: false}\n"
                    "  plan: {enabled: true, source: dds, deadline_ms: 600}\n",
-                   "safety: {unsafe_for_robot_use: true, decision: {plan_required: true}}\n"));
+                   "safety: {unsafe_for_robot_use: true,\n"
+                   "         decision: {plan_required: true, reaction_time_s: 0.3}}\n"));
   const auto valid = observe(3000ms);
   ASSERT_FALSE(valid.empty()) << log();
   const Observed& ok = valid.back();
