@@ -413,6 +413,7 @@ std::uint32_t SafetyDecision::update_arm(const SafetyInput& input) {
 void SafetyDecision::sweep_arm(const SafetyInput& input, bool use_plan) {
   reach_m_ = circumradius_m_;
   planned_arm_speed_ = 0.0;
+  arm_non_finite_ = false;
   std::fill(arm_motion_.begin(), arm_motion_.end(), 0.0);
   if (!arm_envelope_) return;
   ArmEnvelope& envelope = *arm_envelope_;
@@ -446,6 +447,7 @@ void SafetyDecision::sweep_arm(const SafetyInput& input, bool use_plan) {
     (void)envelope.compute(arm_q_, arm_row_);  // sizes fixed in the constructor: cannot fail
     for (const RobotDisc& d : arm_row_) {
       reach_m_ = std::max(reach_m_, d.centre.norm() + d.radius_m);
+      if (!d.centre.allFinite() || !std::isfinite(d.radius_m)) arm_non_finite_ = true;
     }
     if (k > 0) {
       double& motion = arm_motion_[k];
@@ -708,6 +710,7 @@ const SafetyOutput& SafetyDecision::decide(const SafetyInput& input) {
   SafetyInput swept = input;
   swept.velocity = velocity;
   sweep(swept, !out.velocity_held);
+  if (arm_non_finite_) robot_non_finite = true;  // a disc of the arm's sweep is not finite
   // The arm's fastest point, measured or planned: whichever moves faster (an arm off its plan
   // is caught by the measurement, an arm about to accelerate by the plan).
   out.arm_speed_mps = planned_arm_speed_;

@@ -130,10 +130,16 @@ SafetyPolicyOutput evaluate_safety_policy(const SafetyPolicyParams& params,
   out.cyclic_output_allowed = true;
   bool have_oldest = false;
   MonoTimeNs oldest_required = 0;
+  bool any_required = false;
+  bool any_ok = false;
+  std::uint32_t optional_causes = 0;  ///< what the optional sensors' states would cause
   for (std::size_t i = 0; i < input.sensors.size(); ++i) {
     const PolicySensor& s = input.sensors[i];
     const SensorVerdict v = judge(s, now, lead);
     if (i < sensor_states.size()) sensor_states[i] = v;
+    any_required = any_required || s.required;
+    any_ok = any_ok || v == SensorVerdict::kOk;
+    if (!s.required) optional_causes |= sensor_cause(v);
     if (v == SensorVerdict::kOk &&
         (out.data_stamp_ns == 0 || s.newest_stamp_ns < out.data_stamp_ns)) {
       out.data_stamp_ns = s.newest_stamp_ns;
@@ -158,6 +164,13 @@ SafetyPolicyOutput evaluate_safety_policy(const SafetyPolicyParams& params,
   if (input.sensors.empty()) {
     out.required_sensors_ok = false;  // nothing sees anything
     out.cyclic_output_allowed = false;
+    out.causes |= kCauseRequiredSensorStale;
+  }
+  // Without a required sensor, the optional ones must not all be down: with none ok, nothing is
+  // seen, and an empty grid would be RUN. Their causes then stand for the required ones'.
+  if (!any_required && !input.sensors.empty() && !any_ok) {
+    out.causes |= optional_causes;
+    out.cyclic_output_allowed = (optional_causes & ~kCauseStartup) == 0;
   }
 
   if (have_oldest) {

@@ -1217,8 +1217,8 @@ void Daemon::publisher_loop() {
           const SensorSnapshot& s = latest.sensors[i];
           ipc::dds::SensorHealthData sd;
           sd.name = config_.sensors[i].name;
-          const SensorReport report = sensor_report(i);
-          sd.state = sensor_health_state(to_dds(s.status), report);
+          // The policy's verdict of this cycle: the same state the decision and CAN used.
+          sd.state = to_dds(s.status);
           sd.age_ms = age_ms(s.last_stamp_ns, h.stamp_ns);
           sd.batches = s.batches;
           sd.drops = s.ring_drops;

@@ -52,16 +52,4 @@ std::string sensor_cause(const SensorConfig& sensor, const SensorReport& r) {
   return std::string(what);
 }
 
-ipc::dds::SensorState sensor_health_state(ipc::dds::SensorState fused, const SensorReport& r) {
-  switch (r.condition) {
-    case SensorCondition::kOk:
-      return fused;
-    case SensorCondition::kBlind:
-      return ipc::dds::SensorState::kBlind;
-    case SensorCondition::kFaulted:
-      return ipc::dds::SensorState::kFaulted;
-  }
-  return ipc::dds::SensorState::kFaulted;
-}
-
 }  // namespace safetrack::daemon

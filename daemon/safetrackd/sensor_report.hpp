@@ -24,7 +24,4 @@ SensorReport decode_sensor_report(std::uint8_t condition, std::uint8_t fault, st
 /// "device error answer: sFA code 1 (method access denied)" or "device error status: 00 01".
 std::string sensor_cause(const SensorConfig& sensor, const SensorReport& report);
 
-/// The health state of a sensor: the driver's blind/faulted condition outranks freshness.
-ipc::dds::SensorState sensor_health_state(ipc::dds::SensorState fused, const SensorReport& report);
-
 }  // namespace safetrack::daemon

@@ -46,8 +46,18 @@ TEST(PlausibilityMonitor, EmptyScansMakeTheSensorBlindAfterTheConfiguredCount) {
   EXPECT_EQ(condition_of(m.fault()), SensorCondition::kBlind);
 }
 
+// From the review of issue 11: a lidar blinded from power-on was trusted for its first
+// blind_after_scans - 1 scans (and the first one ended the start-up wait) as free space.
+TEST(PlausibilityMonitor, BlindFromPowerOnIsBlindAtTheFirstScan) {
+  PlausibilityMonitor m(params());
+  EXPECT_EQ(m.update(kEmpty), SensorFault::kTooFewReturns);
+  PlausibilityMonitor covered(params());
+  EXPECT_EQ(covered.update(kCovered), SensorFault::kNearFieldBlocked);
+}
+
 TEST(PlausibilityMonitor, ABadStreakInterruptedByAGoodScanStartsOver) {
   PlausibilityMonitor m(params());
+  m.update(kGood);
   m.update(kEmpty);
   m.update(kEmpty);
   m.update(kGood);

@@ -88,6 +88,24 @@ TEST_F(PolicyTest, CyclicOutputCarriesTheStartupStopButNotALostSensor) {
   EXPECT_TRUE(evaluate().cyclic_output_allowed);
 }
 
+// From the review of issue 11: with no sensor marked required, all of them waiting or lost gave
+// no cause and an empty grid, RUN with nothing seen. One optional sensor ok is enough.
+TEST_F(PolicyTest, NoSensorOkFailsSafeEvenWhenNoneIsRequired) {
+  sensors = {{false, false, 0, kDeadline, SensorCondition::kOk},
+             {false, false, 0, kDeadline, SensorCondition::kOk}};
+  SafetyPolicyOutput out = evaluate();
+  EXPECT_EQ(out.causes, kCauseStartup);
+  EXPECT_TRUE(out.cyclic_output_allowed);
+  sensors[0] = fresh_sensor(kDeadline + kMs, false);  // seen, then lost; the other never seen
+  out = evaluate();
+  EXPECT_EQ(out.causes, kCauseStartup | kCauseRequiredSensorStale);
+  EXPECT_FALSE(out.cyclic_output_allowed);
+  sensors[1] = fresh_sensor(10 * kMs, false);  // one ok: degraded, no cause
+  out = evaluate();
+  EXPECT_EQ(out.causes, 0U);
+  EXPECT_TRUE(out.optional_sensor_down);
+}
+
 TEST_F(PolicyTest, NoSensorSeenYetIsStartupWithoutDataStamp) {
   for (PolicySensor& s : sensors) s = {true, false, 0, kDeadline, SensorCondition::kOk};
   in.odometry = {true, false, 0, kDeadline, false};

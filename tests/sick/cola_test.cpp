@@ -156,7 +156,9 @@ TEST(ColaAnswers, DeviceIdent) {
   EXPECT_EQ(ib->version, "V2.50");
 
   // Truncated (the version is missing) and another answer.
-  b.resize(b.size() - 7);
+  // erase, not resize: gcc's -Wstringop-overflow (ASan build) cannot see that size() > 7.
+  ASSERT_GT(b.size(), 7U);
+  b.erase(b.end() - 7, b.end());
   EXPECT_EQ(parse_device_ident(*split_telegram(b, Encoding::kColaB)).error(),
             ParseError::kTruncated);
   const auto other = text_bytes("sRA LMPoutputRange 1");

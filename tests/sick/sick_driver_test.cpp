@@ -509,9 +509,9 @@ TEST(SickDriverCondition, BlindedLidarIsBlind) {
   EXPECT_EQ(run.results.back().condition, SensorCondition::kBlind);
   EXPECT_EQ(run.results.back().status, Status::kBatch);
   EXPECT_EQ(run.results.back().point_count, 0U);
-  // Blind only after blind_after_scans scans in a row.
-  EXPECT_GE(dev.driver.sick_counters().scans,
-            static_cast<std::uint64_t>(dev.driver.params().plausibility.blind_after_scans));
+  // Blinded from power-on, never trusted: blind at its first scan (not after blind_after_scans,
+  // which only applies to a sensor that has delivered a plausible scan).
+  EXPECT_GE(dev.driver.sick_counters().scans, 1U);
 }
 
 TEST(SickDriverCondition, BlockedNearFieldIsBlind) {

@@ -519,7 +519,8 @@ std::uint32_t overflow_causes(const TrackerCounters& before, const TrackerCounte
                   (after.hypothesis_overflow + after.overlap_overflow) -
                       (before.hypothesis_overflow + before.overlap_overflow),
                   after.candidate_overflow - before.candidate_overflow};
-  return evaluate_safety_policy(SafetyPolicyParams{}, in, {}).causes;
+  // No sensors are given (that alone is a cause): only the overflow cause is asked about.
+  return evaluate_safety_policy(SafetyPolicyParams{}, in, {}).causes & kCauseCapacityOverflow;
 }
 
 // More objects than max_tracks: the extra ones are counted as overflow every cycle, never a

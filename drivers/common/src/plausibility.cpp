@@ -36,13 +36,16 @@ SensorFault PlausibilityMonitor::update(const ScanReturns& scan) {
     good_streak_ = 0;
     ++bad_streak_;
     streak_fault_ = f;
-    if (bad_streak_ >= params_.blind_after_scans) current_ = streak_fault_;
+    // Never trusted yet (a lidar blinded from power-on): no grace of blind_after_scans, or its
+    // first scans would count as free space.
+    if (!trusted_once_ || bad_streak_ >= params_.blind_after_scans) current_ = streak_fault_;
   } else {
     bad_streak_ = 0;
     ++good_streak_;
     if (current_ != SensorFault::kNone && good_streak_ >= params_.recover_after_scans) {
       current_ = SensorFault::kNone;
     }
+    if (current_ == SensorFault::kNone) trusted_once_ = true;
   }
   return current_;
 }

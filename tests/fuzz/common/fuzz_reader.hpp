@@ -13,7 +13,7 @@ class Reader {
  public:
   Reader(const std::uint8_t* data, std::size_t size) : data_(data), size_(size) {}
   bool done() const { return pos_ >= size_; }
-  std::size_t remaining() const { return size_ - pos_; }
+  std::size_t remaining() const { return pos_ < size_ ? size_ - pos_ : 0; }
 
   template <typename T>
   T value() {
@@ -30,7 +30,10 @@ class Reader {
   double real() { return value<double>(); }
   /// Up to `max` bytes as text (length from the first byte).
   std::string_view text(std::size_t max) {
-    const std::size_t n = std::min<std::size_t>(byte() % (max + 1), remaining());
+    // The length byte first: as two arguments of one call, their order would be unspecified,
+    // and remaining() read before byte() let the text run one byte past the end (gcc, ASan).
+    const std::size_t wanted = byte() % (max + 1);
+    const std::size_t n = std::min<std::size_t>(wanted, remaining());
     const std::string_view s(reinterpret_cast<const char*>(data_ + pos_), n);
     pos_ += n;
     return s;

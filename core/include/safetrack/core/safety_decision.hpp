@@ -460,6 +460,7 @@ class SafetyDecision {
   std::vector<double> measured_qdot_;  ///< from the last two samples
   bool measured_known_{false};
   std::vector<RobotDisc> arm_discs_;           ///< steps x discs; row 0 only when held
+  bool arm_non_finite_{false};                 ///< a disc of this cycle's arm sweep is not finite
   std::vector<std::size_t> arm_kept_;          ///< discs of each row outside the footprint (used)
   std::vector<RobotDisc> arm_row_;             ///< scratch: every disc at t_k
   std::vector<RobotDisc> arm_prev_row_;        ///< and at t_(k-1)

@@ -56,6 +56,8 @@ class PlausibilityMonitor {
   explicit PlausibilityMonitor(const PlausibilityParams& params) : params_(params) {}
 
   /// Judges one scan. @return the current cause: kNone, kTooFewReturns or kNearFieldBlocked.
+  /// Until the first plausible scan an implausible one is a cause at once; after it, only
+  /// blind_after_scans of them in a row.
   SensorFault update(const ScanReturns& scan);
   /// The cause of this scan alone (no streak).
   SensorFault judge(const ScanReturns& scan) const;
@@ -68,6 +70,7 @@ class PlausibilityMonitor {
   SensorFault streak_fault_{SensorFault::kNone};
   int bad_streak_{0};
   int good_streak_{0};
+  bool trusted_once_{false};  ///< a plausible scan has been seen since start
 };
 
 }  // namespace safetrack::drivers
