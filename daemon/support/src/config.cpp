@@ -390,9 +390,12 @@ ConfigErrors check_consistency(const Config& config, const YamlReader* reader) {
     }
   }
   const FaultInjectionConfig& fi = config.fault_injection;
-  for (const auto& [key, named] :
+  for (const auto& entry :
        {std::pair{"fault_injection.silence_sensor", &fi.silence_sensor},
         std::pair{"fault_injection.future_stamps_sensor", &fi.future_stamps_sensor}}) {
+    // Not a structured binding: clang 14 (the fuzz build) cannot capture one in a lambda.
+    const char* key = entry.first;
+    const std::string* named = entry.second;
     if (!named->empty() && c.usable({key}) &&
         std::none_of(config.sensors.begin(), config.sensors.end(),
                      [&](const SensorConfig& s) { return s.name == *named; })) {
