@@ -675,8 +675,7 @@ void Daemon::fusion_loop() {
       input_policy(in.odometry.enabled, sim_odometry, in.odometry.deadline_ms);
   PolicyInput joints_policy = input_policy(joints_enabled, false, in.joint_states.deadline_ms);
   PolicyInput plan_policy = input_policy(in.plan.enabled, sim_plan, in.plan.deadline_ms);
-  // Several writers of one input: the inputs thread will tell (issue 11, item 15); until it is
-  // wired, no conflict is known and `conflict` stays false.
+  // `conflict` (several writers of one input) is set each cycle from the input thread's counters.
   const MonoTimeNs lead_ns = max_stamp_lead_ns(config_.safety.policy);
   std::uint64_t input_stamps_refused = 0;
   // Every stamp entering this thread is checked against the clock read after it was taken (an
@@ -852,16 +851,16 @@ void Daemon::fusion_loop() {
       PolicySensor& p = policy_sensors[i];
       p.seen = sensors_[i]->seen;
       p.newest_stamp_ns = sensors_[i]->last_stamp_ns;
-      // The driver's own verdict (drivers::SensorCondition: ok, blind, faulted), stored by the
-      // sensor thread after every acquire.
-      switch (sensors_[i]->counters.condition.load(std::memory_order_relaxed)) {
-        case static_cast<std::uint8_t>(drivers::SensorCondition::kOk):
+      // The driver's own verdict after its last acquire, through the one decoder health uses
+      // (a value no driver writes decodes as faulted).
+      switch (sensor_report(i).condition) {
+        case drivers::SensorCondition::kOk:
           p.condition = SensorCondition::kOk;
           break;
-        case static_cast<std::uint8_t>(drivers::SensorCondition::kBlind):
+        case drivers::SensorCondition::kBlind:
           p.condition = SensorCondition::kBlind;
           break;
-        default:  // faulted, or a value no driver writes: fail closed
+        case drivers::SensorCondition::kFaulted:
           p.condition = SensorCondition::kFaulted;
           break;
       }

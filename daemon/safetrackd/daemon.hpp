@@ -37,7 +37,7 @@ struct SensorThreadCounters {
   std::atomic<std::uint64_t> driver_faults{0};  ///< DriverCounters::faults (every fault event)
   // The driver's condition after its last acquire(): drivers::SensorCondition and SensorFault
   // as numbers, and the fault's detail (sFA code, status bytes). The fail-safe policy reads the
-  // first two; health and the log name all three.
+  // condition; health and the log name all three.
   std::atomic<std::uint8_t> condition{0};
   std::atomic<std::uint8_t> fault{0};
   std::atomic<std::uint32_t> fault_detail{0};
