@@ -119,6 +119,9 @@ TEST_F(EndpointsTest, SafetyCommandRoundTripAndSequenceNumbers) {
   cmd.time_to_collision_s = kInfinity;
   cmd.fault_bits = fault_bit(SafetyReason::kTrack) | fault_bit(SafetyReason::kSensorStale);
   cmd.data_stamp_ns = 4'999'000'000;
+  cmd.latency = {
+      2, 4'990'000'000, 4'991'000'000, 4'992'000'000, 4'993'000'000, 4'994'000'000, 4'995'000'000,
+      1};                     // written_ns is the writer's own
   cmd.sequence_number = 999;  // ignored: the writer numbers its commands
   for (int i = 0; i < 3; ++i) {
     ASSERT_TRUE(writer.write(cmd));
@@ -145,6 +148,15 @@ TEST_F(EndpointsTest, SafetyCommandRoundTripAndSequenceNumbers) {
   EXPECT_EQ(got.time_to_collision_s, kInfinity);
   EXPECT_EQ(got.fault_bits, 0b1010U);
   EXPECT_EQ(got.data_stamp_ns, 4'999'000'000);
+  EXPECT_EQ(got.latency.sensor_index, 2U);
+  EXPECT_EQ(got.latency.acquired_ns, 4'990'000'000);
+  EXPECT_EQ(got.latency.received_ns, 4'991'000'000);
+  EXPECT_EQ(got.latency.committed_ns, 4'992'000'000);
+  EXPECT_EQ(got.latency.cycle_start_ns, 4'993'000'000);
+  EXPECT_EQ(got.latency.cycle_end_ns, 4'994'000'000);
+  EXPECT_EQ(got.latency.decided_ns, 4'995'000'000);
+  // Stamped by the writer from the host clock at write time, not the caller's value.
+  EXPECT_GT(got.latency.written_ns, 1);
 }
 
 // Confirms every Health field survives, texts and sensor entries included.
@@ -157,7 +169,9 @@ TEST_F(EndpointsTest, HealthRoundTripKeepsEveryField) {
   in.set_stamp(99);
   in.set_state(HealthState::kDegraded);
   in.set_fusion_timing({850.5, 2100.0, 910.25, 12345, 3});
-  ASSERT_TRUE(in.add_sensor({"front_lidar", SensorState::kOk, 12.5, 1000, 2, 1, 0}));
+  ASSERT_TRUE(
+      in.add_sensor({"front_lidar", SensorState::kOk, 12.5, 1000, 2, 1, 0, 1010, 1000, 3, 4, 5}));
+  in.set_can_written_ns(98);
   ASSERT_TRUE(in.add_sensor({"wrist_depth", SensorState::kStale, kInfinity, 5, 0, 0, 4}));
   ASSERT_TRUE(in.add_assumption("odometry disabled: robot assumed stationary"));
   ASSERT_TRUE(in.add_message("wrist_depth: no batch for 1.2 s"));
@@ -183,6 +197,12 @@ TEST_F(EndpointsTest, HealthRoundTripKeepsEveryField) {
   EXPECT_EQ(s0.drops, 2U);
   EXPECT_EQ(s0.malformed, 1U);
   EXPECT_EQ(s0.reconnects, 0U);
+  EXPECT_EQ(s0.telegrams, 1010U);
+  EXPECT_EQ(s0.fused, 1000U);
+  EXPECT_EQ(s0.dropped_superseded, 3U);
+  EXPECT_EQ(s0.dropped_ring_full, 4U);
+  EXPECT_EQ(s0.dropped_stamp_refused, 5U);
+  EXPECT_EQ(out.can_written_ns(), 98);
   const SensorHealthData s1 = out.sensor(1);
   EXPECT_EQ(s1.name, "wrist_depth");
   EXPECT_EQ(s1.state, SensorState::kStale);

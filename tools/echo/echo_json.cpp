@@ -24,6 +24,13 @@ json array_of(const Range& values) {
   return a;
 }
 
+json latency_json(const dds::LatencyStampsData& l) {
+  return {{"sensor_index", l.sensor_index},     {"acquired_ns", l.acquired_ns},
+          {"received_ns", l.received_ns},       {"committed_ns", l.committed_ns},
+          {"cycle_start_ns", l.cycle_start_ns}, {"cycle_end_ns", l.cycle_end_ns},
+          {"decided_ns", l.decided_ns},         {"written_ns", l.written_ns}};
+}
+
 }  // namespace
 
 json to_json(const dds::TracksSample& s) {
@@ -57,6 +64,7 @@ json to_json(const dds::TracksSample& s) {
           {"grid_origin_x_m", g.origin_x_m},
           {"grid_origin_y_m", g.origin_y_m},
           {"close_range_min_distance_m", s.close_range_min_distance_m()},
+          {"latency", latency_json(s.latency())},
           {"tracks", std::move(tracks)}};
 }
 
@@ -72,7 +80,8 @@ json to_json(const dds::SafetyCommandData& s) {
           {"min_distance_m", s.min_distance_m},
           {"time_to_collision_s", s.time_to_collision_s},
           {"fault_bits", s.fault_bits},
-          {"data_stamp_ns", s.data_stamp_ns}};
+          {"data_stamp_ns", s.data_stamp_ns},
+          {"latency", latency_json(s.latency)}};
 }
 
 json to_json(const dds::HealthSample& s) {
@@ -85,7 +94,12 @@ json to_json(const dds::HealthSample& s) {
                        {"batches", h.batches},
                        {"drops", h.drops},
                        {"malformed", h.malformed},
-                       {"reconnects", h.reconnects}});
+                       {"reconnects", h.reconnects},
+                       {"telegrams", h.telegrams},
+                       {"fused", h.fused},
+                       {"dropped_superseded", h.dropped_superseded},
+                       {"dropped_ring_full", h.dropped_ring_full},
+                       {"dropped_stamp_refused", h.dropped_stamp_refused}});
   }
   json assumptions = json::array();
   for (std::size_t i = 0; i < s.assumption_count(); ++i) {
@@ -106,6 +120,7 @@ json to_json(const dds::HealthSample& s) {
           {"cycle_time_mean_us", f.cycle_time_mean_us},
           {"cycles", f.cycles},
           {"overruns", f.overruns},
+          {"can_written_ns", s.can_written_ns()},
           {"assumptions", std::move(assumptions)},
           {"messages", std::move(messages)}};
 }

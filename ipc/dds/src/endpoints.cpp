@@ -142,6 +142,7 @@ struct Ops<TracksTopic> {
   static dds_return_t write(WriterCore& core, TracksSample& sample) noexcept {
     auto& st = SampleAccess::storage(sample);
     copy_truncated(st.c.robot_id, core.robot_id.view());
+    st.c.latency.written_ns = written_now_ns();
     return dds_write(core.writer, &st.c);
   }
 
@@ -170,6 +171,7 @@ struct Ops<TracksTopic> {
     st.c.grid_origin_x_m = src.grid_origin_x_m;
     st.c.close_range_min_distance_m = src.close_range_min_distance_m;
     st.c.grid_origin_y_m = src.grid_origin_y_m;
+    st.c.latency = src.latency;
     std::copy_n(src.track_list._buffer, n_tracks, st.tracks.data());
     if (n_cells > 0) {  // an empty sequence may have a null buffer: memcpy(_, nullptr, 0) is UB
       std::memcpy(static_cast<void*>(st.cells.data()), src.footprint_cells._buffer,
@@ -201,6 +203,8 @@ struct Ops<SafetyCommandTopic> {
     c.time_to_collision_s = d.time_to_collision_s;
     c.fault_bits = d.fault_bits;
     c.data_stamp_ns = d.data_stamp_ns;
+    c.latency = to_c(d.latency);
+    c.latency.written_ns = written_now_ns();
     const dds_return_t rc = dds_write(core.writer, &c);
     if (rc >= 0) {
       core.sequence_number = c.sequence_number;
@@ -220,6 +224,7 @@ struct Ops<SafetyCommandTopic> {
     d.time_to_collision_s = c.time_to_collision_s;
     d.fault_bits = c.fault_bits;
     d.data_stamp_ns = c.data_stamp_ns;
+    d.latency = from_c(c.latency);
     return {};
   }
 };
@@ -250,6 +255,7 @@ struct Ops<HealthTopic> {
     st.c.cycle_time_mean_us = src.cycle_time_mean_us;
     st.c.cycles = src.cycles;
     st.c.overruns = src.overruns;
+    st.c.can_written_ns = src.can_written_ns;
     std::copy_n(src.sensors._buffer, src.sensors._length, st.sensors);
     for (std::uint32_t i = 0; i < src.assumptions._length; ++i) {
       copy_truncated(st.assumptions[i], view_of(src.assumptions._buffer[i]));

@@ -49,6 +49,14 @@ double TracksSample::close_range_min_distance_m() const noexcept {
   return storage_->c.close_range_min_distance_m;
 }
 
+void TracksSample::set_latency(const LatencyStampsData& latency) noexcept {
+  storage_->c.latency = detail::to_c(latency);
+}
+
+LatencyStampsData TracksSample::latency() const noexcept {
+  return detail::from_c(storage_->c.latency);
+}
+
 bool TracksSample::add_track(const TrackData& track,
                              std::span<const FootprintCell> footprint) noexcept {
   auto& s = *storage_;
@@ -153,6 +161,9 @@ void HealthSample::set_fusion_timing(const FusionTiming& timing) noexcept {
   c.cycles = timing.cycles;
   c.overruns = timing.overruns;
 }
+void HealthSample::set_can_written_ns(MonoTimeNs stamp_ns) noexcept {
+  storage_->c.can_written_ns = stamp_ns;
+}
 
 bool HealthSample::add_sensor(const SensorHealthData& sensor) noexcept {
   auto& seq = storage_->c.sensors;
@@ -167,6 +178,11 @@ bool HealthSample::add_sensor(const SensorHealthData& sensor) noexcept {
   s.drops = sensor.drops;
   s.malformed = sensor.malformed;
   s.reconnects = sensor.reconnects;
+  s.telegrams = sensor.telegrams;
+  s.fused = sensor.fused;
+  s.dropped_superseded = sensor.dropped_superseded;
+  s.dropped_ring_full = sensor.dropped_ring_full;
+  s.dropped_stamp_refused = sensor.dropped_stamp_refused;
   ++seq._length;
   return true;
 }
@@ -203,6 +219,9 @@ FusionTiming HealthSample::fusion_timing() const noexcept {
   const auto& c = storage_->c;
   return {c.cycle_time_last_us, c.cycle_time_max_us, c.cycle_time_mean_us, c.cycles, c.overruns};
 }
+MonoTimeNs HealthSample::can_written_ns() const noexcept {
+  return storage_->c.can_written_ns;
+}
 std::size_t HealthSample::sensor_count() const noexcept {
   return storage_->c.sensors._length;
 }
@@ -214,7 +233,12 @@ SensorHealthData HealthSample::sensor(std::size_t i) const noexcept {
           s.batches,
           s.drops,
           s.malformed,
-          s.reconnects};
+          s.reconnects,
+          s.telegrams,
+          s.fused,
+          s.dropped_superseded,
+          s.dropped_ring_full,
+          s.dropped_stamp_refused};
 }
 std::size_t HealthSample::assumption_count() const noexcept {
   return storage_->c.assumptions._length;

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstring>
+#include <ctime>
 #include <limits>
 #include <memory>
 #include <string_view>
@@ -50,6 +51,23 @@ inline std::size_t copy_truncated(char (&dst)[N], std::string_view text) noexcep
 template <std::size_t N>
 inline std::string_view view_of(const char (&chars)[N]) noexcept {
   return {chars, ::strnlen(chars, N)};
+}
+
+inline safetrack_LatencyStamps to_c(const LatencyStampsData& d) noexcept {
+  return {d.sensor_index,   d.acquired_ns,  d.received_ns, d.committed_ns,
+          d.cycle_start_ns, d.cycle_end_ns, d.decided_ns,  d.written_ns};
+}
+
+inline LatencyStampsData from_c(const safetrack_LatencyStamps& c) noexcept {
+  return {c.sensor_index,   c.acquired_ns,  c.received_ns, c.committed_ns,
+          c.cycle_start_ns, c.cycle_end_ns, c.decided_ns,  c.written_ns};
+}
+
+/// Host monotonic now [ns]: the written_ns stamp.
+inline MonoTimeNs written_now_ns() noexcept {
+  timespec ts{};
+  ::clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<MonoTimeNs>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
 /// Points a Cyclone sequence at storage owned by a builder (Cyclone never frees it).

@@ -48,6 +48,12 @@ struct BatchHeader {
   /// Depth cameras: smallest 3D distance from the arm's links to an obstacle point of this
   /// frame; NaN: not computed, +inf: nothing within range [m].
   float close_range_m{std::numeric_limits<float>::quiet_NaN()};
+  std::uint32_t reserved2{0};
+  /// Host monotonic kernel receive time of the socket read that completed this batch's
+  /// telegram (frame); 0 when the device has no socket (simulated) [ns].
+  MonoTimeNs received_ns{0};
+  /// Host monotonic time the sensor thread committed the batch to its ring [ns].
+  MonoTimeNs committed_ns{0};
 };
 
 static_assert(std::is_trivially_copyable_v<ObstaclePoint>);

@@ -64,6 +64,19 @@ class RobotId {
   std::size_t size_{0};
 };
 
+/// IDL LatencyStamps: the pipeline stages of the newest batch behind an output, host monotonic
+/// [ns], 0 = no such stage. `written_ns` is set by the writer just before dds_write.
+struct LatencyStampsData {
+  std::uint32_t sensor_index{0};
+  MonoTimeNs acquired_ns{0};
+  MonoTimeNs received_ns{0};
+  MonoTimeNs committed_ns{0};
+  MonoTimeNs cycle_start_ns{0};
+  MonoTimeNs cycle_end_ns{0};
+  MonoTimeNs decided_ns{0};
+  MonoTimeNs written_ns{0};
+};
+
 // ----------------------------------------------------------------------------------------------
 // Tracks
 // ----------------------------------------------------------------------------------------------
@@ -132,6 +145,9 @@ class TracksSample {
   std::uint64_t cycle() const noexcept;
   GridGeometry grid() const noexcept;
   double close_range_min_distance_m() const noexcept;  ///< NaN: none (the default)
+  /// The stages of the newest batch behind these tracks; written_ns is set by the writer.
+  void set_latency(const LatencyStampsData& latency) noexcept;
+  LatencyStampsData latency() const noexcept;
   /// Track i (precondition: i < size()).
   TrackData track(std::size_t i) const noexcept;
   /// Footprint cells of track i (precondition: i < size()); valid until the sample changes.
@@ -184,6 +200,7 @@ struct SafetyCommandData {
   double time_to_collision_s{kInfinity};  ///< +inf when not approaching [s]
   std::uint32_t fault_bits{0};            ///< fault_bit(r) for every active reason r
   MonoTimeNs data_stamp_ns{0};            ///< oldest sensor data the decision used [ns], 0 if none
+  LatencyStampsData latency;              ///< written_ns is set by the writer
 };
 
 // ----------------------------------------------------------------------------------------------
@@ -210,6 +227,11 @@ struct SensorHealthData {
   std::uint64_t drops{0};
   std::uint64_t malformed{0};
   std::uint64_t reconnects{0};
+  std::uint64_t telegrams{0};              ///< scans (frames) the driver received
+  std::uint64_t fused{0};                  ///< batches that entered a fusion cycle
+  std::uint64_t dropped_superseded{0};     ///< replaced by a newer scan before the ring
+  std::uint64_t dropped_ring_full{0};      ///< no free ring slot
+  std::uint64_t dropped_stamp_refused{0};  ///< stamp too far ahead of the clock
 };
 
 struct FusionTiming {
@@ -234,6 +256,8 @@ class HealthSample {
   void set_stamp(MonoTimeNs stamp_ns) noexcept;
   void set_state(HealthState state) noexcept;
   void set_fusion_timing(const FusionTiming& timing) noexcept;
+  /// When the CAN sender last wrote a frame [ns], 0 if none.
+  void set_can_written_ns(MonoTimeNs stamp_ns) noexcept;
   /// @return false if full. The name is truncated to limits::kNameMaxLength bytes.
   [[nodiscard]] bool add_sensor(const SensorHealthData& sensor) noexcept;
   /// @return false if full. Text is truncated to limits::kTextMaxLength bytes.
@@ -245,6 +269,7 @@ class HealthSample {
   MonoTimeNs stamp_ns() const noexcept;
   HealthState state() const noexcept;
   FusionTiming fusion_timing() const noexcept;
+  MonoTimeNs can_written_ns() const noexcept;
   std::size_t sensor_count() const noexcept;
   SensorHealthData sensor(std::size_t i) const noexcept;  ///< precondition i < sensor_count()
   std::size_t assumption_count() const noexcept;
