@@ -1,13 +1,21 @@
 // One fusion cycle as the daemon runs it (FusionCycle::add_batch + finish: ego-motion of the held
 // batches, grid, clustering, hypotheses, association, Kalman filter, shape alignment, management;
 // then Predictor::predict over the default 2 s horizon) for 10, 100, 1000 and 3000 small moving
-// objects spread over the default 16 m grid (0.1 m cells). Each object is a 0.15 m square of
-// points circling its own lattice point (radius 0.2 x the lattice spacing, at most 0.3 m; two
-// turns per 64 frames), so objects move, touch now and then, and tracks, composite and split
-// hypotheses all occur. Every object is tracked before the timed cycles start. The time reported is
-// the fusion thread's CPU time for the cycle (CLOCK_THREAD_CPUTIME_ID), so that other work on a
-// shared machine does not inflate it; the wall-clock time of the same cycles is the wall_ms
-// counter.
+// objects spread over the default 16 m grid (0.1 m cells), with the shipped defaults throughout
+// (FusionParams{} is what the config's defaults are made of: capacities, aggregate_scans, every
+// step of the method). Each object is a 0.15 m square of points circling its own lattice point
+// (radius 0.2 x the lattice spacing, at most 0.3 m; two turns per 64 frames), so objects move,
+// touch now and then, and tracks, composite and split hypotheses all occur. The robot moves too
+// (it sways forward and back by 0.3 m and turns by +-0.3 rad over the 64 frames), so the
+// odometry motion is never identity: every cycle runs the ego-motion path (held batches moved
+// into the current frame, track states compensated). Every object is tracked before the timed
+// cycles start.
+//
+// The time reported is the fusion thread's CPU time for the cycle (CLOCK_THREAD_CPUTIME_ID), so
+// that other work on a shared machine does not inflate it. Counters give, over the timed cycles,
+// the wall-clock time per cycle (wall_p50_ms, wall_p99_ms, wall_max_ms: what the fusion thread's
+// deadline sees, preemption included) and the CPU time per cycle (cpu_p50_ms, cpu_p99_ms,
+// cpu_max_ms).
 //
 // Goal: 1000 objects within 5 ms per cycle. After the runs the program prints the median time per
 // cycle, its spread over the repetitions, and the growth exponent b of t = a N^b fitted to the
@@ -28,6 +36,7 @@
 #include <vector>
 
 #include "safetrack/core/fusion_cycle.hpp"
+#include "safetrack/core/pose2d.hpp"
 #include "safetrack/core/prediction.hpp"
 
 namespace {
@@ -37,7 +46,13 @@ using namespace safetrack;
 constexpr int kFrames = 64;
 constexpr MonoTimeNs kCycleNs = 50'000'000;
 
-/// Point batches of kFrames frames for `n` objects.
+/// The robot's odometry pose at frame f: periodic over kFrames, never still between frames.
+Pose2D robot_pose(int f) {
+  const double phase = 2.0 * std::numbers::pi * f / kFrames;
+  return {0.3 * std::sin(phase), 0.0, 0.3 * std::sin(phase + 0.5)};
+}
+
+/// Point batches of kFrames frames for `n` objects, in the robot frame of each frame.
 std::vector<std::vector<ObstaclePoint>> make_frames(int n) {
   const int side = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(n))));
   const double spacing = 15.0 / side;
@@ -53,15 +68,25 @@ std::vector<std::vector<ObstaclePoint>> make_frames(int n) {
       const double phase = 0.37 * i;
       const double x = cx + radius * std::cos(omega * t + phase);
       const double y = cy + radius * std::sin(omega * t + phase);
+      const Pose2D to_robot = inverse(robot_pose(f));
       for (const double dx : {-half, 0.0, half}) {
         for (const double dy : {-half, 0.0, half}) {
+          const Pose2D p = compose(to_robot, Pose2D{x + dx, y + dy, 0.0});
           frames[static_cast<std::size_t>(f)].push_back(
-              {static_cast<float>(x + dx), static_cast<float>(y + dy), 0.5F});
+              {static_cast<float>(p.x_m), static_cast<float>(p.y_m), 0.5F});
         }
       }
     }
   }
   return frames;
+}
+
+/// The q-quantile (nearest rank) of the samples; 0 for none.
+double quantile(std::vector<double> samples, double q) {
+  if (samples.empty()) return 0.0;
+  std::sort(samples.begin(), samples.end());
+  const auto rank = static_cast<std::size_t>(std::ceil(q * static_cast<double>(samples.size())));
+  return samples[std::min(samples.size() - 1, rank == 0 ? 0 : rank - 1)];
 }
 
 void BM_TrackingCycle(benchmark::State& state) {
@@ -88,6 +113,10 @@ void BM_TrackingCycle(benchmark::State& state) {
   std::size_t frame = 0;
   double wall_s = 0.0;
   double predict_s = 0.0;
+  std::vector<double> wall_ms;
+  std::vector<double> cpu_ms;
+  wall_ms.reserve(1 << 16);
+  cpu_ms.reserve(1 << 16);
   auto step = [&] {
     now += kCycleNs;
     BatchHeader header;
@@ -100,23 +129,33 @@ void BM_TrackingCycle(benchmark::State& state) {
     ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
     cycle.begin();
     cycle.add_batch(header, frames[frame]);
-    cycle.finish(now, Pose2D{});
+    const int f = static_cast<int>(frame);
+    cycle.finish(now, relative_motion(robot_pose((f + kFrames - 1) % kFrames), robot_pose(f)));
     timespec cp{};
     ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cp);
     predictor.predict(tracker);
     ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
     predict_s += static_cast<double>(c1.tv_sec - cp.tv_sec) +
                  1e-9 * static_cast<double>(c1.tv_nsec - cp.tv_nsec);
-    wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    wall_s += wall;
     frame = (frame + 1) % frames.size();
-    return static_cast<double>(c1.tv_sec - c0.tv_sec) +
-           1e-9 * static_cast<double>(c1.tv_nsec - c0.tv_nsec);
+    const double cpu = static_cast<double>(c1.tv_sec - c0.tv_sec) +
+                       1e-9 * static_cast<double>(c1.tv_nsec - c0.tv_nsec);
+    if (wall_ms.size() < wall_ms.capacity()) {
+      wall_ms.push_back(1e3 * wall);
+      cpu_ms.push_back(1e3 * cpu);
+    }
+    return cpu;
   };
   for (int k = 0; k < kFrames; ++k) step();  // warm-up: all objects tracked
   const TrackerCounters before = tracker.counters();
   const std::uint64_t clusters_dropped_before = cycle.clustering().counters().overflow;
   wall_s = 0.0;
   predict_s = 0.0;
+  wall_ms.clear();
+  cpu_ms.clear();
   std::int64_t cycles = 0;
   for (auto _ : state) {
     state.SetIterationTime(step());
@@ -130,6 +169,12 @@ void BM_TrackingCycle(benchmark::State& state) {
   state.counters["per_object"] = one_track_per_object ? 1 : 0;
   state.counters["predict_ms"] = cycles > 0 ? 1e3 * predict_s / static_cast<double>(cycles) : 0.0;
   state.counters["wall_ms"] = cycles > 0 ? 1e3 * wall_s / static_cast<double>(cycles) : 0.0;
+  state.counters["wall_p50_ms"] = quantile(wall_ms, 0.50);
+  state.counters["wall_p99_ms"] = quantile(wall_ms, 0.99);
+  state.counters["wall_max_ms"] = quantile(wall_ms, 1.0);
+  state.counters["cpu_p50_ms"] = quantile(cpu_ms, 0.50);
+  state.counters["cpu_p99_ms"] = quantile(cpu_ms, 0.99);
+  state.counters["cpu_max_ms"] = quantile(cpu_ms, 1.0);
   state.counters["clusters"] = static_cast<double>(cycle.clustering().clusters().size());
   state.counters["predicted"] = static_cast<double>(predictor.tracks().size());
   state.counters["tracks"] = static_cast<double>(tracker.tracks().size());
