@@ -352,3 +352,5 @@ fault_injection:
   future_stamps_s: 0
   future_stamps_after_s: 0
   future_stamps_for_s: 0
+  late_sensor: "" # a sensor name: its batches arrive late_sensor_s late (latency test)
+  late_sensor_s: 0

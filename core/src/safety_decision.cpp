@@ -17,7 +17,7 @@ double total_margin(const SafetyDecisionParams& p) {
 }
 
 double total_reaction_time(const SafetyDecisionParams& p) {
-  return p.reaction_time_s + p.robot_reaction_time_s;
+  return p.detection_time_s + p.reaction_time_s + p.robot_reaction_time_s;
 }
 
 // Ordering of commands by how much motion they allow: STOP < SLOW(s) < RUN.

@@ -130,6 +130,7 @@ SafetyPolicyOutput evaluate_safety_policy(const SafetyPolicyParams& params,
   out.cyclic_output_allowed = true;
   bool have_oldest = false;
   MonoTimeNs oldest_required = 0;
+  bool late = false;  ///< a required sensor's newest batch older than its period + reaction
   bool any_required = false;
   bool any_ok = false;
   std::uint32_t optional_causes = 0;  ///< what the optional sensors' states would cause
@@ -151,11 +152,20 @@ SafetyPolicyOutput evaluate_safety_policy(const SafetyPolicyParams& params,
         out.cyclic_output_allowed = false;
       }
       // A stamp ahead tells nothing about the data's age; it is already a cause above.
-      if (s.seen && v != SensorVerdict::kStampAhead &&
-          (!have_oldest || s.newest_stamp_ns < oldest_required)) {
-        have_oldest = true;
-        oldest_required = s.newest_stamp_ns;
-        out.oldest_sensor = i;
+      if (s.seen && v != SensorVerdict::kStampAhead) {
+        if (!have_oldest || s.newest_stamp_ns < oldest_required) {
+          have_oldest = true;
+          oldest_required = s.newest_stamp_ns;
+          out.oldest_sensor = i;
+        }
+        // Compared in seconds as configured; NaN or a negative bound cannot pass.
+        const double beyond_period_s =
+            1e-9 * static_cast<double>(age(s.newest_stamp_ns, now) - s.scan_period_ns);
+        if (!(beyond_period_s <= input.reaction_time_s)) {
+          late = true;
+          out.late_sensor = i;
+          out.late_age_ns = age(s.newest_stamp_ns, now);
+        }
       }
     } else if (v != SensorVerdict::kOk) {
       out.optional_sensor_down = true;
@@ -173,12 +183,8 @@ SafetyPolicyOutput evaluate_safety_policy(const SafetyPolicyParams& params,
     out.cyclic_output_allowed = (optional_causes & ~kCauseStartup) == 0;
   }
 
-  if (have_oldest) {
-    out.data_age_ns = age(oldest_required, now);
-    // Compared in seconds as configured; NaN or a negative bound cannot pass.
-    const double age_s = 1e-9 * static_cast<double>(out.data_age_ns);
-    if (!(age_s <= input.reaction_time_s)) out.causes |= kCauseLatencyExceeded;
-  }
+  if (have_oldest) out.data_age_ns = age(oldest_required, now);
+  if (late) out.causes |= kCauseLatencyExceeded;
 
   out.odometry = judge(input.odometry, now, lead);
   out.joint_states = judge(input.joint_states, now, lead);

@@ -666,6 +666,7 @@ void Daemon::fusion_loop() {
   for (std::size_t i = 0; i < sensors_.size(); ++i) {
     policy_sensors[i].required = sensors_[i]->config.required;
     policy_sensors[i].deadline_ns = MonoTimeNs{sensors_[i]->config.deadline_ms} * 1'000'000;
+    policy_sensors[i].scan_period_ns = static_cast<MonoTimeNs>(1e9 / sensors_[i]->config.rate_hz);
   }
   // Simulated inputs are there from the first cycle; DDS ones once a sample was admitted.
   const auto input_policy = [](bool enabled, bool from_sim, int deadline_ms) {
@@ -729,6 +730,8 @@ void Daemon::fusion_loop() {
       Sensor& s = *sensor_ptr;
       const bool stamps_run_ahead = s.config.name == fi.future_stamps_sensor &&
                                     now >= future_from_ns && now < future_until_ns;
+      const MonoTimeNs late_ns =
+          s.config.name == fi.late_sensor ? static_cast<MonoTimeNs>(fi.late_sensor_s * 1e9) : 0;
       s.ring->consume_all([&](std::span<const std::byte> bytes) {
         BatchHeader h;
         if (bytes.size() < sizeof h) {
@@ -741,6 +744,7 @@ void Daemon::fusion_loop() {
           return;
         }
         if (stamps_run_ahead) h.stamp_ns += future_lead_ns;  // fault injection: a clock jump
+        h.stamp_ns -= late_ns;                               // fault injection: a slow pipeline
         const std::optional<MonoTimeNs> kept = admit_stamp(h.stamp_ns, mono_now_ns(), lead_ns);
         if (!kept) {
           ++s.stamps_refused;
@@ -1001,6 +1005,8 @@ void Daemon::fusion_loop() {
       ps.data_age_ns = policy.data_age_ns;
       ps.oldest_sensor = static_cast<std::uint32_t>(policy.oldest_sensor);
       ps.reaction_time_s = policy_in.reaction_time_s;
+      ps.late_sensor = static_cast<std::uint32_t>(policy.late_sensor);
+      ps.late_age_ns = policy.late_age_ns;
       ps.overflows = policy.overflows;
       ps.overrun_missed = policy.overrun_missed;
       ps.overrun_late = policy.overrun_late;
@@ -1373,12 +1379,13 @@ void Daemon::add_cause_messages(const SnapshotView& v, ipc::dds::HealthSample& h
         inputs.empty() ? "" : "inputs " + inputs));
   }
   if (causes & kCauseLatencyExceeded) {
+    const bool known = p.late_sensor < config_.sensors.size();
     (void)health.add_message(fmt::format(
-        "latency exceeded: the data behind the decision is {:.0f} ms old (sensor '{}'), more "
-        "than safety.decision.reaction_time_s ({:.0f} ms)",
-        1e-6 * static_cast<double>(p.data_age_ns),
-        p.oldest_sensor < config_.sensors.size() ? config_.sensors[p.oldest_sensor].name : "?",
-        1e3 * p.reaction_time_s));
+        "latency exceeded: sensor '{}''s newest data is {:.0f} ms old, more than its scan "
+        "period ({:.0f} ms) + safety.decision.reaction_time_s ({:.0f} ms)",
+        known ? config_.sensors[p.late_sensor].name : "?",
+        1e-6 * static_cast<double>(p.late_age_ns),
+        known ? 1e3 / config_.sensors[p.late_sensor].rate_hz : 0.0, 1e3 * p.reaction_time_s));
   }
   if (causes & kCauseFusionOverrun) {
     const double period_ms = 1e3 / config_.fusion.rate_hz;

@@ -48,6 +48,8 @@ struct PolicySnapshot {
   MonoTimeNs data_age_ns{0};        ///< age of the oldest required picture at the decision
   std::uint32_t oldest_sensor{0};   ///< the sensor behind it
   double reaction_time_s{0.0};      ///< the bound it was held to
+  std::uint32_t late_sensor{0};     ///< with latency_exceeded: the sensor that was late
+  MonoTimeNs late_age_ns{0};        ///< the age of its newest batch
   std::uint8_t overflows{0};        ///< PolicyOverflowBit of this cycle
   bool overrun_missed{false};       ///< whole fusion periods were missed
   bool overrun_late{false};         ///< the previous cycle took longer than its period

@@ -33,6 +33,21 @@ TEST(IntrusionDistance, DefaultFollowsIso13855ForTheLowestLidar) {
   EXPECT_NEAR(load(lidars(0.9, 1.5)).safety.decision.intrusion_distance_m, 0.85, 1e-12);
 }
 
+// The detection delay in T_r is the slowest sensor's scan period (issue 12): the 15 Hz lidar's
+// 66.7 ms, not the 40 Hz one's 25 ms.
+TEST(DetectionTime, IsTheLongestSensorPeriod) {
+  const Config two = load(
+      "sensors:\n"
+      "  - name: front\n    type: sim_lidar\n    rate_hz: 40\n"
+      "  - name: rear\n    type: sim_lidar\n    rate_hz: 15\nsimulation: {}\n");
+  EXPECT_NEAR(two.safety.decision.detection_time_s, 1.0 / 15.0, 1e-12);
+  EXPECT_NEAR(sensor_detection_time(two), 1.0 / 15.0, 1e-12);
+  const Config fast = load(
+      "sensors:\n"
+      "  - name: front\n    type: sim_lidar\n    rate_hz: 40\nsimulation: {}\n");
+  EXPECT_NEAR(fast.safety.decision.detection_time_s, 0.025, 1e-12);
+}
+
 TEST(IntrusionDistance, AnExplicitValueAtOrAboveTheStandardWins) {
   const Config c = load(lidars(0.2, 0.2, "safety:\n  decision:\n    intrusion_distance_m: 1.5\n"));
   EXPECT_DOUBLE_EQ(c.safety.decision.intrusion_distance_m, 1.5);

@@ -527,8 +527,13 @@ TEST_F(DaemonFixture, ReleaseHoldAfterARecoveredSensorNamesTheCause) {
 TEST_F(DaemonFixture, DataOlderThanTheReactionTimeFailsSafe) {
   const int domain = unique_domain(17);
   const std::string robot = "it_latency_" + std::to_string(getpid());
+  // A sensor's newest batch may be one scan period (67 ms at 15 Hz) older than a fresh one; one
+  // that arrives 100 ms late is beyond that plus the 5 ms reaction time whatever the phase.
   safety = "safety: {decision: {reaction_time_s: 0.005}}\n";
-  const Heard heard = run_and_listen(write_config(robot, domain), robot, domain, 60, 6);
+  const Heard heard = run_and_listen(
+      write_config(robot, domain,
+                   "fault_injection: {late_sensor: rear_right, late_sensor_s: 0.1}\n"),
+      robot, domain, 60, 6);
   const auto& commands = heard.commands;
   ASSERT_EQ(commands.size(), 60U);
   for (const auto& c : commands) EXPECT_EQ(c.at("command"), "protective_stop") << c.dump();

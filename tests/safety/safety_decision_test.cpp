@@ -142,6 +142,19 @@ TEST(SeparationDistance, MatchesTheReferenceExample) {
   EXPECT_NEAR(max_robot_speed_mps(p, 3.0, 1.6), 1.06, 0.005);
 }
 
+// The sensors' detection delay (an obstacle that just missed a beam is measured one scan period
+// later) is part of T_r, like safetrack's and the controller's reaction.
+TEST(SeparationDistance, DetectionDelayIsPartOfTheReactionTime) {
+  SafetyDecisionParams p = decision_params();
+  const double without = protective_separation_m(p, 1.0, 1.6);
+  p.detection_time_s = 1.0 / 15.0;
+  // (v_h + v_r) * 1/15 s more: 2.6 m/s * 66.7 ms = 0.173 m.
+  EXPECT_NEAR(protective_separation_m(p, 1.0, 1.6) - without, 2.6 / 15.0, 1e-12);
+  SafetyDecisionParams same = decision_params();
+  same.reaction_time_s += 1.0 / 15.0;
+  EXPECT_NEAR(max_robot_speed_mps(p, 2.0, 1.6), max_robot_speed_mps(same, 2.0, 1.6), 1e-12);
+}
+
 // A jogger (2 m/s) crossing onto the robot's straight path, stopping in it.
 TEST(SafetyDecision, CrossingPersonGivesSlowThenStop) {
   const Walk w = walk(1.45, 6.0, 0.0, -2.0, 4.0, decision_params(), 0.0);

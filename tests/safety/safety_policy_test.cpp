@@ -211,6 +211,33 @@ TEST_F(PolicyTest, DataOlderThanTheReactionTimeIsLatencyExceeded) {
   EXPECT_EQ(out.data_age_ns, 100 * kMs);
 }
 
+// Between two scans a sensor's newest batch ages by up to one scan period while the next is on
+// its way (the decision's detection_time_s covers that wait): only what is older than the period
+// plus the reaction time means the pipeline was late, judged per sensor against its own period.
+TEST_F(PolicyTest, LatencyIsJudgedBeyondEachSensorsScanPeriod) {
+  sensors[0] = fresh_sensor(160 * kMs);
+  sensors[0].scan_period_ns = 67 * kMs;  // a 15 Hz lidar just before its next scan
+  sensors[1] = fresh_sensor(30 * kMs);
+  sensors[1].scan_period_ns = 25 * kMs;  // a 40 Hz lidar
+  SafetyPolicyOutput out = evaluate();
+  EXPECT_EQ(out.causes, 0U);
+  EXPECT_EQ(out.data_age_ns, 160 * kMs);  // still reported as the age of the oldest picture
+  EXPECT_EQ(out.oldest_sensor, 0U);
+  // The 40 Hz lidar is late at 126 ms although the 15 Hz one is older.
+  sensors[1] = fresh_sensor(126 * kMs);
+  sensors[1].scan_period_ns = 25 * kMs;
+  out = evaluate();
+  EXPECT_EQ(out.causes, kCauseLatencyExceeded);
+  EXPECT_EQ(out.late_sensor, 1U);
+  EXPECT_EQ(out.late_age_ns, 126 * kMs);
+  EXPECT_EQ(out.oldest_sensor, 0U);
+  sensors[1].newest_stamp_ns = kNow - 30 * kMs;
+  sensors[0].newest_stamp_ns = kNow - 168 * kMs;  // 101 ms beyond its period
+  out = evaluate();
+  EXPECT_EQ(out.causes, kCauseLatencyExceeded);
+  EXPECT_EQ(out.late_sensor, 0U);
+}
+
 TEST_F(PolicyTest, NonFiniteReactionTimeFailsClosed) {
   in.reaction_time_s = std::numeric_limits<double>::quiet_NaN();
   EXPECT_EQ(evaluate().causes, kCauseLatencyExceeded);

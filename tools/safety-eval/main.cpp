@@ -12,6 +12,7 @@
 // motion. --closed-loop: the simulated robot obeys every command (safety_eval.hpp).
 // Exit codes: 0 = evaluated; 2 = usage or input error.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 
 #include <cstdio>
 #include <iostream>
@@ -98,6 +99,11 @@ int main(int argc, char** argv) {
   params.decision.intrusion_distance_m =
       intrusion_distance_m >= 0.0 ? intrusion_distance_m
                                   : safetrack::standard_intrusion_distance_m(lidar_heights);
+  // As the daemon's configuration: the longest lidar period is the detection delay in T_r.
+  for (const auto& lidar : params.rig.lidars) {
+    params.decision.detection_time_s =
+        std::max(params.decision.detection_time_s, 1.0 / lidar.rate_hz);
+  }
   params.occupancy_backstop = !no_occupancy_backstop;
   std::vector<bool> runs;
   if (method != "stationary") runs.push_back(false);

@@ -258,6 +258,8 @@ std::vector<UnsafeSetting> unsafe_settings(const Config& config, const YamlReade
   injected("future_stamps_s", fi.future_stamps_s != none.future_stamps_s);
   injected("future_stamps_after_s", fi.future_stamps_after_s != none.future_stamps_after_s);
   injected("future_stamps_for_s", fi.future_stamps_for_s != none.future_stamps_for_s);
+  injected("late_sensor", fi.late_sensor != none.late_sensor);
+  injected("late_sensor_s", fi.late_sensor_s != none.late_sensor_s);
   return out;
 }
 
@@ -392,7 +394,8 @@ ConfigErrors check_consistency(const Config& config, const YamlReader* reader) {
   const FaultInjectionConfig& fi = config.fault_injection;
   for (const auto& entry :
        {std::pair{"fault_injection.silence_sensor", &fi.silence_sensor},
-        std::pair{"fault_injection.future_stamps_sensor", &fi.future_stamps_sensor}}) {
+        std::pair{"fault_injection.future_stamps_sensor", &fi.future_stamps_sensor},
+        std::pair{"fault_injection.late_sensor", &fi.late_sensor}}) {
     // Not a structured binding: clang 14 (the fuzz build) cannot capture one in a lambda.
     const char* key = entry.first;
     const std::string* named = entry.second;
@@ -413,6 +416,14 @@ double standard_intrusion_distance(const Config& config) {
   return standard_intrusion_distance_m(heights);
 }
 
+double sensor_detection_time(const Config& config) {
+  double longest_s = 0.0;
+  for (const SensorConfig& s : config.sensors) {
+    if (s.rate_hz > 0.0) longest_s = std::max(longest_s, 1.0 / s.rate_hz);
+  }
+  return longest_s;
+}
+
 Expected<Config, ConfigErrors> load_config_from_string(std::string_view yaml,
                                                        const std::filesystem::path& base_dir,
                                                        std::string file_name) {
@@ -431,6 +442,7 @@ Expected<Config, ConfigErrors> load_config_from_string(std::string_view yaml,
   if (reader.loaded() && !reader.mark_of("safety.decision.intrusion_distance_m")) {
     config.safety.decision.intrusion_distance_m = standard_intrusion_distance(config);
   }
+  if (reader.loaded()) config.safety.decision.detection_time_s = sensor_detection_time(config);
   ConfigErrors errors = reader.errors();
   if (reader.loaded()) {
     ConfigErrors more = check_consistency(config, &reader);
@@ -559,6 +571,11 @@ std::vector<std::string> assumptions(const Config& config) {
                     format_number(config.fault_injection.future_stamps_s),
                     format_number(config.fault_injection.future_stamps_after_s),
                     format_number(config.fault_injection.future_stamps_for_s)));
+  }
+  if (!config.fault_injection.late_sensor.empty()) {
+    out.push_back(fmt::format(
+        "fault injection (tests only): sensor '{}''s batches arrive {} s late",
+        config.fault_injection.late_sensor, format_number(config.fault_injection.late_sensor_s)));
   }
   if (config.fault_injection.fusion_stall_after_s > 0.0) {
     out.push_back(

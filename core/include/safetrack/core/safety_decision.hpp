@@ -7,8 +7,10 @@
 // use them):
 //   S_p(v_r) = S_h + S_r + S_s + C + Z_d + Z_r
 //     S_h = v_h (T_r + T_s),  S_r = v_r T_r,  S_s = v_r^2 / (2 a),  T_s = v_r / a
-//   the constant-deceleration variant: T_r = reaction_time_s (safetrack's worst-case sensing to
-//   stop-command latency) + robot_reaction_time_s (controller, until braking starts), a =
+//   the constant-deceleration variant: T_r = detection_time_s (an obstacle that enters just after
+//   a lidar's beam passed its bearing is measured one scan period later: the longest sensor
+//   period) + reaction_time_s (safetrack's worst-case latency from a measurement to the stop
+//   command) + robot_reaction_time_s (controller, until braking starts), a =
 //   braking_decel_mps2; C = intrusion_distance_m, Z_d = sensing_uncertainty_m, Z_r =
 //   robot_uncertainty_m, C_tot = C + Z_d + Z_r. Solved for the largest robot speed at separation d:
 //   v_r,max(d) = sqrt((a T_r + v_h)^2 + 2 a (d - C_tot - v_h T_r)) - (a T_r + v_h)  (< 0: none).
@@ -184,7 +186,11 @@ struct SafetyDecisionParams {
   double human_speed_floor_mps{1.6};   ///< v_h at least this (ISO/TS 15066 default) [m/s]
   double reaction_time_s{0.1};         ///< safetrack's worst-case latency, part of T_r [s]
   double robot_reaction_time_s{0.05};  ///< controller: stop command to braking, part of T_r [s]
-  double braking_decel_mps2{1.0};      ///< guaranteed deceleration a of the robot [m/s^2]
+  /// The sensors' detection delay, part of T_r: an obstacle entering just after a beam passed
+  /// its bearing is measured one scan period later. Not a key: the daemon's configuration sets
+  /// it to the longest period (1 / rate_hz) of its sensors (sensor_detection_time) [s].
+  double detection_time_s{0.0};
+  double braking_decel_mps2{1.0};  ///< guaranteed deceleration a of the robot [m/s^2]
   /// C [m]. ISO 13855 for a detection plane at the floor (its largest value): what applies when
   /// the detection height is unknown. The daemon's configuration replaces it, unless the key is
   /// set, by standard_intrusion_distance_m() of its lidars' mounting heights.

@@ -23,9 +23,12 @@
 //
 // Latency. The age of the data behind the decision is now - the oldest of the required sensors'
 // newest batch stamps (the acquisition stamps the drivers give), i.e. the age of the oldest
-// picture the decision relies on; over reaction_time_s -> kCauseLatencyExceeded. The caller
-// passes as `now` the time just before its decision, so the age covers sensing, the ring,
-// fusion, tracking and prediction.
+// picture the decision relies on. Each required sensor's newest batch may be up to one scan
+// period older than a fresh one (the next scan is on its way: that wait is the decision's
+// detection_time_s), so a sensor whose newest batch is older than its scan_period_ns plus
+// reaction_time_s means the pipeline took longer than the separation assumes ->
+// kCauseLatencyExceeded. The caller passes as `now` the time just before its decision, so the
+// age covers sensing, the ring, fusion, tracking and prediction.
 //
 // Cycle timing. Whole missed periods, and a previous cycle that took longer than its period
 // (late without skipping a deadline), raise kCauseFusionOverrun.
@@ -94,6 +97,9 @@ struct PolicySensor {
   MonoTimeNs newest_stamp_ns{0};  ///< acquisition stamp of the newest accepted batch
   MonoTimeNs deadline_ns{0};      ///< stale when the newest batch is older
   SensorCondition condition{SensorCondition::kOk};
+  /// Time between two of its scans (1 / rate_hz): how much older than a fresh one its newest
+  /// batch may be without the pipeline being late [ns].
+  MonoTimeNs scan_period_ns{0};
 };
 
 struct PolicyInput {
@@ -153,6 +159,10 @@ struct SafetyPolicyOutput {
   /// now - the oldest newest-batch stamp of the required sensors seen (0: none seen) [ns].
   MonoTimeNs data_age_ns{0};
   std::size_t oldest_sensor{0};  ///< the required sensor behind data_age_ns
+  /// The required sensor whose newest batch is older than its period + reaction_time_s (the
+  /// last such one), with kCauseLatencyExceeded.
+  std::size_t late_sensor{0};
+  MonoTimeNs late_age_ns{0};  ///< the age of that sensor's newest batch
 };
 
 /// The stamp to keep for data stamped `stamp_ns` arriving at `now_ns`: nullopt when it is more

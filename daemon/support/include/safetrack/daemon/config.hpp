@@ -396,6 +396,8 @@ struct FaultInjectionConfig {
   double future_stamps_s{0.0};
   double future_stamps_after_s{0.0};
   double future_stamps_for_s{0.0};
+  std::string late_sensor;  ///< name of a sensor whose batches arrive late; empty = none
+  double late_sensor_s{0.0};
 
   template <typename Archive>
   void serialize(Archive& a) {
@@ -416,6 +418,11 @@ struct FaultInjectionConfig {
       "tests only: when the named sensor's stamps start to run ahead [s]");
     a("future_stamps_for_s", future_stamps_for_s, Bounds{0.0},
       "tests only: for how long the named sensor's stamps run ahead [s]");
+    a("late_sensor", late_sensor, kAny,
+      "tests only: this sensor's batches reach the fusion thread as if late_sensor_s late (stamped "
+      "that much earlier: a slow driver or a starved CPU)");
+    a("late_sensor_s", late_sensor_s, Bounds{0.0, 10.0},
+      "tests only: how late the named sensor's batches arrive [s]");
   }
 };
 
@@ -538,6 +545,10 @@ inline constexpr std::string_view kUnsafeForRobotUse =
 /// their mounting heights): the default of safety.decision.intrusion_distance_m when the key is
 /// not set, and the least C that is not an unsafe setting [m].
 double standard_intrusion_distance(const Config& config);
+
+/// The decision's detection_time_s for the config's sensors: the longest scan period
+/// (1 / rate_hz), the time an obstacle that just missed a beam waits to be measured [s].
+double sensor_detection_time(const Config& config);
 
 /// Whether any sensor or input is simulated (then `simulation` is required).
 bool needs_simulation(const Config& config);
