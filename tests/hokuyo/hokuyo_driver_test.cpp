@@ -125,6 +125,64 @@ TEST(HokuyoDriver, HandshakeAndStreaming) {
   EXPECT_LT(run.max_call_ns, 20'000'000) << "acquire() took " << run.max_call_ns << " ns";
 }
 
+// Scans that arrive in one socket read are delivered one per acquire(), oldest first, each with
+// its own stamps (device stamp, first beam) and the receive stamp of that read;
+// has_buffered_scan() says another is waiting. (Until issue 12 a call kept only the newest scan
+// of its read and counted the others as superseded.)
+TEST(HokuyoDriver, ScansOfOneReadDeliveredOnePerCallInOrder) {
+  auto emu = start_emulator({});  // UTM-30LX-EW, 40 Hz
+  ASSERT_TRUE(emu);
+  HokuyoDriver driver(test_params(emu->port()), SensorMount{});
+  Runner run{driver};
+  ASSERT_TRUE(run.run(std::chrono::seconds(3), [&] { return run.count(Status::kBatch) >= 3; }))
+      << to_string(driver.state()) << " / " << to_string(driver.last_fault());
+  std::vector<ObstaclePoint> slot(2048);
+  struct Delivered {
+    std::uint32_t device_ms;
+    MonoTimeNs stamp_ns;
+    MonoTimeNs received_ns;
+  };
+  std::vector<Delivered> delivered;
+  int reads_with_several = 0;
+  for (int attempt = 0; attempt < 20 && reads_with_several < 3; ++attempt) {
+    // Not reading for a while lets several scans queue in the socket (stall_timeout_s 0.2 s).
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    const std::size_t first = delivered.size();
+    bool more = true;
+    while (more) {
+      const AcquireResult r = driver.acquire(mono_now(), slot);
+      more = driver.has_buffered_scan();
+      if (r.status != Status::kBatch) continue;
+      EXPECT_EQ(r.received_ns, driver.last_scan().received_ns);
+      delivered.push_back({driver.last_scan().device_stamp_ms, r.stamp_ns, r.received_ns});
+    }
+    for (std::size_t k = first + 1; k < delivered.size(); ++k) {
+      if (delivered[k].received_ns == delivered[k - 1].received_ns) {
+        ++reads_with_several;
+        break;
+      }
+    }
+  }
+  EXPECT_GE(reads_with_several, 3) << "scans never queued: the test saw no read of several";
+  ASSERT_GT(delivered.size(), 6U);
+  for (std::size_t k = 1; k < delivered.size(); ++k) {
+    // In order and none skipped: consecutive device stamps one 25 ms scan period apart.
+    const std::uint32_t step = (delivered[k].device_ms - delivered[k - 1].device_ms) & 0xFFFFFFU;
+    EXPECT_GE(step, 20U) << k;
+    EXPECT_LE(step, 30U) << k;
+    EXPECT_GT(delivered[k].stamp_ns, delivered[k - 1].stamp_ns) << k;
+    EXPECT_GE(delivered[k].received_ns, delivered[k - 1].received_ns) << k;
+    EXPECT_GT(delivered[k].received_ns, 0);
+  }
+  EXPECT_EQ(driver.hokuyo_counters().scans_superseded, 0U);
+  EXPECT_EQ(run.count(Status::kFault), 0U);
+  const DriverCounters dc = driver.counters();
+  EXPECT_EQ(dc.telegrams, dc.batches);  // every scan received was delivered
+  EXPECT_EQ(dc.dropped_superseded, 0U);
+  EXPECT_EQ(dc.faults, 0U);
+  EXPECT_GE(driver.wait_fd(), 0);
+}
+
 // The UST-10LX model: its own PP values reach the driver.
 TEST(HokuyoDriver, StreamsFromUst10lx) {
   EmulatorOptions o;

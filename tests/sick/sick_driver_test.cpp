@@ -159,6 +159,63 @@ TEST(SickDriverEmulator, HandshakeAndStreamingColaB) {
   EXPECT_EQ(dc.reconnects, 0U);
 }
 
+// Telegrams that arrive in one socket read are delivered one per acquire(), oldest first, each
+// with its own stamp and the receive stamp of that read; has_buffered_scan() says another is
+// waiting. (Until issue 12 a call kept only the newest scan of its read and dropped the rest.)
+TEST(SickDriverEmulator, TelegramsOfOneReadDeliveredOnePerCallInOrder) {
+  EmulatorThread emu(emulator_options());  // 50 Hz
+  SickDriver d(driver_params(emu.port()), SensorMount{});
+  ASSERT_TRUE(run_driver(d, batches_at_least(3), 5.0).done) << to_string(d.last_fault().fault);
+  std::vector<ObstaclePoint> slot(4000);
+  struct Delivered {
+    std::uint16_t scan_counter;
+    MonoTimeNs stamp_ns;
+    MonoTimeNs received_ns;
+  };
+  std::vector<Delivered> delivered;
+  int reads_with_several = 0;
+  for (int attempt = 0; attempt < 20 && reads_with_several < 3; ++attempt) {
+    // Not reading for a while lets several scans queue in the socket: the next call reads
+    // them in one go.
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    std::size_t first = delivered.size();
+    bool more = true;
+    while (more) {
+      const AcquireResult r = d.acquire(mono_now(), slot);
+      more = d.has_buffered_scan();
+      if (r.status != Status::kBatch) continue;
+      EXPECT_EQ(r.received_ns, d.last_scan().host_receive_ns);
+      delivered.push_back({d.last_scan().scan_counter, r.stamp_ns, r.received_ns});
+    }
+    // Two scans with one receive stamp came from one read and took two calls.
+    for (std::size_t k = first + 1; k < delivered.size(); ++k) {
+      if (delivered[k].received_ns == delivered[k - 1].received_ns) {
+        ++reads_with_several;
+        break;
+      }
+    }
+  }
+  EXPECT_GE(reads_with_several, 3) << "scans never queued: the test saw no read of several";
+  ASSERT_GT(delivered.size(), 6U);
+  for (std::size_t k = 1; k < delivered.size(); ++k) {
+    // In order, none skipped (the counter of the scan before the sleep and after it too).
+    EXPECT_EQ(delivered[k].scan_counter,
+              static_cast<std::uint16_t>(delivered[k - 1].scan_counter + 1))
+        << k;
+    EXPECT_GT(delivered[k].stamp_ns, delivered[k - 1].stamp_ns) << k;
+    EXPECT_GE(delivered[k].received_ns, delivered[k - 1].received_ns) << k;
+    EXPECT_GT(delivered[k].received_ns, 0);
+  }
+  const SickCounters c = d.sick_counters();
+  EXPECT_EQ(c.dropped_scans, 0U);
+  EXPECT_EQ(c.scan_counter_gaps, 0U);
+  EXPECT_EQ(c.faults, 0U);
+  const DriverCounters dc = d.counters();
+  EXPECT_EQ(dc.telegrams, dc.batches);  // every scan telegram received was delivered
+  EXPECT_EQ(dc.dropped_superseded, 0U);
+  EXPECT_GE(d.wait_fd(), 0);
+}
+
 // The same in CoLa-A, with a device name containing spaces in every scan.
 TEST(SickDriverEmulator, HandshakeAndStreamingColaA) {
   auto o = emulator_options(Encoding::kColaA);

@@ -254,6 +254,8 @@ struct HokuyoDriver::Impl {
   std::array<RawScan, 2> raw;
   int newest{0};
   bool have_new{false};
+  MonoTimeNs framer_received_ns{0};  ///< receive stamp of the read that filled the framer last
+  bool framer_may_hold{false};       ///< complete replies may follow the scan being delivered
   std::array<float, kMaxSteps> ranges_m{};
   std::array<float, kMaxSteps> intensities{};
   HokuyoScanInfo info;
@@ -275,7 +277,9 @@ struct HokuyoDriver::Impl {
   void send(SimpleCommand c, HokuyoState next, MonoTimeNs now);
   bool flush();
   void read(MonoTimeNs now);
-  void drain(MonoTimeNs now, MonoTimeNs received_ns);
+  /// Handles complete replies up to the first scan. @return a scan waits to be delivered.
+  bool drain(MonoTimeNs now, MonoTimeNs received_ns);
+  bool scan_ready() const { return have_new && state == HokuyoState::kStreaming; }
   void handle(std::span<const std::byte> reply, MonoTimeNs now, MonoTimeNs received_ns);
   void handle_scan(std::span<const std::byte> reply, MonoTimeNs now, MonoTimeNs received_ns);
   void start_laser(MonoTimeNs now);
@@ -304,6 +308,7 @@ void HokuyoDriver::Impl::on_connected(MonoTimeNs now) {
   ++hc.connections;
   ever_connected = true;
   framer.reset();
+  framer_may_hold = false;
   clock.reset();
   seed.clear();
   have_new = false;
@@ -350,6 +355,7 @@ void HokuyoDriver::Impl::fault(HokuyoFault f, MonoTimeNs now) {
   if (!is_socket_fault(f)) send_quit_best_effort();
   tcp.close();
   framer.reset();
+  framer_may_hold = false;
   have_new = false;
   const double delay_s =
       std::min(params.backoff_max_s,
@@ -378,10 +384,12 @@ void HokuyoDriver::Impl::device_error(const ReplyHeader& h, MonoTimeNs now) {
 }
 
 void HokuyoDriver::Impl::read(MonoTimeNs now) {
+  // Replies of the last read still framed first: one scan per acquire(), in order.
+  if (drain(now, framer_received_ns)) return;
   std::size_t budget = static_cast<std::size_t>(params.max_read_bytes);
   while (budget > 0 && tcp.is_open()) {
     std::span<std::byte> area = framer.write_area();
-    if (area.empty()) break;  // cannot happen: drain() takes every complete reply
+    if (area.empty()) break;  // cannot happen: reads only follow a drain() that took all
     area = area.first(std::min(area.size(), budget));
     const Expected<detail::TcpClient::Received, detail::TcpError> r = tcp.receive(area);
     if (!r) {
@@ -394,18 +402,25 @@ void HokuyoDriver::Impl::read(MonoTimeNs now) {
     framer.commit(r->bytes);
     budget -= r->bytes;
     hc.bytes_received += r->bytes;
-    drain(now, r->kernel_ns != 0 ? r->kernel_ns : detail::monotonic_now_ns());
+    framer_received_ns = r->kernel_ns != 0 ? r->kernel_ns : detail::monotonic_now_ns();
+    // Every reply this read completed carries its stamp; the socket is read again only once
+    // the framer holds no complete reply.
+    if (drain(now, framer_received_ns)) return;
   }
 }
 
-void HokuyoDriver::Impl::drain(MonoTimeNs now, MonoTimeNs received_ns) {
-  while (tcp.is_open()) {
+bool HokuyoDriver::Impl::drain(MonoTimeNs now, MonoTimeNs received_ns) {
+  framer_may_hold = false;
+  while (tcp.is_open() && !scan_ready()) {
     const std::optional<std::span<const std::byte>> reply = framer.next();
     if (!reply) break;
     ++hc.replies;
     handle(*reply, now, received_ns);
   }
   hc.framer_overflows = framer.counters().overflows;
+  const bool ready = scan_ready();
+  framer_may_hold = ready && tcp.is_open() && framer.buffered() > 0;
+  return ready;
 }
 
 void HokuyoDriver::Impl::start_laser(MonoTimeNs now) {
@@ -607,7 +622,7 @@ void HokuyoDriver::Impl::handle_scan(std::span<const std::byte> reply, MonoTimeN
   spare.stamp = clock.on_scan(s->timestamp_ms, received_ns);
   if (spare.stamp.warp) ++hc.clock_warps;
   newest = 1 - newest;
-  if (have_new) ++hc.scans_superseded;
+  if (have_new) ++hc.scans_superseded;  // not while streaming: drain() stops at each scan
   have_new = true;
   ++hc.scans;
   last_scan_call_ns = now;
@@ -658,6 +673,7 @@ AcquireResult HokuyoDriver::Impl::deliver(std::span<ObstaclePoint> out) {
   r.status = AcquireResult::Status::kBatch;
   r.point_count = static_cast<std::uint32_t>(n);
   r.stamp_ns = s.stamp.first_beam_ns;
+  r.received_ns = s.received_ns;
   r.truncated = pc.dropped_full > 0;
   r.condition = condition_of(reported_fault);
   r.fault = reported_fault;
@@ -730,7 +746,17 @@ AcquireResult HokuyoDriver::acquire(MonoTimeNs now_ns, std::span<ObstaclePoint> 
 DriverCounters HokuyoDriver::counters() const {
   DriverCounters c = impl_->dc;
   c.malformed = impl_->hc.malformed_replies;
+  c.telegrams = impl_->hc.scans;
+  c.dropped_superseded = impl_->hc.scans_superseded;
   return c;
+}
+
+int HokuyoDriver::wait_fd() const {
+  const HokuyoState s = impl_->state;
+  return s == HokuyoState::kConnecting || s == HokuyoState::kBackoff ? -1 : impl_->tcp.fd();
+}
+bool HokuyoDriver::has_buffered_scan() const {
+  return impl_->framer_may_hold;
 }
 
 const HokuyoCounters& HokuyoDriver::hokuyo_counters() const {

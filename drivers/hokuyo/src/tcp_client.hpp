@@ -56,6 +56,7 @@ class TcpClient {
 
   void close();
   bool is_open() const { return fd_ >= 0; }
+  int fd() const { return fd_; }
   /// Whether the kernel accepted SO_TIMESTAMPNS on the socket.
   bool has_kernel_stamps() const { return kernel_stamps_; }
 

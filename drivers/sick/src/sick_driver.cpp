@@ -220,6 +220,8 @@ DriverCounters SickDriver::counters() const {
   d.malformed = c.malformed + c.bad_checksums + c.oversize;
   d.reconnects = c.reconnects;
   d.truncated = c.truncated;
+  d.telegrams = c.scans;
+  d.dropped_superseded = c.dropped_scans;
   return d;
 }
 
@@ -236,6 +238,7 @@ void SickDriver::close_socket() {
   if (fd_ >= 0) ::close(fd_);
   fd_ = -1;
   framer_.reset();
+  framer_may_hold_ = false;
   pending_.reset();
 }
 
@@ -431,6 +434,7 @@ AcquireResult SickDriver::acquire(MonoTimeNs now_ns, std::span<ObstaclePoint> ou
     result.status = AcquireResult::Status::kBatch;
     result.point_count = static_cast<std::uint32_t>(n);
     result.stamp_ns = pending_->stamp_ns;
+    result.received_ns = last_scan_.host_receive_ns;
     result.truncated = pc.dropped_full > 0;
     if (result.truncated) ++counters_.truncated;
     ++counters_.batches;
@@ -441,7 +445,23 @@ AcquireResult SickDriver::acquire(MonoTimeNs now_ns, std::span<ObstaclePoint> ou
   return result;
 }
 
+bool SickDriver::take_buffered(MonoTimeNs now) {
+  // Telegrams of the last read still in the framer: all were completed by that read, so they
+  // carry its receive stamp. Stops at the first scan (one scan per acquire()); the rest stays.
+  framer_may_hold_ = false;
+  for (auto p = framer_.next(); !p.empty() && fd_ >= 0; p = framer_.next()) {
+    handle_payload(p, framer_rx_ns_, now);
+    if (pending_) {
+      framer_may_hold_ = fd_ >= 0 && framer_.pending() > 0;
+      break;
+    }
+  }
+  if (fd_ >= 0) check_stream_damage(now);
+  return pending_.has_value();
+}
+
 void SickDriver::read_available(MonoTimeNs now) {
+  if (take_buffered(now) || fd_ < 0) return;
   std::size_t budget = static_cast<std::size_t>(std::max(params_.max_read_bytes_per_call, 1024));
   alignas(cmsghdr) char control[CMSG_SPACE(sizeof(timespec))];
   while (fd_ >= 0 && budget > 0) {
@@ -490,10 +510,9 @@ void SickDriver::read_available(MonoTimeNs now) {
     framer_.commit(static_cast<std::size_t>(n));
     counters_.bytes_received += static_cast<std::uint64_t>(n);
     budget -= static_cast<std::size_t>(n);
-    for (auto p = framer_.next(); !p.empty() && fd_ >= 0; p = framer_.next()) {
-      handle_payload(p, rx_ns, now);
-    }
-    if (fd_ >= 0) check_stream_damage(now);
+    framer_rx_ns_ = rx_ns;
+    // Only read again once the framer holds no complete telegram: a scan pending ends the call.
+    if (take_buffered(now)) return;
   }
 }
 

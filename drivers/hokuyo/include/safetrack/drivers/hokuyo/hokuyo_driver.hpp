@@ -2,7 +2,8 @@
 // HokuyoDriver: a SensorDriver for Ethernet Hokuyo scanners (UST-10LX/20LX, UTM-30LX-EW) over
 // SCIP 2.0 on TCP. Everything happens inside acquire(), which never blocks: each call advances a
 // state machine by what the socket has now, reads a bounded number of bytes, and hands the
-// newest complete scan, preprocessed, to the caller.
+// oldest undelivered complete scan, preprocessed, to the caller: one scan per call. Replies after
+// it stay framed (has_buffered_scan()); the socket is read again only once none is left.
 //
 //   kBackoff --(time)--> kConnecting --> kStopping (QT) --> kVersion (VV) --> kParameters (PP)
 //      ^                                                                          |
@@ -155,7 +156,7 @@ struct HokuyoCounters {
   std::uint64_t connections{0};         ///< TCP connects that succeeded
   std::uint64_t streams_started{0};     ///< handshakes completed (MD/ME accepted)
   std::uint64_t scans{0};               ///< valid scans received
-  std::uint64_t scans_superseded{0};    ///< valid scans replaced by a newer one in the same call
+  std::uint64_t scans_superseded{0};    ///< valid scans replaced before delivery (0 in streaming)
   std::uint64_t replies{0};             ///< complete replies framed
   std::uint64_t malformed_replies{0};   ///< replies that failed to parse, skipped
   std::uint64_t checksum_errors{0};     ///< of which: a line's checksum was wrong
@@ -198,6 +199,8 @@ class HokuyoDriver final : public SensorDriver {
   /// (no batch then; the driver reconnects by itself).
   AcquireResult acquire(MonoTimeNs now_ns, std::span<ObstaclePoint> out) override;
   DriverCounters counters() const override;
+  int wait_fd() const override;
+  bool has_buffered_scan() const override;
 
   const HokuyoCounters& hokuyo_counters() const;
   HokuyoState state() const;

@@ -16,9 +16,12 @@
 //                                                        kStreaming: sSN LMDscandata ...
 //
 // acquire() never blocks: it polls the connect, sends the few-byte requests (MSG_DONTWAIT) and
-// reads at most max_read_bytes_per_call. It parses every complete telegram (each scan feeds the
-// clock estimator and the plausibility monitor), converts the newest scan and preprocesses it
-// into the slot. Every result carries the sensor's condition and its cause (SensorFault).
+// reads at most max_read_bytes_per_call. It parses complete telegrams in order (each scan feeds
+// the clock estimator and the plausibility monitor) up to the first scan, converts that one and
+// preprocesses it into the slot: one scan per call, the oldest undelivered. Telegrams after it
+// stay in the framer (has_buffered_scan()) and the socket is read again only once the framer
+// holds no complete telegram, so no scan is dropped. Every result carries the sensor's
+// condition and its cause (SensorFault).
 #include <netinet/in.h>
 
 #include <array>
@@ -118,9 +121,11 @@ struct SickCounters {
   std::uint64_t oversize{0};
   std::uint64_t garbage_bytes{0};
   std::uint64_t unexpected_telegrams{0};
-  std::uint64_t scans{0};              ///< scan telegrams decoded
-  std::uint64_t batches{0};            ///< scans preprocessed into a slot
-  std::uint64_t dropped_scans{0};      ///< superseded by a newer scan within one acquire()
+  std::uint64_t scans{0};    ///< scan telegrams decoded
+  std::uint64_t batches{0};  ///< scans preprocessed into a slot
+  /// Superseded by a newer scan before delivery (0: one scan per acquire(), the rest stays
+  /// buffered; kept for a driver queue that would overflow).
+  std::uint64_t dropped_scans{0};
   std::uint64_t scan_counter_gaps{0};  ///< the device's scan counter skipped
   std::uint64_t clock_resets{0};       ///< device clock warps detected
   std::uint64_t truncated{0};
@@ -153,10 +158,13 @@ class SickDriver final : public SensorDriver {
 
   SensorKind kind() const override { return SensorKind::kLidar2D; }
   /// @param now_ns CLOCK_MONOTONIC now (deadlines); receive stamps are taken from the socket.
-  /// @return kBatch with the newest scan; kNoData when none is new (also on a stall, counted);
+  /// @return kBatch with the oldest undelivered scan; kNoData when none is new (also on a stall,
+  ///   counted);
   ///   kFault when the connection failed or the device reported an error in this call.
   AcquireResult acquire(MonoTimeNs now_ns, std::span<ObstaclePoint> out) override;
   DriverCounters counters() const override;
+  int wait_fd() const override { return state_ == SickState::kConnecting ? -1 : fd_; }
+  bool has_buffered_scan() const override { return framer_may_hold_; }
 
   SickCounters sick_counters() const;
   SickState state() const { return state_; }
@@ -179,6 +187,8 @@ class SickDriver final : public SensorDriver {
   void enter(SickState s, MonoTimeNs now);
   bool send_request(SickState s, MonoTimeNs now);
   void read_available(MonoTimeNs now);
+  /// Handles the framer's complete telegrams up to the first scan. @return a scan is pending.
+  bool take_buffered(MonoTimeNs now);
   void handle_payload(std::span<const std::byte> payload, MonoTimeNs rx_ns, MonoTimeNs now);
   void handle_scan(const Telegram& t, MonoTimeNs rx_ns, MonoTimeNs now);
   void bad_telegram(MonoTimeNs now);
@@ -219,7 +229,9 @@ class SickDriver final : public SensorDriver {
   std::vector<std::uint16_t> raw_;
   std::vector<float> ranges_;
   std::vector<float> intensities_;
-  std::optional<LidarScan> pending_;  ///< newest converted scan of this call
+  std::optional<LidarScan> pending_;  ///< the converted scan this call delivers
+  MonoTimeNs framer_rx_ns_{0};        ///< receive stamp of the read that filled the framer last
+  bool framer_may_hold_{false};       ///< complete telegrams may follow the delivered scan
   std::array<std::byte, 64> request_{};
 
   SickCounters counters_;
