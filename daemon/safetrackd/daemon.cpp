@@ -1,6 +1,7 @@
 #include "daemon.hpp"
 
 #include <fmt/format.h>
+#include <poll.h>
 #include <pthread.h>
 #include <signal.h>
 
@@ -13,6 +14,8 @@
 #include <new>
 #include <numbers>
 #include <system_error>
+#include <thread>
+#include <vector>
 
 #include "safetrack/core/pose2d.hpp"
 #include "safetrack/daemon/logging.hpp"
@@ -583,38 +586,73 @@ Status<std::string> Daemon::start() {
 
 void Daemon::sensor_loop(Sensor& sensor) {
   log_warnings(*log_, apply_thread_policy(sensor.config.thread, "st-" + sensor.config.name));
-  const auto period =
-      std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / sensor.config.rate_hz));
-  PeriodicTimer timer(period);
+  // rate_hz is the deadline the sensor is held to, not a poll period: a driver with a socket is
+  // called as soon as its bytes arrive (and at once again while it has a complete telegram
+  // buffered), and at the latest once per period so its timeouts run; a driver without one
+  // (simulated lidar, depth camera) is called once per period.
+  const auto period_ns = static_cast<MonoTimeNs>(1e9 / sensor.config.rate_hz);
+  PeriodicTimer timer{std::chrono::nanoseconds(period_ns)};
+  MonoTimeNs next_deadline = timer.next_deadline_ns();
   ipc::ShmRing& ring = *sensor.ring;
+  drivers::SensorDriver& driver = *sensor.driver;
+  SensorThreadCounters& counters = sensor.counters;
+  // Where a batch goes when the ring has no free slot: the driver still takes its scan (the next
+  // one is then not read late), and the scan is counted as dropped_ring_full. Allocated once.
+  const std::size_t slot_points = (ring.slot_bytes() - sizeof(BatchHeader)) / sizeof(ObstaclePoint);
+  std::vector<ObstaclePoint> overflow(slot_points);
   std::uint64_t sequence = 0;
   const bool will_go_silent = config_.fault_injection.silence_sensor == sensor.config.name;
   const auto silent_from_ns =
       epoch_ns_ + static_cast<MonoTimeNs>(config_.fault_injection.silence_sensor_after_s * 1e9);
   while (!stop_requested_.load(std::memory_order_relaxed)) {
-    timer.wait_next();
+    if (!driver.has_buffered_scan()) {
+      const int fd = driver.wait_fd();
+      if (fd < 0) {
+        (void)timer.wait_next();
+        next_deadline = timer.next_deadline_ns();
+      } else {
+        // The one bounded wait: the device's next bytes, or the deadline.
+        const MonoTimeNs wait_ns = next_deadline - mono_now_ns();
+        if (wait_ns > 0) {
+          pollfd p{fd, POLLIN, 0};
+          const timespec ts{static_cast<time_t>(wait_ns / 1'000'000'000),
+                            static_cast<long>(wait_ns % 1'000'000'000)};
+          (void)::ppoll(&p, 1, &ts, nullptr);
+        }
+      }
+    }
     const MonoTimeNs now = mono_now_ns();
-    if (will_go_silent && now >= silent_from_ns) continue;  // fault injection: a lost sensor
+    if (now >= next_deadline) {
+      next_deadline += period_ns * ((now - next_deadline) / period_ns + 1);
+    }
+    if (will_go_silent && now >= silent_from_ns) {
+      // Fault injection: a lost sensor (nothing read, no heartbeat), one look per period.
+      std::this_thread::sleep_for(std::chrono::nanoseconds(period_ns));
+      continue;
+    }
     ring.heartbeat(now);
     const std::span<std::byte> slot = ring.try_claim();
-    if (slot.empty()) continue;  // full: the ring counted the drop
-    const std::size_t capacity = (slot.size() - sizeof(BatchHeader)) / sizeof(ObstaclePoint);
-    const std::span<ObstaclePoint> points(
-        reinterpret_cast<ObstaclePoint*>(slot.data() + sizeof(BatchHeader)), capacity);
-    const drivers::AcquireResult r = sensor.driver->acquire(now, points);
-    const drivers::DriverCounters dc = sensor.driver->counters();
+    const bool ring_full = slot.empty();
+    const std::span<ObstaclePoint> points =
+        ring_full
+            ? std::span<ObstaclePoint>(overflow)
+            : std::span<ObstaclePoint>(
+                  reinterpret_cast<ObstaclePoint*>(slot.data() + sizeof(BatchHeader)), slot_points);
+    const drivers::AcquireResult r = driver.acquire(now, points);
+    const drivers::DriverCounters dc = driver.counters();
     // The driver's own count: a fault in a call that also delivered a batch (a connection drop
     // right after a scan) returns kBatch, and counting kFault results missed it.
-    sensor.counters.driver_faults.store(dc.faults, std::memory_order_relaxed);
-    sensor.counters.fault_detail.store(r.fault_detail, std::memory_order_relaxed);
-    sensor.counters.fault.store(static_cast<std::uint8_t>(r.fault), std::memory_order_relaxed);
-    sensor.counters.condition.store(static_cast<std::uint8_t>(r.condition),
-                                    std::memory_order_relaxed);
-    sensor.counters.driver_malformed.store(dc.malformed, std::memory_order_relaxed);
-    sensor.counters.driver_reconnects.store(dc.reconnects, std::memory_order_relaxed);
+    counters.driver_faults.store(dc.faults, std::memory_order_relaxed);
+    counters.fault_detail.store(r.fault_detail, std::memory_order_relaxed);
+    counters.fault.store(static_cast<std::uint8_t>(r.fault), std::memory_order_relaxed);
+    counters.condition.store(static_cast<std::uint8_t>(r.condition), std::memory_order_relaxed);
+    counters.driver_malformed.store(dc.malformed, std::memory_order_relaxed);
+    counters.driver_reconnects.store(dc.reconnects, std::memory_order_relaxed);
+    counters.telegrams.store(dc.telegrams, std::memory_order_relaxed);
+    counters.dropped_superseded.store(dc.dropped_superseded, std::memory_order_relaxed);
     if (sensor.kinect != nullptr) {
       const drivers::kinect::KinectDriverCounters& kc = sensor.kinect->kinect_counters();
-      SensorThreadCounters& c = sensor.counters;
+      SensorThreadCounters& c = counters;
       c.depth_stuck.store(kc.stuck, std::memory_order_relaxed);
       c.depth_all_invalid.store(kc.all_invalid, std::memory_order_relaxed);
       c.depth_wrong_size.store(kc.wrong_size, std::memory_order_relaxed);
@@ -625,17 +663,23 @@ void Daemon::sensor_loop(Sensor& sensor) {
     }
     if (r.status == drivers::AcquireResult::Status::kFault) continue;
     if (r.status == drivers::AcquireResult::Status::kNoData) {
-      sensor.counters.no_data.fetch_add(1, std::memory_order_relaxed);
-      continue;  // the claim stays open for the next period
+      counters.no_data.fetch_add(1, std::memory_order_relaxed);
+      continue;  // the claim stays open for the next call
     }
-    if (r.truncated) sensor.counters.truncated.fetch_add(1, std::memory_order_relaxed);
+    if (ring_full) {
+      counters.dropped_ring_full.fetch_add(1, std::memory_order_relaxed);
+      continue;
+    }
+    if (r.truncated) counters.truncated.fetch_add(1, std::memory_order_relaxed);
     BatchHeader header;
     header.sequence = ++sequence;
     header.stamp_ns = r.stamp_ns;
     header.point_count = r.point_count;
     header.sensor_index = sensor.index;
-    header.kind = sensor.driver->kind();
+    header.kind = driver.kind();
     header.close_range_m = r.close_range_min_distance_m;
+    header.received_ns = r.received_ns;
+    header.committed_ns = mono_now_ns();
     std::memcpy(slot.data(), &header, sizeof header);
     ring.commit(batch_bytes(r.point_count), r.stamp_ns);
   }
@@ -1224,6 +1268,13 @@ void Daemon::publisher_loop() {
           const SensorThreadCounters& tc = sensors_[i]->counters;
           sd.malformed = s.malformed + tc.driver_malformed.load(std::memory_order_relaxed);
           sd.reconnects = tc.driver_reconnects.load(std::memory_order_relaxed);
+          // Every scan the driver received ends in one of: fused, superseded in the driver, no
+          // ring slot, stamp refused (or still on its way: in the ring, not yet fused).
+          sd.telegrams = tc.telegrams.load(std::memory_order_relaxed);
+          sd.fused = s.batches;
+          sd.dropped_superseded = tc.dropped_superseded.load(std::memory_order_relaxed);
+          sd.dropped_ring_full = tc.dropped_ring_full.load(std::memory_order_relaxed);
+          sd.dropped_stamp_refused = s.stamps_refused;
           (void)health.add_sensor(sd);
           if (s.status != SensorVerdict::kOk) {
             (void)health.add_message(fmt::format("sensor '{}' {}{}", config_.sensors[i].name,
@@ -1613,9 +1664,11 @@ void Daemon::stop() {
     const drivers::DriverCounters dc = s->driver->counters();  // sensor thread joined
     log_->info(
         "final: sensor '{}': {} batches fused, {} dropped by the ring, {} malformed, {} driver "
-        "faults, {} malformed telegrams, {} reconnects",
+        "faults, {} malformed telegrams, {} reconnects; {} scan telegrams received, {} "
+        "superseded in the driver, {} without a ring slot, {} stamps refused",
         s->config.name, s->batches, rs.dropped_full + rs.dropped_oversize, s->malformed,
-        s->counters.driver_faults.load(), dc.malformed, dc.reconnects);
+        s->counters.driver_faults.load(), dc.malformed, dc.reconnects, dc.telegrams,
+        dc.dropped_superseded, s->counters.dropped_ring_full.load(), s->stamps_refused);
   }
   const auto& stats = fusion_->stats();
   const auto& tc = fusion_->tracker().counters();

@@ -43,8 +43,13 @@ struct SensorThreadCounters {
   std::atomic<std::uint32_t> fault_detail{0};
   std::atomic<std::uint64_t> truncated{0};
   std::atomic<std::uint64_t> no_data{0};
-  std::atomic<std::uint64_t> driver_malformed{0};   ///< DriverCounters::malformed (telegrams)
-  std::atomic<std::uint64_t> driver_reconnects{0};  ///< DriverCounters::reconnects
+  std::atomic<std::uint64_t> driver_malformed{0};    ///< DriverCounters::malformed (telegrams)
+  std::atomic<std::uint64_t> driver_reconnects{0};   ///< DriverCounters::reconnects
+  std::atomic<std::uint64_t> telegrams{0};           ///< DriverCounters::telegrams
+  std::atomic<std::uint64_t> dropped_superseded{0};  ///< DriverCounters::dropped_superseded
+  /// Batches the driver delivered while the ring had no free slot (lost; the ring's own
+  /// dropped_full counts refused claims, also those of calls that delivered nothing).
+  std::atomic<std::uint64_t> dropped_ring_full{0};
   // Depth cameras only (KinectDriverCounters).
   std::atomic<std::uint64_t> depth_stuck{0};           ///< frames identical to the previous one
   std::atomic<std::uint64_t> depth_all_invalid{0};     ///< frames without a valid pixel

@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <ostream>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -302,6 +303,92 @@ TEST_P(EmulatorRestart, DisconnectIsStaleThenReconnectResumesTracks) {
 }
 
 INSTANTIATE_TEST_SUITE_P(BothLidars, EmulatorRestart,
+                         ::testing::Values(Lidar::kSick, Lidar::kHokuyo), [](const auto& info) {
+                           return std::string(info.param == Lidar::kSick ? "Sick" : "Hokuyo");
+                         });
+
+/// The number before `what` in an emulator's exit line ("... 412 scans written, ..."), if any.
+std::optional<std::uint64_t> count_before(const std::string& text, const std::string& what) {
+  std::smatch m;
+  if (!std::regex_search(text, m, std::regex("([0-9]+) " + what))) return std::nullopt;
+  return std::stoull(m[1].str());
+}
+
+// Issue 12, "no scan lost, none read late": each lidar at its device's own rate (SICK 15 Hz,
+// Hokuyo 40 Hz), the emulator writing every telegram in pieces, the daemon's rate_hz equal to the
+// device rate. Every scan the emulator sent is fused and no drop counter moves.
+//
+// The window is the whole connection, so nothing is in flight at its ends: at the start the
+// emulator streams only after the daemon subscribed (scans_sent and the driver's count both start
+// with that session, checked to be the only one); at the end the emulator is stopped, and a scan
+// it had not handed to the kernel whole (scans_sent - scans_written, its own count) never reached
+// the daemon, while every written one is in the daemon's socket before the emulator's FIN and is
+// read before it. So health must reach telegrams == fused == scans_written exactly. (On main,
+// where each poll kept only the newest scan, this lost 5-23 %.)
+class EveryScanFused : public EmulatedLidarFixture, public ::testing::WithParamInterface<Lidar> {};
+
+TEST_P(EveryScanFused, AtTheDeviceRateWithSplitWrites) {
+  const Lidar lidar = GetParam();
+  const std::string name = sensor_name(lidar);
+  const int domain = unique_domain(40 + static_cast<int>(lidar));
+  const std::string robot = "it_emu_every_" + name + "_" + std::to_string(getpid());
+  start_all(robot, domain, {"--split-writes"}, {"--split-writes"});
+  ChildProcess& health = start_echo("health", robot, domain, 0, 110);
+  const auto ok = wait_for_sample(health, 0, all_ok, 20s);
+  ASSERT_TRUE(ok.has_value()) << "never healthy: " << health.stdout_text() << stop_daemon();
+  // Enough scans that a loss of a few percent shows: 200 (13 s of SICK, 5 s of Hokuyo).
+  const auto streamed = wait_for_sample(
+      health, stamp(*ok),
+      [&](const json& h) { return sensor_of(h, lidar).at("fused").get<std::uint64_t>() >= 200; },
+      40s);
+  ASSERT_TRUE(streamed.has_value())
+      << "not 200 scans fused: " << health.stdout_text() << stop_daemon();
+
+  const auto i = static_cast<std::size_t>(lidar);
+  emulators[i]->send_signal(SIGTERM);
+  const auto code = emulators[i]->wait_for_exit(10s);
+  ASSERT_TRUE(code.has_value()) << "emulator did not stop";
+  const std::string emu_log = emulators[i]->stderr_text();
+  const auto sent = count_before(emu_log, "scans");
+  const auto written = count_before(emu_log, "scans written");
+  const auto connections = count_before(emu_log, "connections");
+  ASSERT_TRUE(sent && written && connections) << emu_log;
+  EXPECT_EQ(*connections, 1U) << "the daemon reconnected: scans cut at a reconnect may be lost";
+  std::printf("%s: emulator sent %llu scans, %llu written whole\n", name.c_str(),
+              static_cast<unsigned long long>(*sent), static_cast<unsigned long long>(*written));
+
+  // Bounded wait for the pipeline to drain; passing does not depend on how long it takes.
+  const auto all = wait_for_sample(
+      health, stamp(*streamed),
+      [&](const json& h) {
+        return sensor_of(h, lidar).at("fused").get<std::uint64_t>() >= *written;
+      },
+      20s);
+  const auto samples = json_lines(health.stdout_text());
+  ASSERT_FALSE(samples.empty());
+  const json& last = all ? *all : samples.back();
+  const json& s = sensor_of(last, lidar);
+  std::printf("%s: health %s\n", name.c_str(), s.dump().c_str());
+  EXPECT_EQ(s.at("fused").get<std::uint64_t>(), *written) << s.dump();
+  EXPECT_EQ(s.at("telegrams").get<std::uint64_t>(), *written) << s.dump();
+  EXPECT_EQ(s.at("dropped_superseded").get<std::uint64_t>(), 0U) << s.dump();
+  EXPECT_EQ(s.at("dropped_ring_full").get<std::uint64_t>(), 0U) << s.dump();
+  EXPECT_EQ(s.at("dropped_stamp_refused").get<std::uint64_t>(), 0U) << s.dump();
+  EXPECT_EQ(s.at("drops").get<std::uint64_t>(), 0U) << s.dump();
+  EXPECT_EQ(s.at("malformed").get<std::uint64_t>(), 0U) << s.dump();
+  // The other lidar, still streaming, lost nothing either (scans on their way aside).
+  const json& o = sensor_of(last, lidar == Lidar::kSick ? Lidar::kHokuyo : Lidar::kSick);
+  EXPECT_EQ(o.at("dropped_superseded").get<std::uint64_t>(), 0U) << o.dump();
+  EXPECT_EQ(o.at("dropped_ring_full").get<std::uint64_t>(), 0U) << o.dump();
+  EXPECT_EQ(o.at("dropped_stamp_refused").get<std::uint64_t>(), 0U) << o.dump();
+  const std::string log = stop_daemon();
+  EXPECT_NE(
+      log.find("final: sensor '" + name + "': " + std::to_string(*written) + " batches fused"),
+      std::string::npos)
+      << log;
+}
+
+INSTANTIATE_TEST_SUITE_P(BothLidars, EveryScanFused,
                          ::testing::Values(Lidar::kSick, Lidar::kHokuyo), [](const auto& info) {
                            return std::string(info.param == Lidar::kSick ? "Sick" : "Hokuyo");
                          });

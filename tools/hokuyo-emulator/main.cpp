@@ -123,8 +123,8 @@ int main(int argc, char** argv) {
   (*emulator)->run();
   const auto s = (*emulator)->stats();
   std::cerr << "safetrack-hokuyo-emulator: " << s.connections << " connections, " << s.scans_sent
-            << " scans, " << s.scans_corrupted << " corrupted, " << s.disconnects
-            << " injected disconnects\n";
+            << " scans, " << s.scans_written << " scans written, " << s.scans_corrupted
+            << " corrupted, " << s.disconnects << " injected disconnects\n";
   g_emulator = nullptr;
   return 0;
 }

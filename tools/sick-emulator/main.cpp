@@ -123,12 +123,14 @@ int main(int argc, char** argv) {
   std::fflush(stdout);
   (*emu)->run(g_stop);
   const auto st = (*emu)->stats();
-  std::fprintf(
-      stderr,
-      "safetrack-sick-emulator: %llu connections, %llu requests, %llu scans sent, "
-      "%llu corrupted, %llu error answers\n",
-      static_cast<unsigned long long>(st.connections), static_cast<unsigned long long>(st.requests),
-      static_cast<unsigned long long>(st.scans_sent), static_cast<unsigned long long>(st.corrupted),
-      static_cast<unsigned long long>(st.error_answers));
+  std::fprintf(stderr,
+               "safetrack-sick-emulator: %llu connections, %llu requests, %llu scans sent, "
+               "%llu scans written, %llu corrupted, %llu error answers\n",
+               static_cast<unsigned long long>(st.connections),
+               static_cast<unsigned long long>(st.requests),
+               static_cast<unsigned long long>(st.scans_sent),
+               static_cast<unsigned long long>(st.scans_written),
+               static_cast<unsigned long long>(st.corrupted),
+               static_cast<unsigned long long>(st.error_answers));
   return 0;
 }

@@ -60,6 +60,9 @@ struct SickEmulator::Impl {
   bool stall_done{false};
   std::optional<sick::Framer> framer;
   std::deque<std::byte> out_queue;
+  std::uint64_t queued_bytes{0};        ///< into out_queue, this connection
+  std::uint64_t written_bytes{0};       ///< out of out_queue into the socket, this connection
+  std::deque<std::uint64_t> scan_ends;  ///< queued_bytes at the end of each unwritten scan
 
   // Scan production
   std::uint16_t counter{0};
@@ -90,6 +93,8 @@ struct SickEmulator::Impl {
     logged_in = subscribed = stalled = false;
     prepared = false;
     out_queue.clear();
+    queued_bytes = written_bytes = 0;
+    scan_ends.clear();  // never written whole
     if (framer) framer->reset();
   }
 
@@ -105,6 +110,12 @@ struct SickEmulator::Impl {
         return false;
       }
       out_queue.erase(out_queue.begin(), out_queue.begin() + sent);
+      written_bytes += static_cast<std::uint64_t>(sent);
+      while (!scan_ends.empty() && scan_ends.front() <= written_bytes) {
+        scan_ends.pop_front();
+        std::lock_guard lock(mutex);
+        ++stats.scans_written;
+      }
     }
     if (out_queue.size() > (8U << 20)) close_client();  // a client that does not read
     return client_fd >= 0;
@@ -118,12 +129,14 @@ struct SickEmulator::Impl {
       const std::size_t cuts[4] = {0, cut1, std::min(cut2, bytes.size()), bytes.size()};
       for (int k = 0; k < 3; ++k) {
         out_queue.insert(out_queue.end(), bytes.begin() + cuts[k], bytes.begin() + cuts[k + 1]);
+        queued_bytes += cuts[k + 1] - cuts[k];
         if (!flush()) return;
         if (k < 2) std::this_thread::sleep_for(std::chrono::microseconds(300));
       }
       return;
     }
     out_queue.insert(out_queue.end(), bytes.begin(), bytes.end());
+    queued_bytes += bytes.size();
     flush();
   }
 
@@ -323,6 +336,7 @@ struct SickEmulator::Impl {
       static constexpr char kJunk[] = "\x03junk\x01";
       send_bytes(std::as_bytes(std::span(kJunk, sizeof kJunk - 1)), false);
     }
+    if (client_fd >= 0) scan_ends.push_back(queued_bytes + prepared_size);
     send_bytes(std::span<const std::byte>(frame.data(), prepared_size), true);
     std::lock_guard lock(mutex);
     ++stats.scans_sent;

@@ -67,6 +67,9 @@ struct SickEmulatorStats {
   std::uint64_t connections{0};
   std::uint64_t requests{0};
   std::uint64_t scans_sent{0};
+  /// Scans whose last byte the kernel accepted (send() returned it); scans_sent minus this is
+  /// what was still queued in the emulator when it stopped or the client went away.
+  std::uint64_t scans_written{0};
   std::uint64_t corrupted{0};
   std::uint64_t disconnects_injected{0};
   std::uint64_t stalls_injected{0};

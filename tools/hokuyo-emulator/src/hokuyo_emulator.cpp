@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <cstring>
 #include <ctime>
+#include <deque>
 #include <limits>
 #include <numbers>
 #include <random>
@@ -116,6 +117,9 @@ struct HokuyoEmulator::Loop {
   std::string in;
   std::string out;
   std::size_t out_off{0};
+  std::uint64_t queued_bytes{0};        ///< appended to out, this session
+  std::uint64_t written_bytes{0};       ///< sent from out, this session
+  std::deque<std::uint64_t> scan_ends;  ///< queued_bytes at the end of each unwritten scan
   MonoTimeNs next_write_ns{0};
 
   bool laser_on{false};
@@ -163,14 +167,26 @@ struct HokuyoEmulator::Loop {
     in.clear();
     out.clear();
     out_off = 0;
+    queued_bytes = written_bytes = 0;
+    scan_ends.clear();  // never written whole
     laser_on = false;
     time_adjust = false;
     streaming = false;
   }
 
-  void append(std::string_view s) {
-    if (out.size() - out_off + s.size() > kMaxPendingBytes) return;  // client not reading
+  bool append(std::string_view s) {
+    if (out.size() - out_off + s.size() > kMaxPendingBytes) return false;  // client not reading
     out.append(s);
+    queued_bytes += s.size();
+    return true;
+  }
+  /// Counts the scans whose last byte is now written.
+  void wrote(std::size_t n, EmulatorStats& stats) {
+    written_bytes += n;
+    while (!scan_ends.empty() && scan_ends.front() <= written_bytes) {
+      scan_ends.pop_front();
+      ++stats.scans_written;
+    }
   }
 
   void reply(std::string_view echo, std::string_view status) {
@@ -382,7 +398,7 @@ struct HokuyoEmulator::Loop {
       if (pos < w.size()) scratch[pos] = scratch[pos] == '0' ? '1' : '0';
       ++stats.scans_corrupted;
     }
-    append(text);
+    if (append(text)) scan_ends.push_back(queued_bytes);
     ++stats.scans_sent;
     truth[truth_next] = Truth{stamp, first_beam, true};
     truth_next = (truth_next + 1) % kTruthRing;
@@ -520,6 +536,7 @@ void HokuyoEmulator::run() {
           ::send(l.client, l.out.data() + l.out_off, n, MSG_DONTWAIT | MSG_NOSIGNAL);
       if (sent > 0) {
         l.out_off += static_cast<std::size_t>(sent);
+        l.wrote(static_cast<std::size_t>(sent), stats);
         ++stats.write_chunks;
         if (l.out_off == l.out.size()) {
           l.out.clear();

@@ -67,6 +67,9 @@ struct EmulatorStats {
   std::uint64_t commands{0};
   std::uint64_t quits{0};  ///< QT commands received
   std::uint64_t scans_sent{0};
+  /// Scans whose last byte the kernel accepted (send() returned it); scans_sent minus this is
+  /// what was still queued in the emulator when it stopped or the client went away.
+  std::uint64_t scans_written{0};
   std::uint64_t scans_corrupted{0};
   std::uint64_t disconnects{0};  ///< injected
   std::uint64_t write_chunks{0};
