@@ -306,7 +306,10 @@ struct SensorConfig {
     a.tagged_variant("type", driver,
                      "sensor type; its settings go in the block named after the type",
                      FieldRule{.required = true});
-    a("rate_hz", rate_hz, Bounds{0.0, 100.0, Bounds::kOpenMin}, "expected batch rate [Hz]");
+    a("rate_hz", rate_hz, Bounds{0.0, 100.0, Bounds::kOpenMin},
+      "the device's batch rate, set it to the scan rate: the deadline the sensor is held to, not "
+      "a poll period (socket drivers are read as each telegram arrives and called at least this "
+      "often for their timeouts; simulated and depth sensors are called at this rate) [Hz]");
     a("deadline_ms", deadline_ms, Bounds{1, 60000},
       "no valid batch for this long makes the sensor stale; must exceed 1000/rate_hz [ms]");
     a("required", required, kAny, "a stale required sensor makes the safety output fail-safe");
