@@ -584,6 +584,45 @@ Status<std::string> Daemon::start() {
   return {};
 }
 
+namespace {
+
+/// Time from a batch's socket receive to its ring commit (the sensor stage), as a histogram the
+/// sensor thread fills without allocating: 1 us bins below 1 ms, 100 us bins up to 100 ms.
+class StageLatency {
+ public:
+  void add(MonoTimeNs ns) {
+    ++count_;
+    max_ns_ = std::max(max_ns_, ns);
+    const MonoTimeNs us = std::max<MonoTimeNs>(ns, 0) / 1000;
+    const std::size_t bin = us < 1000 ? static_cast<std::size_t>(us)
+                                      : 1000 + static_cast<std::size_t>((us - 1000) / 100);
+    ++bins_[std::min(bin, bins_.size() - 1)];
+  }
+  std::uint64_t count() const { return count_; }
+  MonoTimeNs max_ns() const { return max_ns_; }
+  /// Upper edge of the bin holding quantile q [ns].
+  MonoTimeNs quantile_ns(double q) const {
+    const auto rank = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(count_)));
+    std::uint64_t seen = 0;
+    for (std::size_t b = 0; b < bins_.size(); ++b) {
+      seen += bins_[b];
+      if (seen >= std::max<std::uint64_t>(rank, 1)) {
+        const MonoTimeNs upper_us = b < 1000 ? static_cast<MonoTimeNs>(b + 1)
+                                             : 1000 + static_cast<MonoTimeNs>(b - 999) * 100;
+        return std::min(upper_us * 1000, max_ns_);
+      }
+    }
+    return max_ns_;
+  }
+
+ private:
+  std::array<std::uint32_t, 1000 + 990> bins_{};
+  std::uint64_t count_{0};
+  MonoTimeNs max_ns_{0};
+};
+
+}  // namespace
+
 void Daemon::sensor_loop(Sensor& sensor) {
   log_warnings(*log_, apply_thread_policy(sensor.config.thread, "st-" + sensor.config.name));
   // rate_hz is the deadline the sensor is held to, not a poll period: a driver with a socket is
@@ -600,6 +639,7 @@ void Daemon::sensor_loop(Sensor& sensor) {
   // one is then not read late), and the scan is counted as dropped_ring_full. Allocated once.
   const std::size_t slot_points = (ring.slot_bytes() - sizeof(BatchHeader)) / sizeof(ObstaclePoint);
   std::vector<ObstaclePoint> overflow(slot_points);
+  auto stage = std::make_unique<StageLatency>();  // receive -> commit, logged when stopping
   std::uint64_t sequence = 0;
   const bool will_go_silent = config_.fault_injection.silence_sensor == sensor.config.name;
   const auto silent_from_ns =
@@ -682,6 +722,16 @@ void Daemon::sensor_loop(Sensor& sensor) {
     header.committed_ns = mono_now_ns();
     std::memcpy(slot.data(), &header, sizeof header);
     ring.commit(batch_bytes(r.point_count), r.stamp_ns);
+    if (r.received_ns != 0) stage->add(header.committed_ns - r.received_ns);
+  }
+  if (stage->count() > 0) {
+    log_->info(
+        "sensor '{}': socket receive -> ring commit over {} batches: p50 {:.3f} ms, p99 {:.3f} "
+        "ms, p99.9 {:.3f} ms, max {:.3f} ms",
+        sensor.config.name, stage->count(), 1e-6 * static_cast<double>(stage->quantile_ns(0.5)),
+        1e-6 * static_cast<double>(stage->quantile_ns(0.99)),
+        1e-6 * static_cast<double>(stage->quantile_ns(0.999)),
+        1e-6 * static_cast<double>(stage->max_ns()));
   }
 }
 

@@ -323,8 +323,9 @@ std::optional<std::uint64_t> count_before(const std::string& text, const std::st
 // with that session, checked to be the only one); at the end the emulator is stopped, and a scan
 // it had not handed to the kernel whole (scans_sent - scans_written, its own count) never reached
 // the daemon, while every written one is in the daemon's socket before the emulator's FIN and is
-// read before it. So health must reach telegrams == fused == scans_written exactly. (On main,
-// where each poll kept only the newest scan, this lost 5-23 %.)
+// read before it. So health must reach telegrams == fused == scans_written exactly. (Before
+// issue 12, each poll kept only the newest scan: this lost 3-12 % of the Hokuyo's scans and, with
+// the jitter, 16-17 % of the SICK's.)
 class EveryScanFused : public EmulatedLidarFixture, public ::testing::WithParamInterface<Lidar> {};
 
 TEST_P(EveryScanFused, AtTheDeviceRateWithSplitWrites) {
@@ -332,14 +333,16 @@ TEST_P(EveryScanFused, AtTheDeviceRateWithSplitWrites) {
   const std::string name = sensor_name(lidar);
   const int domain = unique_domain(40 + static_cast<int>(lidar));
   const std::string robot = "it_emu_every_" + name + "_" + std::to_string(getpid());
-  start_all(robot, domain, {"--split-writes"}, {"--split-writes"});
+  // The SICK emulator's scans also leave it up to 20 ms late, as a real TiM's do (the recording
+  // of issue 12): its clock is otherwise the host's, and a poll would beat against it steadily.
+  start_all(robot, domain, {"--split-writes", "--latency-jitter-ms", "20"}, {"--split-writes"});
   ChildProcess& health = start_echo("health", robot, domain, 0, 110);
   const auto ok = wait_for_sample(health, 0, all_ok, 20s);
   ASSERT_TRUE(ok.has_value()) << "never healthy: " << health.stdout_text() << stop_daemon();
   // Enough scans that a loss of a few percent shows: 200 (13 s of SICK, 5 s of Hokuyo).
   const auto streamed = wait_for_sample(
       health, stamp(*ok),
-      [&](const json& h) { return sensor_of(h, lidar).at("fused").get<std::uint64_t>() >= 200; },
+      [&](const json& h) { return sensor_of(h, lidar).at("batches").get<std::uint64_t>() >= 200; },
       40s);
   ASSERT_TRUE(streamed.has_value())
       << "not 200 scans fused: " << health.stdout_text() << stop_daemon();
@@ -361,7 +364,7 @@ TEST_P(EveryScanFused, AtTheDeviceRateWithSplitWrites) {
   const auto all = wait_for_sample(
       health, stamp(*streamed),
       [&](const json& h) {
-        return sensor_of(h, lidar).at("fused").get<std::uint64_t>() >= *written;
+        return sensor_of(h, lidar).at("batches").get<std::uint64_t>() >= *written;
       },
       20s);
   const auto samples = json_lines(health.stdout_text());
@@ -369,6 +372,7 @@ TEST_P(EveryScanFused, AtTheDeviceRateWithSplitWrites) {
   const json& last = all ? *all : samples.back();
   const json& s = sensor_of(last, lidar);
   std::printf("%s: health %s\n", name.c_str(), s.dump().c_str());
+  EXPECT_EQ(s.at("batches").get<std::uint64_t>(), *written) << s.dump();
   EXPECT_EQ(s.at("fused").get<std::uint64_t>(), *written) << s.dump();
   EXPECT_EQ(s.at("telegrams").get<std::uint64_t>(), *written) << s.dump();
   EXPECT_EQ(s.at("dropped_superseded").get<std::uint64_t>(), 0U) << s.dump();
@@ -385,6 +389,12 @@ TEST_P(EveryScanFused, AtTheDeviceRateWithSplitWrites) {
   EXPECT_NE(
       log.find("final: sensor '" + name + "': " + std::to_string(*written) + " batches fused"),
       std::string::npos)
+      << log;
+  // Every batch carried the kernel receive stamp of its telegram (BatchHeader.received_ns != 0):
+  // the sensor thread's receive -> commit figures count each one.
+  EXPECT_NE(log.find("sensor '" + name + "': socket receive -> ring commit over " +
+                     std::to_string(*written) + " batches"),
+            std::string::npos)
       << log;
 }
 

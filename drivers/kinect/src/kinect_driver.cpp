@@ -353,6 +353,7 @@ AcquireResult KinectDriver::process_frame(MonoTimeNs stamp_ns,
                                           std::span<const std::uint16_t> depth_mm,
                                           std::span<ObstaclePoint> out) {
   ++kc_.frames;
+  ++counters_.telegrams;  // a depth frame is the camera's telegram
   AcquireResult r;
   const MonoTimeNs t0 = mono_ns();
   update_link_poses();  // before the self-filter: it removes the robot where it is now

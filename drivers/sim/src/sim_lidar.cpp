@@ -110,6 +110,7 @@ drivers::AcquireResult SimLidar::acquire(MonoTimeNs now_ns, std::span<ObstaclePo
   result.stamp_ns = now_ns;
   result.status = drivers::AcquireResult::Status::kBatch;
   ++counters_.batches;
+  ++counters_.telegrams;  // one simulated scan, delivered as it is made
   if (result.truncated) ++counters_.truncated;
   return result;
 }
