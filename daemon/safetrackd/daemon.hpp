@@ -42,6 +42,7 @@ struct SensorThreadCounters {
   std::atomic<std::uint8_t> fault{0};
   std::atomic<std::uint32_t> fault_detail{0};
   std::atomic<std::uint64_t> truncated{0};
+  /// acquire() calls without a batch (also the wake-ups on a partial telegram).
   std::atomic<std::uint64_t> no_data{0};
   std::atomic<std::uint64_t> driver_malformed{0};    ///< DriverCounters::malformed (telegrams)
   std::atomic<std::uint64_t> driver_reconnects{0};   ///< DriverCounters::reconnects
