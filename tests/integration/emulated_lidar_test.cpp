@@ -104,7 +104,7 @@ struct EmulatedLidarFixture : ::testing::Test {
 
   /// Both lidars on their emulators; reconnect backoffs short so a test does not wait long.
   std::filesystem::path write_config(const std::string& robot_id, int domain, int sick_port,
-                                     int hokuyo_port) {
+                                     int hokuyo_port, const std::string& extra_yaml = {}) {
     const auto path = dir / "config.yaml";
     std::ofstream(path) << "robot_id: " << robot_id << "\n"
                         << "dds: {domain_id: " << domain << "}\n"
@@ -119,22 +119,24 @@ struct EmulatedLidarFixture : ::testing::Test {
                         << "    hokuyo: {host: 127.0.0.1, port: " << hokuyo_port
                         << ", backoff_max_s: 0.5}\n"
                         << "robot: {mobile: false}\n"
-                        << "inputs: {odometry: {enabled: false}}\n";
+                        << "inputs: {odometry: {enabled: false}}\n"
+                        << extra_yaml;
     return path;
   }
 
   /// Emulators, then the daemon on them.
   void start_all(const std::string& robot, int domain,
                  const std::vector<std::string>& sick_extra = {},
-                 const std::vector<std::string>& hokuyo_extra = {}) {
+                 const std::vector<std::string>& hokuyo_extra = {},
+                 const std::string& extra_yaml = {}) {
     ports[0] = start_emulator(Lidar::kSick, 0, sick_extra);
     ports[1] = start_emulator(Lidar::kHokuyo, 0, hokuyo_extra);
     ASSERT_NE(ports[0], 0);
     ASSERT_NE(ports[1], 0);
     daemon = std::make_unique<ChildProcess>(
         SAFETRACKD_PATH,
-        std::vector<std::string>{"--config",
-                                 write_config(robot, domain, ports[0], ports[1]).string()},
+        std::vector<std::string>{
+            "--config", write_config(robot, domain, ports[0], ports[1], extra_yaml).string()},
         dds_env(), dir, "safetrackd");
   }
 
@@ -402,6 +404,55 @@ INSTANTIATE_TEST_SUITE_P(BothLidars, EveryScanFused,
                          ::testing::Values(Lidar::kSick, Lidar::kHokuyo), [](const auto& info) {
                            return std::string(info.param == Lidar::kSick ? "Sick" : "Hokuyo");
                          });
+
+// A scan the ring has no slot for is still taken from the socket (so the next one is not read
+// late) and counted as dropped_ring_full. With the fusion loop stalled (fault injection), each
+// lidar's 16-slot ring fills and stays full, and every later scan is counted: none vanishes,
+// telegrams == fused + dropped_ring_full + the 16 still in the ring, and telegrams == the scans
+// the emulator wrote.
+TEST_F(EmulatedLidarFixture, ScansWithoutARingSlotAreCountedNotLost) {
+  const int domain = unique_domain(45);
+  const std::string robot = "it_emu_ringfull_" + std::to_string(getpid());
+  start_all(robot, domain, {}, {},
+            "fault_injection: {fusion_stall_after_s: 6}\nsafety: {unsafe_for_robot_use: true}\n");
+  ChildProcess& health = start_echo("health", robot, domain, 0, 60);
+  const auto ok = wait_for_sample(health, 0, all_ok, 20s);
+  ASSERT_TRUE(ok.has_value()) << "never healthy: " << health.stdout_text() << stop_daemon();
+  // The stall begins 6 s after the start; well after it both rings are full. (A shorter wait
+  // can only make the dropped_ring_full > 0 check below fail, never pass wrongly.)
+  std::this_thread::sleep_for(10s);
+  std::uint64_t written[2] = {0, 0};
+  for (const Lidar l : {Lidar::kSick, Lidar::kHokuyo}) {
+    const auto i = static_cast<std::size_t>(l);
+    emulators[i]->send_signal(SIGTERM);
+    ASSERT_TRUE(emulators[i]->wait_for_exit(10s).has_value());
+    const auto w = count_before(emulators[i]->stderr_text(), "scans written");
+    ASSERT_TRUE(w.has_value()) << emulators[i]->stderr_text();
+    written[i] = *w;
+  }
+  std::this_thread::sleep_for(1s);  // the drivers read to the end of their sockets
+  const std::string log = stop_daemon();
+  for (const Lidar l : {Lidar::kSick, Lidar::kHokuyo}) {
+    const std::string name = sensor_name(l);
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(
+        log, m,
+        std::regex("final: sensor '" + name +
+                   "': ([0-9]+) batches fused.*; ([0-9]+) scan telegrams received, ([0-9]+) "
+                   "superseded in the driver, ([0-9]+) without a ring slot, ([0-9]+) stamps "
+                   "refused")))
+        << log;
+    const std::uint64_t fused = std::stoull(m[1].str());
+    const std::uint64_t telegrams = std::stoull(m[2].str());
+    const std::uint64_t superseded = std::stoull(m[3].str());
+    const std::uint64_t no_slot = std::stoull(m[4].str());
+    std::printf("%s: %s\n", name.c_str(), m[0].str().c_str());
+    EXPECT_EQ(telegrams, written[static_cast<std::size_t>(l)]) << name;
+    EXPECT_GT(no_slot, 0U) << name << ": the ring never filled";
+    EXPECT_EQ(telegrams, fused + no_slot + 16U) << name;
+    EXPECT_EQ(superseded, 0U) << name;
+  }
+}
 
 // A blinded required lidar (a covered window: fresh scans without a single echo) is not free
 // space: health names it blind with the cause, the command is the fail-safe one with reason
