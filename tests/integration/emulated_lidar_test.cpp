@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <ostream>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -103,7 +104,7 @@ struct EmulatedLidarFixture : ::testing::Test {
 
   /// Both lidars on their emulators; reconnect backoffs short so a test does not wait long.
   std::filesystem::path write_config(const std::string& robot_id, int domain, int sick_port,
-                                     int hokuyo_port) {
+                                     int hokuyo_port, const std::string& extra_yaml = {}) {
     const auto path = dir / "config.yaml";
     std::ofstream(path) << "robot_id: " << robot_id << "\n"
                         << "dds: {domain_id: " << domain << "}\n"
@@ -118,22 +119,24 @@ struct EmulatedLidarFixture : ::testing::Test {
                         << "    hokuyo: {host: 127.0.0.1, port: " << hokuyo_port
                         << ", backoff_max_s: 0.5}\n"
                         << "robot: {mobile: false}\n"
-                        << "inputs: {odometry: {enabled: false}}\n";
+                        << "inputs: {odometry: {enabled: false}}\n"
+                        << extra_yaml;
     return path;
   }
 
   /// Emulators, then the daemon on them.
   void start_all(const std::string& robot, int domain,
                  const std::vector<std::string>& sick_extra = {},
-                 const std::vector<std::string>& hokuyo_extra = {}) {
+                 const std::vector<std::string>& hokuyo_extra = {},
+                 const std::string& extra_yaml = {}) {
     ports[0] = start_emulator(Lidar::kSick, 0, sick_extra);
     ports[1] = start_emulator(Lidar::kHokuyo, 0, hokuyo_extra);
     ASSERT_NE(ports[0], 0);
     ASSERT_NE(ports[1], 0);
     daemon = std::make_unique<ChildProcess>(
         SAFETRACKD_PATH,
-        std::vector<std::string>{"--config",
-                                 write_config(robot, domain, ports[0], ports[1]).string()},
+        std::vector<std::string>{
+            "--config", write_config(robot, domain, ports[0], ports[1], extra_yaml).string()},
         dds_env(), dir, "safetrackd");
   }
 
@@ -305,6 +308,151 @@ INSTANTIATE_TEST_SUITE_P(BothLidars, EmulatorRestart,
                          ::testing::Values(Lidar::kSick, Lidar::kHokuyo), [](const auto& info) {
                            return std::string(info.param == Lidar::kSick ? "Sick" : "Hokuyo");
                          });
+
+/// The number before `what` in an emulator's exit line ("... 412 scans written, ..."), if any.
+std::optional<std::uint64_t> count_before(const std::string& text, const std::string& what) {
+  std::smatch m;
+  if (!std::regex_search(text, m, std::regex("([0-9]+) " + what))) return std::nullopt;
+  return std::stoull(m[1].str());
+}
+
+// Issue 12, "no scan lost, none read late": each lidar at its device's own rate (SICK 15 Hz,
+// Hokuyo 40 Hz), the emulator writing every telegram in pieces, the daemon's rate_hz equal to the
+// device rate. Every scan the emulator sent is fused and no drop counter moves.
+//
+// The window is the whole connection, so nothing is in flight at its ends: at the start the
+// emulator streams only after the daemon subscribed (scans_sent and the driver's count both start
+// with that session, checked to be the only one); at the end the emulator is stopped, and a scan
+// it had not handed to the kernel whole (scans_sent - scans_written, its own count) never reached
+// the daemon, while every written one is in the daemon's socket before the emulator's FIN and is
+// read before it. So health must reach telegrams == fused == scans_written exactly. (Before
+// issue 12, each poll kept only the newest scan: this lost 3-12 % of the Hokuyo's scans and, with
+// the jitter, 16-17 % of the SICK's.)
+class EveryScanFused : public EmulatedLidarFixture, public ::testing::WithParamInterface<Lidar> {};
+
+TEST_P(EveryScanFused, AtTheDeviceRateWithSplitWrites) {
+  const Lidar lidar = GetParam();
+  const std::string name = sensor_name(lidar);
+  const int domain = unique_domain(40 + static_cast<int>(lidar));
+  const std::string robot = "it_emu_every_" + name + "_" + std::to_string(getpid());
+  // The SICK emulator's scans also leave it up to 20 ms late, as a real TiM's do (the recording
+  // of issue 12): its clock is otherwise the host's, and a poll would beat against it steadily.
+  start_all(robot, domain, {"--split-writes", "--latency-jitter-ms", "20"}, {"--split-writes"});
+  ChildProcess& health = start_echo("health", robot, domain, 0, 110);
+  const auto ok = wait_for_sample(health, 0, all_ok, 20s);
+  ASSERT_TRUE(ok.has_value()) << "never healthy: " << health.stdout_text() << stop_daemon();
+  // Enough scans that a loss of a few percent shows: 200 (13 s of SICK, 5 s of Hokuyo).
+  const auto streamed = wait_for_sample(
+      health, stamp(*ok),
+      [&](const json& h) { return sensor_of(h, lidar).at("batches").get<std::uint64_t>() >= 200; },
+      40s);
+  ASSERT_TRUE(streamed.has_value())
+      << "not 200 scans fused: " << health.stdout_text() << stop_daemon();
+
+  const auto i = static_cast<std::size_t>(lidar);
+  emulators[i]->send_signal(SIGTERM);
+  const auto code = emulators[i]->wait_for_exit(10s);
+  ASSERT_TRUE(code.has_value()) << "emulator did not stop";
+  const std::string emu_log = emulators[i]->stderr_text();
+  const auto sent = count_before(emu_log, "scans");
+  const auto written = count_before(emu_log, "scans written");
+  const auto connections = count_before(emu_log, "connections");
+  ASSERT_TRUE(sent && written && connections) << emu_log;
+  EXPECT_EQ(*connections, 1U) << "the daemon reconnected: scans cut at a reconnect may be lost";
+  std::printf("%s: emulator sent %llu scans, %llu written whole\n", name.c_str(),
+              static_cast<unsigned long long>(*sent), static_cast<unsigned long long>(*written));
+
+  // Bounded wait for the pipeline to drain; passing does not depend on how long it takes.
+  const auto all = wait_for_sample(
+      health, stamp(*streamed),
+      [&](const json& h) {
+        return sensor_of(h, lidar).at("batches").get<std::uint64_t>() >= *written;
+      },
+      20s);
+  const auto samples = json_lines(health.stdout_text());
+  ASSERT_FALSE(samples.empty());
+  const json& last = all ? *all : samples.back();
+  const json& s = sensor_of(last, lidar);
+  std::printf("%s: health %s\n", name.c_str(), s.dump().c_str());
+  EXPECT_EQ(s.at("batches").get<std::uint64_t>(), *written) << s.dump();
+  EXPECT_EQ(s.at("fused").get<std::uint64_t>(), *written) << s.dump();
+  EXPECT_EQ(s.at("telegrams").get<std::uint64_t>(), *written) << s.dump();
+  EXPECT_EQ(s.at("dropped_superseded").get<std::uint64_t>(), 0U) << s.dump();
+  EXPECT_EQ(s.at("dropped_ring_full").get<std::uint64_t>(), 0U) << s.dump();
+  EXPECT_EQ(s.at("dropped_stamp_refused").get<std::uint64_t>(), 0U) << s.dump();
+  EXPECT_EQ(s.at("drops").get<std::uint64_t>(), 0U) << s.dump();
+  EXPECT_EQ(s.at("malformed").get<std::uint64_t>(), 0U) << s.dump();
+  // The other lidar, still streaming, lost nothing either (scans on their way aside).
+  const json& o = sensor_of(last, lidar == Lidar::kSick ? Lidar::kHokuyo : Lidar::kSick);
+  EXPECT_EQ(o.at("dropped_superseded").get<std::uint64_t>(), 0U) << o.dump();
+  EXPECT_EQ(o.at("dropped_ring_full").get<std::uint64_t>(), 0U) << o.dump();
+  EXPECT_EQ(o.at("dropped_stamp_refused").get<std::uint64_t>(), 0U) << o.dump();
+  const std::string log = stop_daemon();
+  EXPECT_NE(
+      log.find("final: sensor '" + name + "': " + std::to_string(*written) + " batches fused"),
+      std::string::npos)
+      << log;
+  // Every batch carried the kernel receive stamp of its telegram (BatchHeader.received_ns != 0):
+  // the sensor thread's receive -> commit figures count each one.
+  EXPECT_NE(log.find("sensor '" + name + "': socket receive -> ring commit over " +
+                     std::to_string(*written) + " batches"),
+            std::string::npos)
+      << log;
+}
+
+INSTANTIATE_TEST_SUITE_P(BothLidars, EveryScanFused,
+                         ::testing::Values(Lidar::kSick, Lidar::kHokuyo), [](const auto& info) {
+                           return std::string(info.param == Lidar::kSick ? "Sick" : "Hokuyo");
+                         });
+
+// A scan the ring has no slot for is still taken from the socket (so the next one is not read
+// late) and counted as dropped_ring_full. With the fusion loop stalled (fault injection), each
+// lidar's 16-slot ring fills and stays full, and every later scan is counted: none vanishes,
+// telegrams == fused + dropped_ring_full + the 16 still in the ring, and telegrams == the scans
+// the emulator wrote.
+TEST_F(EmulatedLidarFixture, ScansWithoutARingSlotAreCountedNotLost) {
+  const int domain = unique_domain(45);
+  const std::string robot = "it_emu_ringfull_" + std::to_string(getpid());
+  start_all(robot, domain, {}, {},
+            "fault_injection: {fusion_stall_after_s: 6}\nsafety: {unsafe_for_robot_use: true}\n");
+  ChildProcess& health = start_echo("health", robot, domain, 0, 60);
+  const auto ok = wait_for_sample(health, 0, all_ok, 20s);
+  ASSERT_TRUE(ok.has_value()) << "never healthy: " << health.stdout_text() << stop_daemon();
+  // The stall begins 6 s after the start; well after it both rings are full. (A shorter wait
+  // can only make the dropped_ring_full > 0 check below fail, never pass wrongly.)
+  std::this_thread::sleep_for(10s);
+  std::uint64_t written[2] = {0, 0};
+  for (const Lidar l : {Lidar::kSick, Lidar::kHokuyo}) {
+    const auto i = static_cast<std::size_t>(l);
+    emulators[i]->send_signal(SIGTERM);
+    ASSERT_TRUE(emulators[i]->wait_for_exit(10s).has_value());
+    const auto w = count_before(emulators[i]->stderr_text(), "scans written");
+    ASSERT_TRUE(w.has_value()) << emulators[i]->stderr_text();
+    written[i] = *w;
+  }
+  std::this_thread::sleep_for(1s);  // the drivers read to the end of their sockets
+  const std::string log = stop_daemon();
+  for (const Lidar l : {Lidar::kSick, Lidar::kHokuyo}) {
+    const std::string name = sensor_name(l);
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(
+        log, m,
+        std::regex("final: sensor '" + name +
+                   "': ([0-9]+) batches fused.*; ([0-9]+) scan telegrams received, ([0-9]+) "
+                   "superseded in the driver, ([0-9]+) without a ring slot, ([0-9]+) stamps "
+                   "refused")))
+        << log;
+    const std::uint64_t fused = std::stoull(m[1].str());
+    const std::uint64_t telegrams = std::stoull(m[2].str());
+    const std::uint64_t superseded = std::stoull(m[3].str());
+    const std::uint64_t no_slot = std::stoull(m[4].str());
+    std::printf("%s: %s\n", name.c_str(), m[0].str().c_str());
+    EXPECT_EQ(telegrams, written[static_cast<std::size_t>(l)]) << name;
+    EXPECT_GT(no_slot, 0U) << name << ": the ring never filled";
+    EXPECT_EQ(telegrams, fused + no_slot + 16U) << name;
+    EXPECT_EQ(superseded, 0U) << name;
+  }
+}
 
 // A blinded required lidar (a covered window: fresh scans without a single echo) is not free
 // space: health names it blind with the cause, the command is the fail-safe one with reason
