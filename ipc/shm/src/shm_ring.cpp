@@ -1,14 +1,20 @@
 #include "safetrack/ipc/shm_ring.hpp"
 
 #include <fcntl.h>
+#include <linux/futex.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
+#include <sys/syscall.h>
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cinttypes>
+#include <climits>
+#include <cstddef>
 #include <cstdio>
+#include <cstring>
 #include <new>
 #include <string>
 #include <system_error>
@@ -397,6 +403,8 @@ RingStatus read_status(const SegmentHeader& header) noexcept {
   status.consumer_pid = detail::claim_pid(header.consumer_claim.load(std::memory_order_relaxed));
   status.retired = header.state.load(std::memory_order_acquire) ==
                    static_cast<std::uint32_t>(SegmentState::kRetired);
+  status.consumer_waiting = header.consumer_waiting.load(std::memory_order_relaxed) != 0;
+  status.doorbell = header.bell.load(std::memory_order_relaxed);
   return status;
 }
 
@@ -622,6 +630,11 @@ Expected<ShmRing, RingError> ShmRing::attach(std::string_view name, Role role,
   ring.producer_.tail_cache = header->tail.load(std::memory_order_acquire);
   ring.consumer_.tail = header->tail.load(std::memory_order_acquire);
   ring.consumer_.head_cache = header->head.load(std::memory_order_acquire);
+  if (ring.can_consume_) {
+    // A consumer that died in a wait left its announcement: it would only cost the producer a
+    // FUTEX_WAKE per commit, but ours starts clean.
+    header->consumer_waiting.store(0, std::memory_order_seq_cst);
+  }
   ring.memory_locked_ = options.lock_memory && ::mlock(base, segment_bytes) == 0;
   return ring;
 }
@@ -710,6 +723,132 @@ std::size_t ShmRing::size_approx() const noexcept {
 
 RingStatus ShmRing::status() const noexcept {
   return header_ == nullptr ? RingStatus{} : read_status(*header_);
+}
+
+void ShmRing::wake_consumer() noexcept {
+  // A shared futex (no FUTEX_PRIVATE_FLAG): the consumer may be another process mapping the same
+  // segment. One waiter: the ring has one consumer. Errors leave nothing to do (the consumer's
+  // wait is bounded by its deadline anyway).
+  (void)::syscall(SYS_futex, &header_->bell, FUTEX_WAKE, 1, nullptr, nullptr, 0);
+}
+
+bool ShmRing::pending_for_consumer() const noexcept {
+  if (!can_consume_) {
+    return false;
+  }
+  // seq_cst: this read follows the announcement in the single total order (RingWaitSet).
+  return header_->head.load(std::memory_order_seq_cst) != consumer_.tail;
+}
+
+// ---- RingWaitSet ----------------------------------------------------------------------------
+
+#ifndef SYS_futex_waitv
+#define SYS_futex_waitv 449  // Linux 5.16, the same number on every architecture
+#endif
+
+static_assert(sizeof(::futex_waitv) == 24);
+static_assert(offsetof(::futex_waitv, val) == 0 && offsetof(::futex_waitv, uaddr) == 8 &&
+              offsetof(::futex_waitv, flags) == 16);
+
+namespace {
+
+timespec to_timespec(MonoTimeNs ns) noexcept {
+  timespec ts{};
+  if (ns < 0) ns = 0;
+  ts.tv_sec = static_cast<time_t>(ns / 1'000'000'000);
+  ts.tv_nsec = static_cast<long>(ns % 1'000'000'000);
+  return ts;
+}
+
+MonoTimeNs clock_now() noexcept {
+  timespec ts{};
+  ::clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<MonoTimeNs>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+}  // namespace
+
+RingWaitSet::RingWaitSet(const WaitSetOptions& options) : options_(options) {
+  if (options_.fallback_poll_ns <= 0) options_.fallback_poll_ns = 1'000'000;
+  if (options_.force_fallback) return;
+  // Zero waiters: a kernel with the syscall refuses the arguments (EINVAL); without it ENOSYS
+  // (a seccomp filter may say EPERM). Nothing waits here.
+  errno = 0;
+  const long r = ::syscall(SYS_futex_waitv, nullptr, 0U, 0U, nullptr, CLOCK_MONOTONIC);
+  const int err = errno;
+  futex_ = r == -1 && err == EINVAL;
+  probe_errno_ = futex_ ? 0 : (r == -1 ? err : EINVAL);
+}
+
+bool RingWaitSet::add(ShmRing& ring) {
+  if (!ring.can_consume_ || rings_.size() >= kMaxRings) return false;
+  rings_.push_back(&ring);
+  Waiter w{};
+  w.uaddr = reinterpret_cast<std::uint64_t>(&ring.header_->bell);
+  w.flags = FUTEX_32;  // shared: no FUTEX_PRIVATE_FLAG, the producer may be another process
+  waiters_.push_back(w);
+  return true;
+}
+
+std::string RingWaitSet::describe() const {
+  if (futex_) return "futex_waitv on " + std::to_string(rings_.size()) + " ring(s)";
+  const std::string poll = "polling " + std::to_string(rings_.size()) + " ring(s) every " +
+                           std::to_string(static_cast<double>(options_.fallback_poll_ns) / 1e6) +
+                           " ms";
+  if (options_.force_fallback) return poll + " (fallback forced)";
+  return poll + " (futex_waitv unavailable: " + std::strerror(probe_errno_) +
+         "; Linux >= 5.16 needed)";
+}
+
+bool RingWaitSet::any_pending() const noexcept {
+  return std::any_of(rings_.begin(), rings_.end(),
+                     [](const ShmRing* r) { return r->pending_for_consumer(); });
+}
+
+void RingWaitSet::announce(std::uint32_t value) noexcept {
+  for (ShmRing* r : rings_) r->header_->consumer_waiting.store(value, std::memory_order_seq_cst);
+}
+
+WaitResult RingWaitSet::wait_until(MonoTimeNs deadline_ns) noexcept {
+  if (rings_.empty()) {
+    const timespec ts = to_timespec(deadline_ns);
+    while (::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+    return WaitResult::kTimedOut;
+  }
+  if (any_pending()) return WaitResult::kReady;  // the busy case: no announcement, no syscall
+  if (futex_) announce(1);
+  WaitResult result = WaitResult::kTimedOut;
+  for (;;) {
+    if (futex_) {
+      // Bells after the announcement, then the re-check: see the class comment.
+      for (std::size_t i = 0; i < rings_.size(); ++i) {
+        waiters_[i].val = rings_[i]->header_->bell.load(std::memory_order_seq_cst);
+      }
+    }
+    if (any_pending()) {
+      result = WaitResult::kReady;
+      break;
+    }
+    const MonoTimeNs now = clock_now();
+    if (now >= deadline_ns) break;
+    ++sleeps_;
+    if (futex_) {
+      const timespec ts = to_timespec(deadline_ns);
+      // Returns the index of a woken word, or -1: EAGAIN (a word changed before we slept),
+      // EINTR (loop to the re-check) or ETIMEDOUT: the deadline came first. That is reported as
+      // such even if an item arrived in the same instant (the caller consumes anyway): a lost
+      // wake-up would show as a timeout, not hide as a late kReady.
+      const long r = ::syscall(SYS_futex_waitv, waiters_.data(),
+                               static_cast<unsigned>(waiters_.size()), 0U, &ts, CLOCK_MONOTONIC);
+      if (r == -1 && errno == ETIMEDOUT) break;
+    } else {
+      const timespec ts = to_timespec(std::min(deadline_ns, now + options_.fallback_poll_ns));
+      (void)::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+    }
+  }
+  if (futex_) announce(0);
+  return result;
 }
 
 bool ShmRing::retired() const noexcept {

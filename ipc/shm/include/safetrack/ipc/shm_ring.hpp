@@ -35,6 +35,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "safetrack/core/expected.hpp"
 #include "safetrack/core/types.hpp"
@@ -79,10 +80,12 @@ struct RingStatus {
   MonoTimeNs created_ns{0};             ///< CLOCK_MONOTONIC when the segment was created
   std::uint64_t slot_bytes{0};
   std::uint64_t capacity{0};
-  pid_t owner_pid{0};     ///< creator
-  pid_t producer_pid{0};  ///< attached producer, 0 if none
-  pid_t consumer_pid{0};  ///< attached consumer, 0 if none
-  bool retired{false};    ///< the owner has unlinked or replaced the segment
+  pid_t owner_pid{0};            ///< creator
+  pid_t producer_pid{0};         ///< attached producer, 0 if none
+  pid_t consumer_pid{0};         ///< attached consumer, 0 if none
+  bool retired{false};           ///< the owner has unlinked or replaced the segment
+  bool consumer_waiting{false};  ///< the consumer announced it may sleep on the doorbell
+  std::uint32_t doorbell{0};     ///< the doorbell word (commits, modulo 2^32)
 };
 
 /// Handle on one ring segment. Move-only RAII: the creator unlinks the name on destruction
@@ -216,6 +219,11 @@ class ShmRing {
   }
   [[nodiscard]] std::byte* claim_slot() noexcept;
   void publish(std::byte* slot, std::size_t bytes, MonoTimeNs stamp) noexcept;
+  /// FUTEX_WAKE on the doorbell (out of line: only when the consumer announced a wait).
+  void wake_consumer() noexcept;
+  /// Whether items are committed that this consumer has not released (reads the shared head).
+  [[nodiscard]] bool pending_for_consumer() const noexcept;
+  friend class RingWaitSet;
   static void bump(std::atomic<std::uint64_t>& counter) noexcept;
 
   // ---- immutable after create/attach: read by both sides, written by neither ----
@@ -255,6 +263,94 @@ class ShmRing {
     std::uint64_t tail{0};
     std::uint64_t head_cache{0};
   } consumer_;
+};
+
+/// How RingWaitSet::wait_until ended.
+enum class WaitResult : std::uint8_t {
+  kReady,     ///< a ring of the set has committed items this consumer has not released
+  kTimedOut,  ///< the deadline passed and nothing is pending
+};
+
+/// Options of RingWaitSet.
+struct WaitSetOptions {
+  /// Without futex_waitv (Linux < 5.16, or a seccomp filter that refuses it): the wait polls
+  /// the rings every this many ns (bounded sleeps), so a commit is seen at most this late.
+  MonoTimeNs fallback_poll_ns{1'000'000};
+  /// Tests: use the polling fallback even where futex_waitv works.
+  bool force_fallback{false};
+};
+
+/// The consumer side of the rings' doorbells: sleeps until a batch is committed to ANY of its
+/// rings (across processes: each ring's doorbell is a shared futex word in its segment), or an
+/// absolute CLOCK_MONOTONIC deadline. Waiting is the consumer's business only: the rings stay
+/// lock-free, a producer never waits, and it makes a system call (FUTEX_WAKE) only while the
+/// consumer announced that it may sleep.
+///
+/// Lost-wakeup ordering, per wait: announce (consumer_waiting = 1, seq_cst) on every ring; read
+/// every ring's bell (seq_cst); re-check every ring for pending items; only then futex_waitv on
+/// all bells with the values read. A commit after the bell read changes the word (the kernel
+/// returns at once) and sees the announcement (it wakes); one before it is seen as pending.
+///
+///   RingWaitSet waits;                      // configure time: may allocate
+///   waits.add(lidar_ring); waits.add(depth_ring);
+///   while (running) {
+///     waits.wait_until(next_deadline_ns);    // hot path: no allocation
+///     lidar_ring.consume_all(...); depth_ring.consume_all(...);
+///   }
+/// @concurrent one thread, the consumer of every ring added (add() and wait_until() alike).
+class RingWaitSet {
+ public:
+  /// futex_waitv waits on at most this many words (FUTEX_WAITV_MAX).
+  static constexpr std::size_t kMaxRings = 128;
+
+  /// Probes futex_waitv once (a call the kernel refuses with EINVAL when it has the syscall).
+  explicit RingWaitSet(const WaitSetOptions& options = {});
+  RingWaitSet(RingWaitSet&&) noexcept = default;
+  RingWaitSet& operator=(RingWaitSet&&) noexcept = default;
+  RingWaitSet(const RingWaitSet&) = delete;
+  RingWaitSet& operator=(const RingWaitSet&) = delete;
+  /// Withdraws any announcement left (none is, after wait_until returned).
+  ~RingWaitSet() = default;
+
+  /// Adds `ring` (a consumer-role handle that outlives this set and is not moved meanwhile).
+  /// Allocates: call before the hot loop.
+  /// @return false if the ring cannot consume or the set already holds kMaxRings.
+  bool add(ShmRing& ring);
+
+  /// Returns kReady as soon as a ring of the set has pending items (at once if one already has),
+  /// or kTimedOut at `deadline_ns` (CLOCK_MONOTONIC). Spurious wake-ups (a signal, a late
+  /// FUTEX_WAKE of an item already consumed) are absorbed: it waits again until one of the two.
+  /// kTimedOut means the sleep reached the deadline: an item committed in that same instant may
+  /// be pending, so the caller consumes in both cases.
+  /// No allocation; system calls only futex_waitv (or clock_nanosleep in the fallback).
+  WaitResult wait_until(MonoTimeNs deadline_ns) noexcept;
+
+  /// True when futex_waitv is used; false: polling every fallback_poll_ns.
+  [[nodiscard]] bool uses_futex() const noexcept { return futex_; }
+  /// One line for the log: "futex_waitv on 3 ring(s)" or why it polls instead.
+  [[nodiscard]] std::string describe() const;
+  /// Number of rings added.
+  [[nodiscard]] std::size_t size() const noexcept { return rings_.size(); }
+  /// futex_waitv calls (or fallback sleeps) made since construction.
+  [[nodiscard]] std::uint64_t sleeps() const noexcept { return sleeps_; }
+
+ private:
+  /// Layout of the kernel's struct futex_waitv (checked against <linux/futex.h> in the .cpp).
+  struct Waiter {
+    std::uint64_t val;
+    std::uint64_t uaddr;
+    std::uint32_t flags;
+    std::uint32_t reserved;
+  };
+  [[nodiscard]] bool any_pending() const noexcept;
+  void announce(std::uint32_t value) noexcept;
+
+  std::vector<ShmRing*> rings_;
+  std::vector<Waiter> waiters_;
+  WaitSetOptions options_;
+  bool futex_{false};
+  int probe_errno_{0};  ///< why futex_waitv is not used (0: it is, or forced off)
+  std::uint64_t sleeps_{0};
 };
 
 /// Read-only window on a ring for monitoring processes: maps the segment header O_RDONLY with

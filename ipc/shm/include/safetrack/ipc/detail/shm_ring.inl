@@ -51,6 +51,16 @@ inline void ShmRing::publish(std::byte* slot, std::size_t bytes, MonoTimeNs stam
   producer_.claimed = false;
   // Relaxed: a monitoring stamp that orders nothing.
   header_->last_pushed_ns.store(stamp, std::memory_order_relaxed);
+  // The doorbell (Dekker's pattern with the consumer's RingWaitSet::wait_until): bell += 1, then
+  // read the consumer's announcement, both seq_cst. The consumer stores its announcement, then
+  // reads bell and head, also seq_cst. In the single total order either the consumer's reads see
+  // this bump (it does not sleep, or futex_waitv returns EAGAIN because the word changed) or our
+  // read sees its announcement (and we wake it). A busy consumer costs one locked add, no
+  // system call.
+  header_->bell.fetch_add(1, std::memory_order_seq_cst);
+  if (header_->consumer_waiting.load(std::memory_order_seq_cst) != 0) [[unlikely]] {
+    wake_consumer();
+  }
 }
 
 inline bool ShmRing::try_push(std::span<const std::byte> payload, MonoTimeNs stamp) noexcept {

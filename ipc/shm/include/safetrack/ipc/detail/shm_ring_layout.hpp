@@ -5,9 +5,10 @@
 // Positions are offsets from the segment base, never pointers: each process maps the segment at
 // its own address.
 //
-//   offset 0                                     header_bytes (= slots offset, 768)
-//   | identity | lifecycle | head | tail | prod stats | cons stats | slot 0 | slot 1 | ... |
-//   |<------------- 6 groups of 128 bytes ----------------------->|<- capacity * slot_stride ->|
+//   offset 0                                                header_bytes (= slots offset, 896)
+//   | identity | lifecycle | head+bell | tail | prod stats | cons stats | waiting | slot 0 | ... |
+//   |<------------- 7 groups of 128 bytes ---------------------------------->|<- capacity * stride
+//   ->|
 //
 //   slot i (at header_bytes + (seq & (capacity - 1)) * slot_stride):
 //   +------------+----------------+-----------------+-----------------------------+---------+
@@ -34,7 +35,8 @@ inline constexpr std::size_t kGroupAlignBytes = 128;
 /// "SSTRRNG1" read as a little-endian u64.
 inline constexpr std::uint64_t kSegmentMagic = 0x31474E5252545353ULL;
 /// Bumped on any change of this file's layout; attach refuses other versions.
-inline constexpr std::uint32_t kLayoutVersion = 1;
+/// 2: the doorbell (SegmentHeader::bell, SegmentHeader::consumer_waiting).
+inline constexpr std::uint32_t kLayoutVersion = 2;
 
 /// Lifecycle of a segment (SegmentHeader::state).
 enum class SegmentState : std::uint32_t {
@@ -81,6 +83,11 @@ struct SegmentHeader {
   // ---- group 2: producer index, written by the producer only. Counts items ever committed
   // (never masked, a u64 does not wrap in practice), so it is also the `pushed` counter.
   alignas(kGroupAlignBytes) std::atomic<std::uint64_t> head;
+  /// The doorbell: a 32-bit futex word (shared futex: the segment is MAP_SHARED in every
+  /// process), bumped after every head store. A consumer sleeps on it (futex_waitv) after it
+  /// announced itself in consumer_waiting; the producer wakes it only then. Wraps (only equality
+  /// matters). On the head's line: the producer writes both, the consumer reads both.
+  std::atomic<std::uint32_t> bell;
 
   // ---- group 3: consumer index, written by the consumer only. Items ever released (`popped`).
   alignas(kGroupAlignBytes) std::atomic<std::uint64_t> tail;
@@ -94,6 +101,11 @@ struct SegmentHeader {
   // ---- group 5: consumer status, written by the consumer only, read by monitors.
   alignas(kGroupAlignBytes) std::atomic<MonoTimeNs> last_popped_ns;
   std::atomic<std::uint64_t> corrupt_slots;
+
+  // ---- group 6: the consumer's announcement, written by the consumer only (when it starts and
+  // ends a wait), read by the producer on every commit: its own line, so that a busy consumer's
+  // tail stores do not take it away from the producer's cache.
+  alignas(kGroupAlignBytes) std::atomic<std::uint32_t> consumer_waiting;  ///< 1: may sleep on bell
 };
 
 static_assert(std::is_standard_layout_v<SegmentHeader>);
@@ -107,7 +119,8 @@ static_assert(offsetof(SegmentHeader, segment_bytes) + sizeof(std::uint64_t) <= 
               "the identity group must fit in one line");
 static_assert(offsetof(SegmentHeader, head) % kGroupAlignBytes == 0);
 static_assert(offsetof(SegmentHeader, tail) - offsetof(SegmentHeader, head) >= kGroupAlignBytes);
-static_assert(sizeof(SegmentHeader) == 6 * kGroupAlignBytes);
+static_assert(sizeof(SegmentHeader) == 7 * kGroupAlignBytes);
+static_assert(offsetof(SegmentHeader, bell) % 4 == 0, "a futex word is 4-byte aligned");
 static_assert(sizeof(SegmentHeader) % kCacheLineBytes == 0, "slot 0 must start on a line");
 
 /// Offset (in bytes) of the stable identity prefix's end: enough to judge owner liveness.
