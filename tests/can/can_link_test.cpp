@@ -480,3 +480,191 @@ TEST_F(CanLinkPairTest, StopEndsSending) {
 
 }  // namespace
 }  // namespace safetrack::ipc::can
+
+namespace safetrack::ipc::can {
+namespace {
+
+// ---- changed commands go out at once (issue 12) ---------------------------------------------
+
+// Confirms the pure timetable: cyclic deadlines one period apart, a frame sent at once moves the
+// next cyclic deadline to one period after it, and a stall skips (and counts) missed deadlines.
+TEST(SendScheduleTest, ImmediateFrameMovesTheNextCyclicDeadline) {
+  constexpr std::int64_t kPeriod = 20 * kMs;
+  SendSchedule s(kPeriod, 1000 * kMs);
+  EXPECT_EQ(s.next_deadline(), 1020 * kMs);
+  EXPECT_EQ(s.served_cyclic(1020 * kMs + 1), 0U);
+  EXPECT_EQ(s.next_deadline(), 1040 * kMs);  // on the absolute grid, not from the late wake
+  s.sent_immediately(1027 * kMs);
+  EXPECT_EQ(s.next_deadline(), 1047 * kMs);
+  EXPECT_EQ(s.served_cyclic(1047 * kMs), 0U);
+  EXPECT_EQ(s.next_deadline(), 1067 * kMs);
+  // A stall of 3.5 periods past the deadline: three skipped, the next one in the future.
+  EXPECT_EQ(s.served_cyclic(1067 * kMs + 70 * kMs), 3U);
+  EXPECT_GT(s.next_deadline(), 1067 * kMs + 70 * kMs);
+  EXPECT_LE(s.next_deadline(), 1067 * kMs + 70 * kMs + kPeriod);
+}
+
+// Confirms the receiver never sees a scheduled gap longer than the period, whatever the changed
+// commands in between: frames at every cyclic deadline and at random change instants.
+TEST(SendScheduleTest, NoScheduledGapExceedsThePeriodWithChangesInBetween) {
+  constexpr std::int64_t kPeriod = 20 * kMs;
+  std::uint64_t state = 42;
+  const auto next_random = [&state](std::int64_t bound) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<std::int64_t>((state >> 33) % static_cast<std::uint64_t>(bound));
+  };
+  SendSchedule s(kPeriod, 0);
+  MonoTimeNs last_frame = 0;
+  MonoTimeNs change_at = next_random(3 * kPeriod);
+  std::int64_t longest = 0;
+  std::uint64_t immediate = 0;
+  for (int i = 0; i < 100'000; ++i) {
+    MonoTimeNs frame_at = 0;
+    if (change_at < s.next_deadline()) {
+      frame_at = change_at;  // a changed command: sent at once
+      s.sent_immediately(frame_at);
+      change_at += 1 + next_random(3 * kPeriod);
+      ++immediate;
+    } else {
+      frame_at = s.next_deadline();
+      EXPECT_EQ(s.served_cyclic(frame_at), 0U);
+    }
+    longest = std::max(longest, frame_at - last_frame);
+    last_frame = frame_at;
+  }
+  EXPECT_LE(longest, kPeriod);
+  EXPECT_GT(immediate, 10'000U);
+}
+
+// Confirms what counts as changed: kind, the speed scale byte the frame carries, the reason;
+// not the stamps, the distance or a scale change below the frame's resolution.
+TEST(CommandKeyTest, KindScaleAndReasonOnly) {
+  CanCommand a;
+  a.frame.command = SafetyCommandKind::kSlow;
+  a.frame.speed_scale = 0.5;
+  a.status.reason = SafetyReason::kTrack;
+  CanCommand b = a;
+  b.stamp_ns = 123;
+  b.data_stamp_ns = 100;
+  b.frame.min_distance_m = 2.0;
+  b.frame.speed_scale = 0.5 + 1e-6;
+  EXPECT_EQ(command_key(a), command_key(b));
+  b.frame.speed_scale = 0.6;
+  EXPECT_NE(command_key(a), command_key(b));
+  b = a;
+  b.frame.command = SafetyCommandKind::kProtectiveStop;
+  EXPECT_NE(command_key(a), command_key(b));
+  b = a;
+  b.status.reason = SafetyReason::kStationaryObstacle;
+  EXPECT_NE(command_key(a), command_key(b));
+}
+
+}  // namespace
+
+// Confirms a changed command is sent without waiting for the period: with a 1 s period, the
+// command published before start and a changed one published right after its frame both go
+// out as immediate frames while no cyclic deadline can have been due (the sender's first cyclic
+// deadline is one period after its first frame; the test checks it is still ahead by the
+// sender's own write stamp). The alive counter stays +1 per frame; an unchanged republish
+// brings no extra frame, and the next cyclic frame comes one period after the immediate one.
+TEST_F(CanLinkPairTest, ChangedCommandIsSentAtOnceAndTheCycleFollowsIt) {
+  params_.period_ms = 1000;
+  params_.max_command_age_ms = 5000;
+  open_link();
+  CanCommand slow = healthy_command(now_ns());
+  slow.status.reason = SafetyReason::kTrack;
+  link_->publish(slow);
+  ASSERT_TRUE(link_->start().has_value());
+  const auto receive_one = [&]() -> std::optional<DecodedSafetyFrame> {
+    for (int i = 0; i < 50; ++i) {  // bound: 5 s
+      pollfd p{fds_[1], POLLIN, 0};
+      if (::poll(&p, 1, 100) <= 0) continue;
+      can_frame f{};
+      if (::recv(fds_[1], &f, sizeof f, MSG_DONTWAIT) != sizeof f) continue;
+      if (f.can_id != params_.safety_can_id) continue;  // status frames
+      auto d = decode_safety(std::span<const std::uint8_t>(f.data, 8),
+                             static_cast<std::uint16_t>(params_.safety_data_id));
+      if (d) return d.value();
+    }
+    return std::nullopt;
+  };
+  const auto first = receive_one();
+  ASSERT_TRUE(first.has_value());
+  EXPECT_EQ(first->data.command, SafetyCommandKind::kSlow);
+  ASSERT_TRUE(wait_until([&] { return link_->counters().frames_sent == 1; }));
+  const MonoTimeNs first_written = link_->last_frame_written_ns();
+  EXPECT_GT(first_written, 0);
+
+  CanCommand stop = healthy_command(now_ns());
+  stop.frame.command = SafetyCommandKind::kProtectiveStop;
+  stop.frame.speed_scale = 0.0;
+  stop.status.reason = SafetyReason::kTrack;
+  link_->publish(stop);
+  const auto second = receive_one();
+  ASSERT_TRUE(second.has_value());
+  ASSERT_TRUE(wait_until([&] { return link_->counters().frames_sent == 2; }));
+  const MonoTimeNs second_written = link_->last_frame_written_ns();
+  if (second_written - first_written >= params_.period_ms * kMs) {
+    GTEST_SKIP() << "the machine stalled for a whole period: cannot tell immediate from cyclic";
+  }
+  EXPECT_EQ(second->data.command, SafetyCommandKind::kProtectiveStop);
+  EXPECT_EQ(second->counter, (first->counter + 1) % 16);
+  LinkCounters c = link_->counters();
+  EXPECT_EQ(c.cycles, 0U) << "no cyclic deadline was due yet";
+  EXPECT_EQ(c.immediate_frames, 2U);
+
+  // The same command again (a new stamp): no change, no frame until the cyclic one, which comes
+  // one period after the immediate frame and carries the next counter.
+  CanCommand again = stop;
+  again.stamp_ns = now_ns();
+  link_->publish(again);
+  const auto third = receive_one();
+  ASSERT_TRUE(third.has_value());
+  EXPECT_EQ(third->data.command, SafetyCommandKind::kProtectiveStop);
+  EXPECT_EQ(third->counter, (second->counter + 1) % 16);
+  ASSERT_TRUE(wait_until([&] { return link_->counters().frames_sent == 3; }));
+  c = link_->counters();
+  EXPECT_EQ(c.immediate_frames, 2U);
+  EXPECT_EQ(c.cycles, 1U);
+  // Sender's stamps: the cyclic frame followed its schedule, one period after the immediate.
+  EXPECT_GE(link_->last_frame_written_ns() - second_written, params_.period_ms * kMs - kMs);
+}
+
+// Confirms changes between cyclic frames keep the stream intact: every frame decodes, the alive
+// counter goes +1 per frame across immediate and cyclic frames, and the changes were sent as
+// immediate frames.
+TEST_F(CanLinkPairTest, ChangesBetweenCyclicFramesKeepTheCounterSequence) {
+  open_link();
+  ASSERT_TRUE(link_->start().has_value());
+  std::atomic<bool> stop{false};
+  std::thread changer([&] {
+    int i = 0;
+    while (!stop.load()) {
+      CanCommand c = healthy_command(now_ns());
+      c.frame.speed_scale = (i++ % 2) == 0 ? 0.5 : 0.25;  // a change every 7 ms
+      link_->publish(c);
+      std::this_thread::sleep_for(std::chrono::milliseconds(7));
+    }
+  });
+  const auto safety = with_id(receive_for(300), params_.safety_can_id);
+  stop.store(true);
+  changer.join();
+  link_->stop();
+  ASSERT_GE(safety.size(), 10U);
+  std::optional<std::uint8_t> prev;
+  for (const auto& r : safety) {
+    auto d = decode_safety(std::span<const std::uint8_t>(r.frame.data, 8),
+                           static_cast<std::uint16_t>(params_.safety_data_id));
+    ASSERT_TRUE(d.has_value());
+    if (prev) {
+      EXPECT_EQ(d->counter, (*prev + 1) % 16);
+    }
+    prev = d->counter;
+  }
+  const LinkCounters c = link_->counters();
+  EXPECT_GT(c.immediate_frames, 0U);
+  EXPECT_GE(c.frames_sent, safety.size());
+  EXPECT_EQ(c.send_errors, 0U);
+}
+
+}  // namespace safetrack::ipc::can

@@ -1,7 +1,10 @@
 #include "safetrack/ipc/can/can_safety_link.hpp"
 
+#include <linux/futex.h>
 #include <net/if.h>
 #include <sys/ioctl.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
@@ -55,7 +58,28 @@ struct CanSafetyLink::AtomicCounters {
   std::atomic<std::uint64_t> silent_too_old{0};
   std::atomic<std::uint64_t> silent_future_stamp{0};
   std::atomic<std::uint64_t> silent_bus_off{0};
+  std::atomic<std::uint64_t> immediate_frames{0};
 };
+
+std::uint32_t command_key(const CanCommand& c) noexcept {
+  const auto kind = static_cast<std::uint32_t>(c.frame.command);
+  const bool stop = c.frame.command == SafetyCommandKind::kProtectiveStop;
+  const std::uint32_t scale = stop ? 0U : encode_speed_scale(c.frame.speed_scale);
+  const auto reason = static_cast<std::uint32_t>(c.status.reason);
+  return (kind & 0xFFU) | (scale << 8) | ((reason & 0xFFU) << 16);
+}
+
+void CanSafetyLink::publish(const CanCommand& command) noexcept {
+  slot_.store(command);
+  const std::uint32_t key = command_key(command);
+  if (published_key_.exchange(key, std::memory_order_acq_rel) != key) wake_sender();
+}
+
+void CanSafetyLink::wake_sender() noexcept {
+  // Release: the slot store above is visible to the sender that sees the new sequence.
+  change_seq_.fetch_add(1, std::memory_order_release);
+  (void)::syscall(SYS_futex, &change_seq_, FUTEX_WAKE_PRIVATE, 1, nullptr, nullptr, 0);
+}
 
 std::string_view to_string(SendDecision decision) noexcept {
   switch (decision) {
@@ -153,6 +177,7 @@ CanStatus CanSafetyLink::start(std::function<void()> on_thread_start) {
 
 void CanSafetyLink::stop() noexcept {
   stop_requested_.store(true, std::memory_order_release);
+  wake_sender();
   if (thread_.joinable()) thread_.join();
 }
 
@@ -179,27 +204,43 @@ LinkCounters CanSafetyLink::counters() const noexcept {
   c.silent_too_old = r(a.silent_too_old);
   c.silent_future_stamp = r(a.silent_future_stamp);
   c.silent_bus_off = r(a.silent_bus_off);
+  c.immediate_frames = r(a.immediate_frames);
   return c;
 }
 
 void CanSafetyLink::run() noexcept {
   if (on_thread_start_) on_thread_start_();
   const std::int64_t period = static_cast<std::int64_t>(params_.period_ms) * kNsPerMs;
-  MonoTimeNs deadline = mono_now();
+  SendSchedule schedule(period, mono_now());
+  std::uint32_t seen = change_seq_.load(std::memory_order_acquire);
+  // A command published before start (the start-up STOP) goes out at once.
+  bool check_change = true;
   while (!stop_requested_.load(std::memory_order_acquire)) {
-    deadline += period;
-    const timespec ts = to_timespec(deadline);
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
-    if (stop_requested_.load(std::memory_order_acquire)) break;
     const MonoTimeNs now = mono_now();
-    if (now - deadline >= period) {
+    if (now >= schedule.next_deadline()) {
       // Woke after the following deadline: serve this one now and skip the missed ones, so a
       // stall never turns into a burst of frames.
-      bump(counters_->overruns);
-      deadline += ((now - deadline) / period) * period;
+      if (schedule.served_cyclic(now) > 0) bump(counters_->overruns);
+      (void)cycle(now, /*immediate=*/false);
+      continue;
     }
-    cycle(now);
+    if (check_change) {
+      check_change = false;
+      if (cycle(now, /*immediate=*/true)) {
+        schedule.sent_immediately(now);
+        continue;
+      }
+    }
+    // Sleep until the cyclic deadline or a changed command (futex on change_seq_, absolute
+    // CLOCK_MONOTONIC timeout). EAGAIN (it changed already), EINTR, ETIMEDOUT: loop.
+    const timespec ts = to_timespec(schedule.next_deadline());
+    (void)::syscall(SYS_futex, &change_seq_, FUTEX_WAIT_BITSET_PRIVATE, seen, &ts, nullptr,
+                    FUTEX_BITSET_MATCH_ANY);
+    const std::uint32_t current = change_seq_.load(std::memory_order_acquire);
+    if (current != seen) {
+      seen = current;
+      check_change = true;
+    }
   }
 }
 
@@ -232,11 +273,18 @@ void CanSafetyLink::count_send_error(int err) noexcept {
   if (err == ENETDOWN || err == ENXIO || err == ENODEV) bump(counters_->link_down);
 }
 
-void CanSafetyLink::cycle(MonoTimeNs now) noexcept {
-  bump(counters_->cycles);
+bool CanSafetyLink::cycle(MonoTimeNs now, bool immediate) noexcept {
+  if (immediate) {
+    // Only a changed command that would be sent anyway goes out at once: silence and its
+    // counters, bus-off carrier checks and the last decision stay with the cyclic cycles.
+    const std::optional<CanCommand> peek = slot_.load();
+    if (!peek || command_key(*peek) == sent_key_) return false;
+  } else {
+    bump(counters_->cycles);
+  }
   drain_error_frames(now);
 
-  if (bus_state_.load(std::memory_order_relaxed) == BusState::kBusOff &&
+  if (!immediate && bus_state_.load(std::memory_order_relaxed) == BusState::kBusOff &&
       now - bus_off_since_ns_ >= static_cast<std::int64_t>(params_.busoff_retry_ms) * kNsPerMs) {
     // Carrier check instead of a probe frame: a frame sent during bus-off would wait in the
     // queue and reach the bus stale after the restart.
@@ -256,7 +304,8 @@ void CanSafetyLink::cycle(MonoTimeNs now) noexcept {
   const SendDecision decision =
       decide_send(latest, now, static_cast<std::int64_t>(params_.max_command_age_ms) * kNsPerMs,
                   period, bus_state_.load(std::memory_order_relaxed) == BusState::kBusOff);
-  last_decision_.store(decision, std::memory_order_release);
+  if (immediate && decision != SendDecision::kSend) return false;
+  if (!immediate) last_decision_.store(decision, std::memory_order_release);
 
   switch (decision) {
     case SendDecision::kSend:
@@ -279,6 +328,7 @@ void CanSafetyLink::cycle(MonoTimeNs now) noexcept {
   }
 
   const std::uint8_t sent_counter = safety_counter_;
+  bool sent = false;
   if (decision == SendDecision::kSend) {
     SafetyFrameData data = latest->frame;
     data.data_age_ms = latest->data_stamp_ns > 0
@@ -293,10 +343,15 @@ void CanSafetyLink::cycle(MonoTimeNs now) noexcept {
     // receiver sees the loss.
     safety_counter_ = static_cast<std::uint8_t>((safety_counter_ + 1) % kCounterModulo);
     if (const int err = socket_.send(frame); err == 0) {
+      last_written_ns_.store(mono_now(), std::memory_order_release);
       bump(counters_->frames_sent);
+      if (immediate) bump(counters_->immediate_frames);
     } else {
       count_send_error(err);
     }
+    // Sent or lost, this command has had its frame: it is no longer "changed".
+    sent_key_ = command_key(*latest);
+    sent = true;
   }
 
   // The status frame goes on while the safety frame is silent for a reason the controller should
@@ -324,6 +379,7 @@ void CanSafetyLink::cycle(MonoTimeNs now) noexcept {
       count_send_error(err);
     }
   }
+  return sent;
 }
 
 }  // namespace safetrack::ipc::can

@@ -1,10 +1,13 @@
 #pragma once
 // CanSafetyLink: the cyclic sender of the safety frame (docs/CAN.md).
 //
-//   fusion thread                     sender thread (period_ms, absolute clock_nanosleep)
+//   fusion thread                     sender thread (period_ms, absolute deadlines)
 //   link.publish(cmd)  ──latest──►    cmd = slot.load()
 //   (lock-free, never blocks)  value  decide_send(cmd, now): healthy? fresh? bus not off?
 //                               slot  yes: encode + non-blocking send; no: send NOTHING
+//   changed? ──futex wake──►          a changed command (kind, speed scale byte, reason) goes
+//                                     out at once; the next cyclic frame one period after it
+//                                     (SendSchedule), so no gap exceeds the period
 //
 // "De-energise to trip": the sender never invents a command. When the source is unhealthy, the
 // latest command is older than max_command_age_ms, there is none yet, or the bus is off, it stays
@@ -68,6 +71,41 @@ SendDecision decide_send(const std::optional<CanCommand>& latest, MonoTimeNs now
 /// Checks CanParams beyond their bounds (distinct ids, age not shorter than a period).
 CanStatus validate(const CanParams& params);
 
+/// What makes a command "changed" for the sender: its kind, its speed scale as the frame carries
+/// it (one byte: changes below the frame's resolution are not changes) and its main reason.
+std::uint32_t command_key(const CanCommand& command) noexcept;
+
+/// The sender's timetable, pure (tested without a thread): cyclic deadlines one period apart on
+/// an absolute grid, and after a frame sent at once for a changed command the next cyclic
+/// deadline is one period after that frame. So the scheduled time between two consecutive
+/// frames never exceeds the period, and a stall never turns into a burst (missed deadlines are
+/// skipped, and counted).
+class SendSchedule {
+ public:
+  SendSchedule(std::int64_t period_ns, MonoTimeNs start_ns) noexcept
+      : period_ns_(period_ns), next_ns_(start_ns + period_ns) {}
+  /// When the next cyclic frame is due.
+  [[nodiscard]] MonoTimeNs next_deadline() const noexcept { return next_ns_; }
+  /// The cyclic deadline was served at `now` (>= next_deadline()): the next is one period on,
+  /// past `now`. @return deadlines skipped because `now` was already past them.
+  std::uint64_t served_cyclic(MonoTimeNs now) noexcept {
+    std::uint64_t missed = 0;
+    if (now - next_ns_ >= period_ns_) {
+      missed = static_cast<std::uint64_t>((now - next_ns_) / period_ns_);
+      next_ns_ += static_cast<std::int64_t>(missed) * period_ns_;
+    }
+    next_ns_ += period_ns_;
+    return missed;
+  }
+  /// A frame went out at `now` before the cyclic deadline (a changed command): the next cyclic
+  /// one is due one period after it.
+  void sent_immediately(MonoTimeNs now) noexcept { next_ns_ = now + period_ns_; }
+
+ private:
+  std::int64_t period_ns_;
+  MonoTimeNs next_ns_;
+};
+
 struct LinkCounters {
   std::uint64_t cycles{0};
   std::uint64_t overruns{0};       ///< cycles that woke after the next deadline had passed
@@ -86,6 +124,9 @@ struct LinkCounters {
   std::uint64_t silent_too_old{0};
   std::uint64_t silent_future_stamp{0};
   std::uint64_t silent_bus_off{0};
+  /// Safety frames sent at once for a changed command (before the cyclic deadline); they are
+  /// part of frames_sent, not of cycles.
+  std::uint64_t immediate_frames{0};
 };
 
 class CanSafetyLink {
@@ -108,8 +149,10 @@ class CanSafetyLink {
   /// Stops and joins the sender thread (idempotent). Afterwards nothing is sent.
   void stop() noexcept;
 
-  /// Hands the latest command to the sender. Lock-free, allocation-free, from any thread.
-  void publish(const CanCommand& command) noexcept { slot_.store(command); }
+  /// Hands the latest command to the sender. Lock-free, allocation-free, from any thread. A
+  /// command whose command_key differs from the previous one wakes the sender (one FUTEX_WAKE,
+  /// never blocking), which sends it at once.
+  void publish(const CanCommand& command) noexcept;
   /// Every status frame from now on says the source runs with safety.unsafe_for_robot_use,
   /// whatever the published commands carry. Call before start().
   void mark_unsafe_for_robot_use() noexcept { unsafe_for_robot_use_ = true; }
@@ -122,11 +165,19 @@ class CanSafetyLink {
   }
   const InterfaceInfo& interface_info() const noexcept { return socket_.info(); }
   const CanParams& params() const noexcept { return params_; }
+  /// CLOCK_MONOTONIC when the socket last accepted a safety frame (send returned), 0 if never.
+  MonoTimeNs last_frame_written_ns() const noexcept {
+    return last_written_ns_.load(std::memory_order_acquire);
+  }
 
  private:
   CanSafetyLink(CanSocket socket, const CanParams& params);
   void run() noexcept;
-  void cycle(MonoTimeNs now) noexcept;
+  /// One cyclic cycle (immediate = false), or an attempt to send a changed command at once
+  /// (immediate = true: nothing happens, nothing is counted, unless it is changed against the
+  /// last frame sent and decide_send says send). @return whether a safety frame was sent.
+  bool cycle(MonoTimeNs now, bool immediate) noexcept;
+  void wake_sender() noexcept;
   void drain_error_frames(MonoTimeNs now) noexcept;
   void count_send_error(int err) noexcept;
 
@@ -139,13 +190,18 @@ class CanSafetyLink {
   std::atomic<BusState> bus_state_{BusState::kErrorActive};
   std::atomic<SendDecision> last_decision_{SendDecision::kNoCommand};
   std::atomic<bool> stop_requested_{false};
+  /// Bumped by publish() on a changed command (and by stop()): the sender's futex word.
+  std::atomic<std::uint32_t> change_seq_{0};
+  std::atomic<std::uint32_t> published_key_{0xFFFFFFFFU};  ///< command_key of the last publish
+  std::atomic<MonoTimeNs> last_written_ns_{0};
   std::thread thread_;
   std::function<void()> on_thread_start_;
   // Sender-thread state.
   std::uint8_t safety_counter_{0};
   std::uint8_t status_counter_{0};
   MonoTimeNs bus_off_since_ns_{0};
-  bool unsafe_for_robot_use_{false};  ///< set before start(), read by the sender thread
+  std::uint32_t sent_key_{0xFFFFFFFFU};  ///< command_key of the last safety frame sent
+  bool unsafe_for_robot_use_{false};     ///< set before start(), read by the sender thread
 };
 
 }  // namespace safetrack::ipc::can
