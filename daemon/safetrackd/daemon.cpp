@@ -292,6 +292,9 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
       ipc::dds::DdsContextOptions{static_cast<std::uint32_t>(config.dds.domain_id), {}});
   if (!dds) return Unexpected{"dds: " + dds.error().message};
   d->dds_.emplace(std::move(*dds));
+  // Tracks and commands go out once per cycle: cycles run on data, at the latest one fallback
+  // period (1/rate_hz) apart, so that period still bounds the gap a reader sees; the offered
+  // deadline keeps the old margin of four.
   const auto period =
       std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / config.fusion.rate_hz));
   auto tracks = ipc::dds::TrackWriter::create(
@@ -643,9 +646,27 @@ void Daemon::sensor_loop(Sensor& sensor) {
 
 void Daemon::fusion_loop() {
   log_warnings(*log_, apply_thread_policy(config_.fusion.thread, "st-fusion"));
+  // When a cycle runs: as soon as a batch is committed to any sensor ring (the rings' doorbell),
+  // but not before min_cycle_spacing_ms after the previous start, and at the latest one fallback
+  // period (1/rate_hz) after it, data or not: that cycle judges sensors stale and keeps the
+  // output and the heartbeat alive.
   const auto period =
       std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / config_.fusion.rate_hz));
-  PeriodicTimer timer(period);
+  const MonoTimeNs period_ns = period.count();
+  const auto spacing_ns =
+      static_cast<MonoTimeNs>(std::llround(config_.fusion.min_cycle_spacing_ms * 1e6));
+  ipc::RingWaitSet waits(ipc::WaitSetOptions{.fallback_poll_ns = spacing_ns});
+  for (auto& s : sensors_) (void)waits.add(*s->ring);  // at most 8 sensors: never refused
+  if (waits.uses_futex()) {
+    log_->info(
+        "fusion: cycles on sensor commits ({}), at least {} ms apart, at the latest every "
+        "{} ms",
+        waits.describe(), format_number(config_.fusion.min_cycle_spacing_ms),
+        format_number(1e3 / config_.fusion.rate_hz));
+  } else {
+    log_->warn("fusion: {}: a committed batch waits up to {} ms for its cycle", waits.describe(),
+               format_number(config_.fusion.min_cycle_spacing_ms));
+  }
   FusionCycle& cycle = *fusion_;
   const double cell = config_.fusion.grid.resolution_m;
   const double origin = -0.5 * cycle.grid().cells_per_side() * cell;
@@ -703,12 +724,15 @@ void Daemon::fusion_loop() {
   double time_max_us = 0.0;
   std::uint64_t overruns = 0;
   MonoTimeNs previous_cycle_ns = 0;  ///< the whole previous cycle, snapshot and CAN included
+  MonoTimeNs previous_start_ns = 0;  ///< the previous cycle's `now`, 0 before the first
+  MonoTimeNs fallback_deadline_ns = mono_now_ns() + period_ns;
+  // The newest batch behind the outputs (kept through cycles that consume none).
+  ipc::dds::LatencyStampsData latency;
   PipelineCounters previous_totals;  ///< for this cycle's overflows
   std::uint64_t previous_predictor_not_finite = 0;
   std::uint64_t previous_predictor_overflow = 0;
   Predictor& predictor = *predictor_;
   SafetyDecision& decision = *decision_;
-  const double period_s = 1e-9 * static_cast<double>(period.count());
   SafetySnapshot held_reason;  ///< of the last command set by an obstacle or a fail-safe cause
   // Tracks these sensors saw may get the depth camera's smaller intrusion distance.
   std::uint32_t depth_sensor_mask = 0;
@@ -717,14 +741,41 @@ void Daemon::fusion_loop() {
   }
 
   while (!stop_requested_.load(std::memory_order_relaxed)) {
-    const std::uint64_t missed = timer.wait_next();
-    overruns += missed;
+    if (previous_start_ns != 0) {
+      // The minimum spacing: batches committed meanwhile wait for the next start (together).
+      const MonoTimeNs earliest = previous_start_ns + spacing_ns;
+      const timespec ts{static_cast<time_t>(earliest / 1'000'000'000),
+                        static_cast<long>(earliest % 1'000'000'000)};
+      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+      }
+    }
+    // The one bounded wait: a commit to any ring, or the fallback deadline.
+    (void)waits.wait_until(fallback_deadline_ns);
     const MonoTimeNs now = mono_now_ns();
+    // Whole fallback periods this start is late by (a starved thread, a long previous cycle);
+    // a cycle woken by data starts before its deadline and misses none.
+    const std::uint64_t missed =
+        now > fallback_deadline_ns
+            ? static_cast<std::uint64_t>((now - fallback_deadline_ns) / period_ns)
+            : 0U;
+    overruns += missed;
+    fallback_deadline_ns = now + period_ns;
+    // Real time since the previous cycle (the cycles are not evenly spaced any more).
+    const MonoTimeNs since_previous_ns = previous_start_ns != 0 ? now - previous_start_ns : 0;
+    previous_start_ns = now;
     if (stall_after_s > 0.0 && 1e-9 * static_cast<double>(now - epoch_ns_) > stall_after_s) {
-      continue;  // fault injection: the loop keeps running but never beats again
+      // Fault injection: the loop keeps running but never beats again (and, with batches
+      // pending, must not spin: one fallback period per round).
+      const MonoTimeNs until = now + period_ns;
+      const timespec ts{static_cast<time_t>(until / 1'000'000'000),
+                        static_cast<long>(until % 1'000'000'000)};
+      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+      }
+      continue;
     }
 
     cycle.begin();
+    bool consumed_batch = false;
     for (auto& sensor_ptr : sensors_) {
       Sensor& s = *sensor_ptr;
       const bool stamps_run_ahead = s.config.name == fi.future_stamps_sensor &&
@@ -755,8 +806,19 @@ void Daemon::fusion_loop() {
           s.close_range_m = static_cast<double>(h.close_range_m);
         }
         s.last_stamp_ns = std::max(s.last_stamp_ns, h.stamp_ns);
+        // Latency stamps follow the newest batch of the cycle (by acquisition).
+        if (!consumed_batch || h.stamp_ns >= latency.acquired_ns) {
+          latency.sensor_index = s.index;
+          latency.acquired_ns = h.stamp_ns;
+          latency.received_ns = h.received_ns;
+          latency.committed_ns = h.committed_ns;
+          consumed_batch = true;
+        }
       });
     }
+    // Everything this cycle fuses has been committed by now (a batch committed after `now` but
+    // before its ring was read is fused too, so the stamp is taken after the pass).
+    latency.cycle_start_ns = mono_now_ns();
 
     // Robot motion since the last cycle, its current velocity and its pose in the odom frame.
     Pose2D motion;
@@ -768,8 +830,8 @@ void Daemon::fusion_loop() {
       robot_odom = world_->robot_pose(scenario_s);
       if (have_pose) {
         motion = relative_motion(last_pose, robot_odom);
-        const double dt = period_s * static_cast<double>(missed + 1);
-        velocity = {motion.x_m / dt, motion.y_m / dt, motion.yaw_rad / dt};
+        const double dt = 1e-9 * static_cast<double>(since_previous_ns);
+        if (dt > 0.0) velocity = {motion.x_m / dt, motion.y_m / dt, motion.yaw_rad / dt};
       }
       last_pose = robot_odom;
       have_pose = true;
@@ -792,6 +854,7 @@ void Daemon::fusion_loop() {
       jumped = true;
     }
     cycle.finish(now, motion);
+    latency.cycle_end_ns = mono_now_ns();  // grid, clustering and tracking done
 
     if (joints_enabled) {
       const bool joints_changed = joints_to_fusion_->take();
@@ -914,6 +977,7 @@ void Daemon::fusion_loop() {
     safety_in.close_range = {!std::isnan(close_range_m), close_range_m};  // NaN: none computed
     safety_in.depth_sensor_mask = depth_sensor_mask;
     const SafetyOutput& decided = decision.decide(safety_in);
+    latency.decided_ns = mono_now_ns();
     inputs.plan_status = decided.plan_status;
     SafetySnapshot safety;
     safety.command = to_dds(decided.command);
@@ -997,6 +1061,7 @@ void Daemon::fusion_loop() {
       h.health = health_state;
       h.inputs = inputs;
       h.counters = totals;
+      h.latency = latency;
       PolicySnapshot& ps = h.policy;
       ps.data_age_ns = policy.data_age_ns;
       ps.oldest_sensor = static_cast<std::uint32_t>(policy.oldest_sensor);
@@ -1118,6 +1183,7 @@ void Daemon::publisher_loop() {
       tracks.set_grid(
           {latest.header.cell_size_m, latest.header.grid_origin_m, latest.header.grid_origin_m});
       tracks.set_close_range_min_distance(latest.header.inputs.close_range_min_distance_m);
+      tracks.set_latency(latest.header.latency);
       for (const Track& t : latest.tracks) {
         ipc::dds::TrackData d;
         d.id = t.id;
@@ -1244,7 +1310,10 @@ void Daemon::publisher_loop() {
           }
         }
         add_input_messages(h, health);
-        if (can_link_) add_can_messages(h.stamp_ns, can_seen, health);
+        if (can_link_) {
+          add_can_messages(h.stamp_ns, can_seen, health);
+          health.set_can_written_ns(can_link_->last_frame_written_ns());
+        }
         for (const std::string& a : assumptions_) (void)health.add_assumption(a);
         if (config_.inputs.plan.enabled && h.inputs.plan_status != PlanStatus::kValid) {
           (void)health.add_assumption("no valid plan: current velocity assumed held");
@@ -1280,6 +1349,7 @@ void Daemon::publisher_loop() {
       cmd.time_to_collision_s = sf.time_to_collision_s;
       cmd.fault_bits = sf.fault_bits;
       cmd.data_stamp_ns = sf.data_stamp_ns;
+      cmd.latency = latest.header.latency;  // the writer sets written_ns
       if (!safety_writer_->write(cmd)) ++write_errors;
       if (sf.command != last_command) {
         log_->info("safety: {} (scale {:.2f}, {}{}, distance {:.2f} m, ttc {:.2f} s)",
@@ -1383,8 +1453,10 @@ void Daemon::add_cause_messages(const SnapshotView& v, ipc::dds::HealthSample& h
   if (causes & kCauseFusionOverrun) {
     const double period_ms = 1e3 / config_.fusion.rate_hz;
     if (p.overrun_missed) {
-      (void)health.add_message(fmt::format("fusion overrun: {} period(s) of {:.1f} ms missed",
-                                           p.missed_periods, period_ms));
+      (void)health.add_message(
+          fmt::format("fusion overrun: a cycle started {} fallback period(s) of {:.1f} ms after "
+                      "its deadline",
+                      p.missed_periods, period_ms));
     }
     if (p.overrun_late) {
       (void)health.add_message(

@@ -49,7 +49,7 @@ struct PolicySnapshot {
   std::uint32_t oldest_sensor{0};   ///< the sensor behind it
   double reaction_time_s{0.0};      ///< the bound it was held to
   std::uint8_t overflows{0};        ///< PolicyOverflowBit of this cycle
-  bool overrun_missed{false};       ///< whole fusion periods were missed
+  bool overrun_missed{false};       ///< the cycle started whole fallback periods late
   bool overrun_late{false};         ///< the previous cycle took longer than its period
   double previous_cycle_ms{0.0};    ///< how long the previous cycle took [ms]
   std::uint64_t missed_periods{0};  ///< this cycle
@@ -108,6 +108,9 @@ struct SnapshotHeader {
   PolicySnapshot policy;
   PipelineCounters counters;
   InputsSnapshot inputs;
+  /// The newest batch behind this cycle's outputs and the cycle's own stages (written_ns 0:
+  /// the DDS writers set it).
+  ipc::dds::LatencyStampsData latency;
 };
 
 constexpr std::size_t snapshot_bytes(std::size_t sensors, std::size_t tracks, std::size_t cells) {

@@ -97,6 +97,7 @@ TEST(ConfigDefaults, MinimalConfigGetsEveryDefault) {
   EXPECT_EQ(c.fusion.rate_hz, 20.0);
   EXPECT_EQ(c.fusion.thread.policy, SchedPolicy::kOther);
   EXPECT_EQ(c.fusion.watchdog_stall_ms, 500);
+  EXPECT_EQ(c.fusion.min_cycle_spacing_ms, 1.0);
   EXPECT_EQ(c.fusion.grid.resolution_m, GridParams{}.resolution_m);
   EXPECT_EQ(c.fusion.grid.ceiling_height_m, GridParams{}.ceiling_height_m);
   EXPECT_EQ(c.fusion.tracking.confirm_hits, TrackerParams{}.confirm_hits);
@@ -570,6 +571,18 @@ TEST(ConfigErrors, WatchdogStallNotAboveFusionPeriod) {
   const ConfigError e = only_error(minimal_with("fusion: {rate_hz: 10, watchdog_stall_ms: 50}\n"));
   EXPECT_EQ(e.kind, ConfigErrorKind::kInconsistent);
   EXPECT_EQ(e.path, "fusion.watchdog_stall_ms");
+}
+
+// Confirms the minimum cycle spacing has a default, must be positive and shorter than the
+// fallback period.
+TEST(ConfigErrors, MinCycleSpacingPositiveAndBelowFusionPeriod) {
+  EXPECT_EQ(only_error(minimal_with("fusion: {min_cycle_spacing_ms: 0}\n")).path,
+            "fusion.min_cycle_spacing_ms");
+  const ConfigError e =
+      only_error(minimal_with("fusion: {rate_hz: 100, min_cycle_spacing_ms: 10}\n"));
+  EXPECT_EQ(e.kind, ConfigErrorKind::kInconsistent);
+  EXPECT_EQ(e.path, "fusion.min_cycle_spacing_ms");
+  EXPECT_EQ(e.message, "must be shorter than the fusion period 1000/rate_hz = 10 ms, got 10");
 }
 
 // Confirms the priority must fit the policy: 0 for other, 1..99 for fifo/rr.

@@ -182,6 +182,81 @@ TEST_F(DaemonFixture, TracksCrossProcessBoundaryOverDds) {
   EXPECT_GT(samples_with_moving_walker, 40) << "of " << samples.size();
 }
 
+// Every safety command and tracks sample carries the stages of the newest batch behind it, in
+// pipeline order: acquired <= committed <= cycle start <= cycle end <= decided <= written (the
+// socket receive time, when a driver gives one, between acquisition and commit), each of the
+// daemon's own stages non-zero once a batch was fused. Ordering only: no timing thresholds.
+TEST_F(DaemonFixture, OutputsCarryOrderedLatencyStamps) {
+  const int domain = unique_domain(30);
+  const std::string robot = "it_latency_" + std::to_string(getpid());
+  ChildProcess daemon(SAFETRACKD_PATH, {"--config", write_config(robot, domain).string()},
+                      dds_env(), dir, "safetrackd");
+  const auto echo_args = [&](const char* topic) {
+    return std::vector<std::string>{
+        "--topic", topic, "--robot-id",  robot, "--domain", std::to_string(domain),
+        "--count", "60",  "--timeout-s", "30"};
+  };
+  ChildProcess safety(SAFETRACK_ECHO_PATH, echo_args("safety"), dds_env(), dir, "safety");
+  ChildProcess tracks(SAFETRACK_ECHO_PATH, echo_args("tracks"), dds_env(), dir, "tracks");
+  ASSERT_TRUE(safety.wait_for_exit(40s).has_value());
+  ASSERT_TRUE(tracks.wait_for_exit(40s).has_value());
+  daemon.send_signal(SIGTERM);
+  ASSERT_TRUE(daemon.wait_for_exit(10s).has_value());
+
+  const auto check = [](const std::vector<nlohmann::json>& samples, const char* topic) {
+    ASSERT_EQ(samples.size(), 60U) << topic;
+    int with_batch = 0;
+    int with_commit = 0;
+    int with_receive = 0;
+    for (const auto& s : samples) {
+      const auto& l = s.at("latency");
+      const auto at = [&](const char* key) { return l.at(key).get<std::int64_t>(); };
+      const std::int64_t acquired = at("acquired_ns");
+      const std::int64_t received = at("received_ns");
+      const std::int64_t committed = at("committed_ns");
+      const std::int64_t start = at("cycle_start_ns");
+      const std::int64_t end = at("cycle_end_ns");
+      const std::int64_t decided = at("decided_ns");
+      const std::int64_t written = at("written_ns");
+      SCOPED_TRACE(std::string(topic) + " " + l.dump());
+      // The daemon's own stages: always there.
+      EXPECT_GT(start, 0);
+      EXPECT_LE(start, end);
+      EXPECT_LE(end, decided);
+      EXPECT_LE(decided, written);
+      EXPECT_LE(written, now_ns());
+      if (acquired == 0) {  // only before the first batch: nothing behind the output yet
+        EXPECT_EQ(committed, 0);
+        EXPECT_EQ(received, 0);
+        continue;
+      }
+      ++with_batch;
+      EXPECT_LT(l.at("sensor_index").get<int>(), 2);
+      EXPECT_LE(acquired, start);
+      if (committed != 0) {
+        ++with_commit;
+        EXPECT_LE(acquired, committed);
+        EXPECT_LE(committed, start);
+      }
+      if (received != 0) {
+        ++with_receive;
+        EXPECT_LE(acquired, received);
+        if (committed != 0) {
+          EXPECT_LE(received, committed);
+        }
+      }
+    }
+    std::printf(
+        "%s: %d of %zu samples with a batch behind them, %d with its commit stamp, %d "
+        "with a receive stamp\n",
+        topic, with_batch, samples.size(), with_commit, with_receive);
+    // The simulated lidars deliver from the first cycles on: all but the first few samples.
+    EXPECT_GT(with_batch, 50) << topic;
+  };
+  check(json_lines(safety.stdout_text()), "safety");
+  check(json_lines(tracks.stdout_text()), "tracks");
+}
+
 // Health names every sensor, states the assumptions for disabled inputs, and is OK while the
 // simulated sensors deliver.
 TEST_F(DaemonFixture, HealthNamesSensorsAndAssumptions) {

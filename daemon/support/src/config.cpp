@@ -284,6 +284,12 @@ ConfigErrors check_consistency(const Config& config, const YamlReader* reader) {
           fmt::format("must be greater than the fusion period 1000/rate_hz = {} ms, got {}",
                       period_ms_text(f.rate_hz), f.watchdog_stall_ms));
   }
+  if (c.usable({"fusion.rate_hz", "fusion.min_cycle_spacing_ms"}) &&
+      f.min_cycle_spacing_ms >= 1000.0 / f.rate_hz) {
+    c.add(ConfigErrorKind::kInconsistent, "fusion.min_cycle_spacing_ms",
+          fmt::format("must be shorter than the fusion period 1000/rate_hz = {} ms, got {}",
+                      period_ms_text(f.rate_hz), format_number(f.min_cycle_spacing_ms)));
+  }
   const GridParams& g = f.grid;
   if (c.usable({"fusion.grid.floor_height_m", "fusion.grid.ceiling_height_m"}) &&
       g.ceiling_height_m <= g.floor_height_m) {

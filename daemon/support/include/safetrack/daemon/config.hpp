@@ -158,9 +158,10 @@ struct RealtimeConfig {
 };
 
 struct FusionConfig {
-  double rate_hz{20.0};        ///< fusion loop rate [Hz]
-  ThreadConfig thread;         ///< scheduling of the fusion thread
-  int watchdog_stall_ms{500};  ///< heartbeat older than this = unhealthy [ms]
+  double rate_hz{20.0};  ///< fallback rate: a cycle at least this often, data or not [Hz]
+  double min_cycle_spacing_ms{1.0};  ///< cycle starts at least this far apart [ms]
+  ThreadConfig thread;               ///< scheduling of the fusion thread
+  int watchdog_stall_ms{500};        ///< heartbeat older than this = unhealthy [ms]
   GridParams grid;
   ClusteringParams clustering;
   TrackerParams tracking;
@@ -182,7 +183,18 @@ struct FusionConfig {
 
   template <typename Archive>
   void serialize(Archive& a) {
-    a("rate_hz", rate_hz, Bounds{0.0, 200.0, Bounds::kOpenMin}, "fusion loop rate [Hz]");
+    a("rate_hz", rate_hz, Bounds{0.0, 200.0, Bounds::kOpenMin},
+      "fallback rate: a cycle runs as soon as a batch is committed to any sensor ring, and at "
+      "the latest 1/rate_hz after the previous one when nothing arrives (that cycle judges the "
+      "sensors stale and keeps the output and the heartbeat alive); a cycle starting later than "
+      "that deadline, or taking longer than the period, is a fusion overrun [Hz]");
+    a("min_cycle_spacing_ms", min_cycle_spacing_ms, Bounds{0.0, 100.0, Bounds::kOpenMin},
+      "cycle starts at least this far apart: batches committed within it are fused by one "
+      "cycle, which caps the fusion thread at 1000/min_cycle_spacing_ms cycles per second "
+      "whatever the sensors send (several sensors, a flooding driver); a batch waits at most "
+      "this long for its cycle. 1 ms: below a 40 Hz lidar's 25 ms by far, and the cycle's own "
+      "cost (about 1 ms) fits; without futex_waitv it is also the polling period. Must be "
+      "shorter than the fallback period 1000/rate_hz [ms]");
     a.nested("thread", thread);
     a("watchdog_stall_ms", watchdog_stall_ms, Bounds{1, 60000},
       "a fusion heartbeat older than this stops WATCHDOG=1 to systemd; must exceed the fusion "
