@@ -6,12 +6,18 @@
 #   - start-up link checks on real interfaces (no such interface, not CAN, down) give their errors;
 #   - every safety frame: DLC 8, CRC, field ranges, alive counter +1 each frame (checked by
 #     safetrack-can-decode, exit 0 required);
-#   - period: mean gap within +-10 % of 20 ms, no gap above 60 ms (3 periods, the receiver
-#     timeout docs/CAN.md recommends). This is a functional check of the protocol under
-#     software emulation on a shared machine, not a jitter measurement: per-frame jitter in a
-#     TCG guest says nothing about the target. What must hold anywhere is that the sender keeps
-#     to its absolute schedule (mean) and a receiver with the recommended timeout never trips on
-#     healthy traffic (max gap);
+#   - period: mean gap at most 20 ms + 10 % (changed commands add frames between the cyclic
+#     ones, so the mean may be shorter), no gap above 60 ms (3 periods, the receiver timeout
+#     docs/CAN.md recommends). This is a functional check of the protocol under software
+#     emulation on a shared machine, not a jitter measurement: per-frame jitter in a TCG guest
+#     says nothing about the target. What must hold anywhere is that the sender keeps to its
+#     schedule (mean) and a receiver with the recommended timeout never trips on healthy traffic
+#     (max gap);
+#   - a changed command goes out at once: the sender counted immediate frames, and for every
+#     change the sender printed (publish time, CLOCK_MONOTONIC, related to candump's realtime
+#     stamps by a CLOCKS line) the first frame carrying it follows within one period (the
+#     median delay is printed: immediate frames make it a fraction of a millisecond, cyclic
+#     ones would make it about half a period);
 #   - frames stop after the injected fault: at most one safety frame within one period + 30 ms
 #     of the "source unhealthy" marker; for a hung producer (stale), none later than
 #     max_command_age (100 ms) + one period + 30 ms after the marker;
@@ -142,9 +148,47 @@ for fault in unhealthy stale; do
   expected_min=$(( 1500 / period_ms * 8 / 10 ))
   ((before >= expected_min)) && pass "$fault: $before frames before the fault (>= $expected_min)" ||
     fail "$fault: only $before safety frames before the fault (expected >= $expected_min)"
-  awk -v m="$mean_before" -v p="$period_ms" 'BEGIN { exit !(m >= 0.9 * p && m <= 1.1 * p) }' &&
-    pass "$fault: mean period ${mean_before} ms within 10 % of $period_ms ms" ||
-    fail "$fault: mean period ${mean_before} ms not within 10 % of $period_ms ms"
+  awk -v m="$mean_before" -v p="$period_ms" 'BEGIN { exit !(m > 0 && m <= 1.1 * p) }' &&
+    pass "$fault: mean gap ${mean_before} ms at most $period_ms ms + 10 %" ||
+    fail "$fault: mean gap ${mean_before} ms above $period_ms ms + 10 %"
+
+  # Changed commands: sent at once (counted by the sender), and each change's first frame
+  # follows its publish within one period (candump's realtime stamps, the CLOCKS offset).
+  immediate=$(sed -n 's/.*immediate_frames=\([0-9]*\).*/\1/p' "$work_dir/$fault.sender" | head -n1)
+  [[ -n "$immediate" && "$immediate" -gt 0 ]] &&
+    pass "$fault: $immediate changed commands sent at once (immediate frames)" ||
+    fail "$fault: no immediate frame for a changed command (immediate_frames=${immediate:-?})"
+  read -r changes followed late median_ms max_ms < <(awk -v p="$period_ms" '
+    function hex(h,   i, v) { v = 0; h = toupper(h)
+      for (i = 1; i <= length(h); i++) v = v * 16 + index("0123456789ABCDEF", substr(h, i, 1)) - 1
+      return v }
+    FNR == NR {
+      if ($1 == "CLOCKS") { split($2, a, "="); split($3, b, "="); offset = b[2] - a[2] }
+      if ($1 == "CHANGE") { split($2, a, "="); split($3, c, "="); split($4, d, "=")
+        n++; t[n] = (a[2] + offset) / 1e9; cmd[n] = c[2] + 0; scale[n] = d[2] + 0 }
+      next }
+    $3 ~ /^0A0#/ { gsub(/[()]/, "", $1); split($3, q, "#")
+      nf++; ft[nf] = $1 + 0; fcmd[nf] = int(hex(substr(q[2], 3, 2)) / 16) % 4
+      fscale[nf] = hex(substr(q[2], 5, 2)) }
+    END {
+      j = 1; m = 0; mx = 0
+      for (i = 1; i <= n; i++) {
+        while (j <= nf && ft[j] < t[i]) j++
+        for (k = j; k <= nf; k++) if (fcmd[k] == cmd[i] && fscale[k] == scale[i]) break
+        if (k > nf) continue
+        dl = (ft[k] - t[i]) * 1000; m++; delay[m] = dl; if (dl > mx) mx = dl; if (dl > p) lt++
+      }
+      for (x = 2; x <= m; x++) { v = delay[x]; y = x - 1
+        while (y >= 1 && delay[y] > v) { delay[y + 1] = delay[y]; y-- } delay[y + 1] = v }
+      printf "%d %d %d %.3f %.3f\n", n, m, lt + 0, (m ? delay[int((m + 1) / 2)] : -1), mx
+    }' "$work_dir/$fault.sender" "$log")
+  echo "run-can-test: $fault: $changes changed commands, $followed with their frame in the log," \
+       "delay median ${median_ms} ms, max ${max_ms} ms"
+  if ((changes > 0 && followed == changes && late == 0)); then
+    pass "$fault: every changed command's frame followed within one period ($period_ms ms)"
+  else
+    fail "$fault: of $changes changed commands $followed had a frame, $late later than $period_ms ms"
+  fi
   if [[ "$fault" == unhealthy ]]; then
     limit=$((period_ms + tolerance_ms))
     if ((after <= 1)) && awk -v l="$last_after" -v x="$limit" 'BEGIN { exit !(l <= x) }'; then

@@ -188,6 +188,15 @@ int main(int argc, char** argv) {
   const std::int64_t fusion_period = std::int64_t{args.fusion_period_ms} * 1'000'000;
   safetrack::MonoTimeNs next = t0;
   std::uint64_t k = 0;
+  // The host relates candump's CLOCK_REALTIME stamps to the publish times printed below.
+  {
+    timespec real{};
+    clock_gettime(CLOCK_REALTIME, &real);
+    const safetrack::MonoTimeNs mono = mono_now();
+    std::printf("CLOCKS mono_ns=%" PRId64 " real_ns=%" PRId64 "\n", mono,
+                static_cast<safetrack::MonoTimeNs>(real.tv_sec) * 1'000'000'000 + real.tv_nsec);
+  }
+  std::uint32_t last_key = 0xFFFFFFFFU;
   bool fault_injected = false;
   can::LinkCounters at_fault{};
   while (true) {
@@ -211,7 +220,15 @@ int main(int argc, char** argv) {
       at_fault = link->counters();
     }
     if (!fault_injected) {
-      link->publish(scripted_command(k, now));
+      const can::CanCommand c = scripted_command(k, now);
+      const safetrack::MonoTimeNs published = mono_now();
+      link->publish(c);
+      if (const std::uint32_t key = can::command_key(c); key != last_key) {
+        // A changed command: its frame must follow at once, not at the next cyclic deadline.
+        std::printf("CHANGE mono_ns=%" PRId64 " command=%u scale_byte=%u\n", published,
+                    static_cast<unsigned>(c.frame.command), (key >> 8) & 0xFFU);
+        last_key = key;
+      }
     } else if (args.fault == "unhealthy") {
       can::CanCommand c = scripted_command(k, now);
       c.source_healthy = false;
@@ -232,10 +249,11 @@ int main(int argc, char** argv) {
   std::printf("SENDER fault=%s frames_sent=%" PRIu64 " status_sent=%" PRIu64 " cycles=%" PRIu64
               " overruns=%" PRIu64 " send_errors=%" PRIu64 " tx_queue_full=%" PRIu64
               " error_frames=%" PRIu64 " bus_off_events=%" PRIu64 " silent_unhealthy=%" PRIu64
-              " silent_too_old=%" PRIu64 " frames_at_fault=%" PRIu64 " final_decision=%s\n",
+              " silent_too_old=%" PRIu64 " frames_at_fault=%" PRIu64 " immediate_frames=%" PRIu64
+              " final_decision=%s\n",
               args.fault.c_str(), c.frames_sent, c.status_sent, c.cycles, c.overruns, c.send_errors,
               c.tx_queue_full, c.error_frames, c.bus_off_events, c.silent_unhealthy,
-              c.silent_too_old, at_fault.frames_sent,
+              c.silent_too_old, at_fault.frames_sent, c.immediate_frames,
               std::string(can::to_string(final_decision)).c_str());
   check(c.send_errors == 0, "no_send_errors", "send_errors=" + std::to_string(c.send_errors));
   const can::SendDecision expected = args.fault == "unhealthy" ? can::SendDecision::kSourceUnhealthy
