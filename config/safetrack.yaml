@@ -27,7 +27,10 @@ realtime:
   lock_memory: true       # mlockall() at start-up so no page faults hit the loops; failure = warning
 
 fusion:
-  rate_hz: 20             # fusion loop rate, (0, 200] Hz
+  # A cycle runs as soon as a batch is committed to any sensor ring; rate_hz is the fallback:
+  # at the latest 1/rate_hz after the previous cycle, data or not (stale sensors, heartbeat).
+  rate_hz: 20             # fallback rate, (0, 200] Hz
+  min_cycle_spacing_ms: 1 # cycle starts at least this far apart, (0, 100] ms, < 1000/rate_hz
   thread:                 # scheduling of the fusion thread
     policy: other         # other (time-sharing) | fifo | rr (real-time: needs CAP_SYS_NICE)
     priority: 0           # 0 for other; 1..99 for fifo/rr

@@ -340,16 +340,18 @@ TEST_F(DaemonFixture, SafetyCommandFailsSafeWhenARequiredSensorIsLost) {
       write_config(robot, domain,
                    "fault_injection: {silence_sensor: rear_right, silence_sensor_after_s: 2.5}\n");
   ChildProcess daemon(SAFETRACKD_PATH, {"--config", config.string()}, dds_env(), dir, "safetrackd");
-  // 20 commands a second: 100 cover the healthy start and well over a second of the fault.
+  // A command per cycle: cycles run on each of the two 15 Hz lidars' batches and at the latest
+  // 50 ms after the previous one (about 45 a second with both, 30 with one): 250 cover the
+  // healthy start and over 3 s of the fault.
   ChildProcess echo(SAFETRACK_ECHO_PATH,
                     {"--topic", "safety", "--robot-id", robot, "--domain", std::to_string(domain),
-                     "--count", "100", "--timeout-s", "30"},
+                     "--count", "250", "--timeout-s", "30"},
                     dds_env(), dir, "echo");
   ASSERT_TRUE(echo.wait_for_exit(40s).has_value());
   daemon.send_signal(SIGTERM);
   ASSERT_TRUE(daemon.wait_for_exit(10s).has_value());
   const auto samples = sorted_commands(echo.stdout_text());
-  ASSERT_EQ(samples.size(), 100U) << echo.stderr_text();
+  ASSERT_EQ(samples.size(), 250U) << echo.stderr_text();
   const auto first_run = std::find_if(samples.begin(), samples.end(),
                                       [](const auto& s) { return s.at("command") == "run"; });
   ASSERT_NE(first_run, samples.end()) << "never RUN while every sensor was fresh";
