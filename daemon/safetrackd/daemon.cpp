@@ -579,8 +579,10 @@ Status<std::string> Daemon::start() {
   } catch (const std::bad_alloc& e) {
     return failed(fmt::format("out of memory: {}", e.what()));
   }
-  log_->info("started: {} sensor(s), fusion at {} Hz, robot_id '{}', DDS domain {}",
-             sensors_.size(), config_.fusion.rate_hz, config_.robot_id, config_.dds.domain_id);
+  log_->info(
+      "started: {} sensor(s), fusion on sensor commits (fallback {} Hz), robot_id '{}', DDS "
+      "domain {}",
+      sensors_.size(), config_.fusion.rate_hz, config_.robot_id, config_.dds.domain_id);
   return {};
 }
 

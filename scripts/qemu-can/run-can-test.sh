@@ -71,6 +71,9 @@ t_image=$(elapsed)
 
 accel=(-accel tcg)
 if [[ -r /dev/kvm && -w /dev/kvm ]]; then accel=(-accel kvm -accel tcg); fi
+# SAFETRACK_QEMU_ACCEL=tcg: software emulation even where /dev/kvm is usable (a host whose KVM
+# hangs the guest kernel right after decompression, as a nested 6.18 host did on 2026-12-24).
+if [[ "${SAFETRACK_QEMU_ACCEL:-}" == tcg ]]; then accel=(-accel tcg); fi
 console="$work_dir/console.log"
 echo "run-can-test: booting $("$qemu" -version | head -n1) (${accel[*]}), timeout ${timeout_s}s"
 qemu_rc=0
