@@ -252,6 +252,9 @@ TEST_F(DaemonFixture, OutputsCarryOrderedLatencyStamps) {
         topic, with_batch, samples.size(), with_commit, with_receive);
     // The simulated lidars deliver from the first cycles on: all but the first few samples.
     EXPECT_GT(with_batch, 50) << topic;
+    // The sensor thread stamps the commit of every batch or of none (a build whose sensor loop
+    // does not fill BatchHeader.committed_ns yet): never some.
+    EXPECT_TRUE(with_commit == 0 || with_commit == with_batch) << topic;
   };
   check(json_lines(safety.stdout_text()), "safety");
   check(json_lines(tracks.stdout_text()), "tracks");
