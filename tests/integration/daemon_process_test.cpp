@@ -45,8 +45,7 @@ struct DaemonFixture : ::testing::Test {
     std::ofstream(path) << "robot_id: " << robot_id << "\n"
                         << "dds: {domain_id: " << domain << "}\n"
                         << "realtime: {lock_memory: false}\n"
-                        << "fusion: {rate_hz: 20, watchdog_stall_ms: 300}\n"
-                        << "sensors:\n"
+                        << fusion << "sensors:\n"
                         << "  - name: front_left\n    type: sim_lidar\n    rate_hz: 15\n"
                         << "    mount: {x_m: 0.4, y_m: 0.3, z_m: 0.2, yaw_deg: 45}\n"
                         << "  - name: rear_right\n    type: sim_lidar\n    rate_hz: 15\n"
@@ -114,6 +113,8 @@ struct DaemonFixture : ::testing::Test {
   }
 
   std::filesystem::path dir;
+  /// The fusion block of the config.
+  std::string fusion = "fusion: {rate_hz: 20, watchdog_stall_ms: 300}\n";
   /// More keys of the rear_right sensor (indented by 4).
   std::string rear_right_extra;
   /// The data behind a decision may be this old before latency_exceeded: 0.3 s here, not the
@@ -258,6 +259,38 @@ TEST_F(DaemonFixture, OutputsCarryOrderedLatencyStamps) {
   };
   check(json_lines(safety.stdout_text()), "safety");
   check(json_lines(tracks.stdout_text()), "tracks");
+}
+
+// The cycle runs when data arrives, not on the fixed rate: with the fallback rate at 2 Hz and
+// two 15 Hz lidars, the daemon still runs a cycle for (nearly) every batch. Counts only: a
+// cycle fuses the batches committed since the previous one, so cycles >= batches / 4 holds
+// with a margin for the two lidars' batches coinciding and a late cycle taking two of one
+// lidar's; cycles on the fallback deadline alone would give about 2 cycles for 30 batches a
+// second.
+TEST_F(DaemonFixture, CyclesRunOnCommittedBatchesNotOnTheFallbackRate) {
+  const int domain = unique_domain(31);
+  const std::string robot = "it_wake_" + std::to_string(getpid());
+  fusion = "fusion: {rate_hz: 2, watchdog_stall_ms: 1000}\n";
+  ChildProcess daemon(SAFETRACKD_PATH, {"--config", write_config(robot, domain).string()},
+                      dds_env(), dir, "safetrackd");
+  ChildProcess health(SAFETRACK_ECHO_PATH,
+                      {"--topic", "health", "--robot-id", robot, "--domain", std::to_string(domain),
+                       "--count", "8", "--timeout-s", "30"},
+                      dds_env(), dir, "health");
+  ASSERT_TRUE(health.wait_for_exit(40s).has_value());
+  daemon.send_signal(SIGTERM);
+  ASSERT_TRUE(daemon.wait_for_exit(10s).has_value());
+  const auto samples = json_lines(health.stdout_text());
+  ASSERT_EQ(samples.size(), 8U) << health.stderr_text();
+  const auto& last = samples.back();
+  const auto cycles = last.at("cycles").get<std::uint64_t>();
+  std::uint64_t batches = 0;
+  for (const auto& s : last.at("sensors")) batches += s.at("batches").get<std::uint64_t>();
+  std::printf("%llu cycles for %llu batches\n", static_cast<unsigned long long>(cycles),
+              static_cast<unsigned long long>(batches));
+  EXPECT_GT(batches, 40U);
+  EXPECT_GE(4 * cycles, batches) << last.dump();
+  EXPECT_EQ(last.at("overruns").get<std::uint64_t>(), 0U);
 }
 
 // Health names every sensor, states the assumptions for disabled inputs, and is OK while the
