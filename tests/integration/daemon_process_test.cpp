@@ -45,8 +45,7 @@ struct DaemonFixture : ::testing::Test {
     std::ofstream(path) << "robot_id: " << robot_id << "\n"
                         << "dds: {domain_id: " << domain << "}\n"
                         << "realtime: {lock_memory: false}\n"
-                        << "fusion: {rate_hz: 20, watchdog_stall_ms: 300}\n"
-                        << "sensors:\n"
+                        << fusion << "sensors:\n"
                         << "  - name: front_left\n    type: sim_lidar\n    rate_hz: 15\n"
                         << "    mount: {x_m: 0.4, y_m: 0.3, z_m: 0.2, yaw_deg: 45}\n"
                         << "  - name: rear_right\n    type: sim_lidar\n    rate_hz: 15\n"
@@ -114,6 +113,8 @@ struct DaemonFixture : ::testing::Test {
   }
 
   std::filesystem::path dir;
+  /// The fusion block of the config.
+  std::string fusion = "fusion: {rate_hz: 20, watchdog_stall_ms: 300}\n";
   /// More keys of the rear_right sensor (indented by 4).
   std::string rear_right_extra;
   /// The data behind a decision may be this old before latency_exceeded: 0.3 s here, not the
@@ -180,6 +181,116 @@ TEST_F(DaemonFixture, TracksCrossProcessBoundaryOverDds) {
   // The first few cycles are warm-up (tracks are tentative until confirmed).
   EXPECT_GT(samples_with_walker, 60) << "of " << samples.size();
   EXPECT_GT(samples_with_moving_walker, 40) << "of " << samples.size();
+}
+
+// Every safety command and tracks sample carries the stages of the newest batch behind it, in
+// pipeline order: acquired <= committed <= cycle start <= cycle end <= decided <= written (the
+// socket receive time, when a driver gives one, between acquisition and commit), each of the
+// daemon's own stages non-zero once a batch was fused. Ordering only: no timing thresholds.
+TEST_F(DaemonFixture, OutputsCarryOrderedLatencyStamps) {
+  const int domain = unique_domain(30);
+  const std::string robot = "it_latency_" + std::to_string(getpid());
+  ChildProcess daemon(SAFETRACKD_PATH, {"--config", write_config(robot, domain).string()},
+                      dds_env(), dir, "safetrackd");
+  const auto echo_args = [&](const char* topic) {
+    return std::vector<std::string>{
+        "--topic", topic, "--robot-id",  robot, "--domain", std::to_string(domain),
+        "--count", "60",  "--timeout-s", "30"};
+  };
+  ChildProcess safety(SAFETRACK_ECHO_PATH, echo_args("safety"), dds_env(), dir, "safety");
+  ChildProcess tracks(SAFETRACK_ECHO_PATH, echo_args("tracks"), dds_env(), dir, "tracks");
+  ASSERT_TRUE(safety.wait_for_exit(40s).has_value());
+  ASSERT_TRUE(tracks.wait_for_exit(40s).has_value());
+  daemon.send_signal(SIGTERM);
+  ASSERT_TRUE(daemon.wait_for_exit(10s).has_value());
+
+  const auto check = [](const std::vector<nlohmann::json>& samples, const char* topic) {
+    ASSERT_EQ(samples.size(), 60U) << topic;
+    int with_batch = 0;
+    int with_commit = 0;
+    int with_receive = 0;
+    for (const auto& s : samples) {
+      const auto& l = s.at("latency");
+      const auto at = [&](const char* key) { return l.at(key).get<std::int64_t>(); };
+      const std::int64_t acquired = at("acquired_ns");
+      const std::int64_t received = at("received_ns");
+      const std::int64_t committed = at("committed_ns");
+      const std::int64_t start = at("cycle_start_ns");
+      const std::int64_t end = at("cycle_end_ns");
+      const std::int64_t decided = at("decided_ns");
+      const std::int64_t written = at("written_ns");
+      SCOPED_TRACE(std::string(topic) + " " + l.dump());
+      // The daemon's own stages: always there.
+      EXPECT_GT(start, 0);
+      EXPECT_LE(start, end);
+      EXPECT_LE(end, decided);
+      EXPECT_LE(decided, written);
+      EXPECT_LE(written, now_ns());
+      if (acquired == 0) {  // only before the first batch: nothing behind the output yet
+        EXPECT_EQ(committed, 0);
+        EXPECT_EQ(received, 0);
+        continue;
+      }
+      ++with_batch;
+      EXPECT_LT(l.at("sensor_index").get<int>(), 2);
+      EXPECT_LE(acquired, start);
+      if (committed != 0) {
+        ++with_commit;
+        EXPECT_LE(acquired, committed);
+        EXPECT_LE(committed, start);
+      }
+      if (received != 0) {
+        ++with_receive;
+        EXPECT_LE(acquired, received);
+        if (committed != 0) {
+          EXPECT_LE(received, committed);
+        }
+      }
+    }
+    std::printf(
+        "%s: %d of %zu samples with a batch behind them, %d with its commit stamp, %d "
+        "with a receive stamp\n",
+        topic, with_batch, samples.size(), with_commit, with_receive);
+    // The simulated lidars deliver from the first cycles on: all but the first few samples.
+    EXPECT_GT(with_batch, 50) << topic;
+    // The sensor thread stamps the commit of every batch or of none (a build whose sensor loop
+    // does not fill BatchHeader.committed_ns yet): never some.
+    EXPECT_TRUE(with_commit == 0 || with_commit == with_batch) << topic;
+  };
+  check(json_lines(safety.stdout_text()), "safety");
+  check(json_lines(tracks.stdout_text()), "tracks");
+}
+
+// The cycle runs when data arrives, not on the fixed rate: with the fallback rate at 2 Hz and
+// two 15 Hz lidars, the daemon still runs a cycle for (nearly) every batch. Counts only: a
+// cycle fuses the batches committed since the previous one, so cycles >= batches / 4 holds
+// with a margin for the two lidars' batches coinciding and a late cycle taking two of one
+// lidar's; cycles on the fallback deadline alone would give about 2 cycles for 30 batches a
+// second.
+TEST_F(DaemonFixture, CyclesRunOnCommittedBatchesNotOnTheFallbackRate) {
+  const int domain = unique_domain(31);
+  const std::string robot = "it_wake_" + std::to_string(getpid());
+  fusion = "fusion: {rate_hz: 2, watchdog_stall_ms: 1000}\n";
+  ChildProcess daemon(SAFETRACKD_PATH, {"--config", write_config(robot, domain).string()},
+                      dds_env(), dir, "safetrackd");
+  ChildProcess health(SAFETRACK_ECHO_PATH,
+                      {"--topic", "health", "--robot-id", robot, "--domain", std::to_string(domain),
+                       "--count", "8", "--timeout-s", "30"},
+                      dds_env(), dir, "health");
+  ASSERT_TRUE(health.wait_for_exit(40s).has_value());
+  daemon.send_signal(SIGTERM);
+  ASSERT_TRUE(daemon.wait_for_exit(10s).has_value());
+  const auto samples = json_lines(health.stdout_text());
+  ASSERT_EQ(samples.size(), 8U) << health.stderr_text();
+  const auto& last = samples.back();
+  const auto cycles = last.at("cycles").get<std::uint64_t>();
+  std::uint64_t batches = 0;
+  for (const auto& s : last.at("sensors")) batches += s.at("batches").get<std::uint64_t>();
+  std::printf("%llu cycles for %llu batches\n", static_cast<unsigned long long>(cycles),
+              static_cast<unsigned long long>(batches));
+  EXPECT_GT(batches, 40U);
+  EXPECT_GE(4 * cycles, batches) << last.dump();
+  EXPECT_EQ(last.at("overruns").get<std::uint64_t>(), 0U);
 }
 
 // Health names every sensor, states the assumptions for disabled inputs, and is OK while the
@@ -265,16 +376,18 @@ TEST_F(DaemonFixture, SafetyCommandFailsSafeWhenARequiredSensorIsLost) {
       write_config(robot, domain,
                    "fault_injection: {silence_sensor: rear_right, silence_sensor_after_s: 2.5}\n");
   ChildProcess daemon(SAFETRACKD_PATH, {"--config", config.string()}, dds_env(), dir, "safetrackd");
-  // 20 commands a second: 100 cover the healthy start and well over a second of the fault.
+  // A command per cycle: cycles run on each of the two 15 Hz lidars' batches and at the latest
+  // 50 ms after the previous one (about 45 a second with both, 30 with one): 250 cover the
+  // healthy start and over 3 s of the fault.
   ChildProcess echo(SAFETRACK_ECHO_PATH,
                     {"--topic", "safety", "--robot-id", robot, "--domain", std::to_string(domain),
-                     "--count", "100", "--timeout-s", "30"},
+                     "--count", "250", "--timeout-s", "30"},
                     dds_env(), dir, "echo");
   ASSERT_TRUE(echo.wait_for_exit(40s).has_value());
   daemon.send_signal(SIGTERM);
   ASSERT_TRUE(daemon.wait_for_exit(10s).has_value());
   const auto samples = sorted_commands(echo.stdout_text());
-  ASSERT_EQ(samples.size(), 100U) << echo.stderr_text();
+  ASSERT_EQ(samples.size(), 250U) << echo.stderr_text();
   const auto first_run = std::find_if(samples.begin(), samples.end(),
                                       [](const auto& s) { return s.at("command") == "run"; });
   ASSERT_NE(first_run, samples.end()) << "never RUN while every sensor was fresh";
