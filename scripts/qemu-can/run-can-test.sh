@@ -69,11 +69,13 @@ mkdir -p "$work_dir"
   --init "$here/guest-init.sh" --bin "$sender" --bin "$decoder"
 t_image=$(elapsed)
 
+# Software emulation (TCG) by default: the scenarios take about 15 s under it, and a KVM guest
+# hung at "Booting from ROM" on this nested host (2026-12-24), which would fail the test for a
+# reason that is not the project's. SAFETRACK_QEMU_ACCEL=kvm uses KVM where /dev/kvm is usable.
 accel=(-accel tcg)
-if [[ -r /dev/kvm && -w /dev/kvm ]]; then accel=(-accel kvm -accel tcg); fi
-# SAFETRACK_QEMU_ACCEL=tcg: software emulation even where /dev/kvm is usable (a host whose KVM
-# hangs the guest kernel right after decompression, as a nested 6.18 host did on 2026-12-24).
-if [[ "${SAFETRACK_QEMU_ACCEL:-}" == tcg ]]; then accel=(-accel tcg); fi
+if [[ "${SAFETRACK_QEMU_ACCEL:-}" == kvm && -r /dev/kvm && -w /dev/kvm ]]; then
+  accel=(-accel kvm -accel tcg)
+fi
 console="$work_dir/console.log"
 echo "run-can-test: booting $("$qemu" -version | head -n1) (${accel[*]}), timeout ${timeout_s}s"
 qemu_rc=0
