@@ -71,9 +71,22 @@ struct SickEmulator::Impl {
   std::int32_t start_1e4{0};
   std::uint16_t step_1e4{0};
 
-  mutable std::mutex mutex;  // guards stats and truth
+  mutable std::mutex mutex;  // guards stats, truth and sent
   SickEmulatorStats stats;
   std::deque<SickTruth> truth;
+
+  // Step mode
+  std::atomic<bool> obstacle{false};
+  bool prepared_obstacle{false};
+  std::uint64_t bytes_queued{0};  ///< bytes ever put in out_queue (this session and before)
+  std::uint64_t bytes_sent{0};    ///< bytes ever written
+  struct PendingTelegram {
+    std::uint64_t end_offset;  ///< bytes_queued after its last byte
+    std::uint64_t sequence;
+  };
+  std::deque<PendingTelegram> pending;  // telegrams not yet completely written
+  std::deque<SickSentTelegram> sent;
+  std::uint64_t next_sequence{0};
 
   explicit Impl(sim::SimWorld w) : world(std::move(w)) {}
 
@@ -89,8 +102,24 @@ struct SickEmulator::Impl {
     client_fd = -1;
     logged_in = subscribed = stalled = false;
     prepared = false;
+    bytes_sent += out_queue.size();  // dropped: their telegrams never complete
     out_queue.clear();
+    pending.clear();
     if (framer) framer->reset();
+  }
+
+  /// Stamps the telegrams whose last byte has now been written.
+  void stamp_written() {
+    if (pending.empty()) return;
+    const MonoTimeNs now = mono_now();
+    std::lock_guard lock(mutex);
+    while (!pending.empty() && pending.front().end_offset <= bytes_sent) {
+      const std::uint64_t seq = pending.front().sequence;
+      pending.pop_front();
+      if (!sent.empty() && seq >= sent.front().sequence) {
+        sent[static_cast<std::size_t>(seq - sent.front().sequence)].last_byte_ns = now;
+      }
+    }
   }
 
   bool flush() {
@@ -98,13 +127,15 @@ struct SickEmulator::Impl {
       std::byte chunk[16384];
       const std::size_t n = std::min(out_queue.size(), sizeof chunk);
       std::copy_n(out_queue.begin(), n, chunk);
-      const ssize_t sent = ::send(client_fd, chunk, n, MSG_DONTWAIT | MSG_NOSIGNAL);
-      if (sent < 0) {
+      const ssize_t written = ::send(client_fd, chunk, n, MSG_DONTWAIT | MSG_NOSIGNAL);
+      if (written < 0) {
         if (errno == EAGAIN || errno == EWOULDBLOCK) return true;
         close_client();
         return false;
       }
-      out_queue.erase(out_queue.begin(), out_queue.begin() + sent);
+      out_queue.erase(out_queue.begin(), out_queue.begin() + written);
+      bytes_sent += static_cast<std::uint64_t>(written);
+      stamp_written();
     }
     if (out_queue.size() > (8U << 20)) close_client();  // a client that does not read
     return client_fd >= 0;
@@ -118,12 +149,14 @@ struct SickEmulator::Impl {
       const std::size_t cuts[4] = {0, cut1, std::min(cut2, bytes.size()), bytes.size()};
       for (int k = 0; k < 3; ++k) {
         out_queue.insert(out_queue.end(), bytes.begin() + cuts[k], bytes.begin() + cuts[k + 1]);
+        bytes_queued += cuts[k + 1] - cuts[k];
         if (!flush()) return;
         if (k < 2) std::this_thread::sleep_for(std::chrono::microseconds(300));
       }
       return;
     }
     out_queue.insert(out_queue.end(), bytes.begin(), bytes.end());
+    bytes_queued += bytes.size();
     flush();
   }
 
@@ -234,6 +267,7 @@ struct SickEmulator::Impl {
   // The streamed scan being prepared: encoded when its sweep starts, sent when the sweep is done
   // (plus the emulated jitter), so the ray-casting time never delays the telegram.
   bool prepared{false};
+  CommandType prepared_type{CommandType::kSSN};
   std::size_t prepared_size{0};
   bool prepared_corrupt{false};
   SickTruth prepared_truth;
@@ -242,6 +276,8 @@ struct SickEmulator::Impl {
   void encode_scan(MonoTimeNs first_beam, CommandType type, MonoTimeNs tx) {
     const double t_s = 1e-9 * static_cast<double>(first_beam - t0);
     const std::size_t n = lidar->ranges(t_s, ranges);
+    prepared_obstacle = obstacle.load();
+    if (prepared_obstacle) add_step_obstacle(n);
     const float mm_per_raw = opt.scale_factor;
     for (std::size_t i = 0; i < n; ++i) {
       const float r = ranges[i];
@@ -297,6 +333,7 @@ struct SickEmulator::Impl {
     const bool corrupt =
         type == CommandType::kSSN && opt.corrupt_every > 0 && scans_total % opt.corrupt_every == 0;
     prepared = true;
+    prepared_type = type;
     prepared_size = *size;
     prepared_corrupt = corrupt;
     prepared_truth = SickTruth{counter, power_on, first_beam, corrupt};
@@ -316,12 +353,42 @@ struct SickEmulator::Impl {
     }
   }
 
+  /// The step obstacle: a circle of the given diameter centred straight ahead (device x) at
+  /// distance + radius; each beam that hits it ends on its near side.
+  void add_step_obstacle(std::size_t n) {
+    const double r = 0.5 * opt.step_obstacle_diameter_m;
+    const double cx = opt.step_obstacle_distance_m + r;
+    const double fov = opt.fov_deg * M_PI / 180.0;
+    const double step = n > 1 ? fov / static_cast<double>(n - 1) : 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double a = -0.5 * fov + static_cast<double>(i) * step;  // 0 = straight ahead
+      // Ray p = s (cos a, sin a), s > 0, against |p - (cx, 0)| = r.
+      const double b = cx * std::cos(a);
+      const double disc = b * b - (cx * cx - r * r);
+      if (disc < 0.0 || b <= 0.0) continue;
+      const double s = b - std::sqrt(disc);
+      if (s > 0.0 && (!std::isfinite(ranges[i]) || ranges[i] <= 0.0 || s < ranges[i])) {
+        ranges[i] = static_cast<float>(s);
+      }
+    }
+  }
+
   void send_prepared() {
     if (!prepared) return;
     prepared = false;
     if (prepared_corrupt) {
       static constexpr char kJunk[] = "\x03junk\x01";
       send_bytes(std::as_bytes(std::span(kJunk, sizeof kJunk - 1)), false);
+    }
+    const bool streamed = prepared_type == CommandType::kSSN;
+    if (streamed) {
+      // Registered before the bytes are queued: the write that completes it stamps it.
+      std::lock_guard lock(mutex);
+      sent.push_back(SickSentTelegram{next_sequence, prepared_truth.scan_counter, prepared_obstacle,
+                                      prepared_truth.first_beam_ns, 0});
+      if (sent.size() > kTruthCapacity) sent.pop_front();
+      pending.push_back(PendingTelegram{bytes_queued + prepared_size, next_sequence});
+      ++next_sequence;
     }
     send_bytes(std::span<const std::byte>(frame.data(), prepared_size), true);
     std::lock_guard lock(mutex);
@@ -456,6 +523,28 @@ SickEmulatorStats SickEmulator::stats() const {
 std::vector<SickTruth> SickEmulator::truth() const {
   std::lock_guard lock(impl_->mutex);
   return {impl_->truth.begin(), impl_->truth.end()};
+}
+
+void SickEmulator::set_obstacle(bool present) {
+  impl_->obstacle.store(present);
+}
+
+bool SickEmulator::obstacle() const {
+  return impl_->obstacle.load();
+}
+
+std::vector<SickSentTelegram> SickEmulator::sent_since(std::uint64_t sequence) const {
+  std::lock_guard lock(impl_->mutex);
+  std::vector<SickSentTelegram> out;
+  const auto& sent = impl_->sent;
+  if (sent.empty()) return out;
+  std::size_t i = 0;
+  if (sequence > sent.front().sequence) {
+    i = static_cast<std::size_t>(
+        std::min<std::uint64_t>(sequence - sent.front().sequence, sent.size()));
+  }
+  out.assign(sent.begin() + static_cast<std::ptrdiff_t>(i), sent.end());
+  return out;
 }
 
 void SickEmulator::run(const std::atomic<bool>& stop) {

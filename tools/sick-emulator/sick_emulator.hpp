@@ -61,6 +61,13 @@ struct SickEmulatorOptions {
   /// The device status bytes of every scan (0 0 = ok; 0 1 error, 0 4 contamination error).
   std::array<std::uint8_t, 2> device_status{0, 0};
   double duration_s{0.0};  ///< 0 = until stopped
+
+  // Step mode: an obstacle that appears and vanishes at instants the caller controls
+  // (SickEmulator::set_obstacle): a person-sized cylinder (diameter step_obstacle_diameter_m)
+  // whose near side is step_obstacle_distance_m straight ahead of the device, added to the
+  // ray-cast world. Whether a scan shows it is decided when the scan's sweep starts.
+  double step_obstacle_distance_m{0.6};
+  double step_obstacle_diameter_m{0.4};
 };
 
 struct SickEmulatorStats {
@@ -81,6 +88,17 @@ struct SickTruth {
   bool corrupted{false};
 };
 
+/// One streamed telegram as it left the emulator (step mode, SickEmulator::sent_since).
+struct SickSentTelegram {
+  std::uint64_t sequence{0};  ///< 0, 1, 2, ... over the emulator's life
+  std::uint16_t scan_counter{0};
+  bool obstacle{false};         ///< the step obstacle was in this scan
+  MonoTimeNs first_beam_ns{0};  ///< host monotonic time beam 0 was "measured"
+  /// Host CLOCK_MONOTONIC just after the write() that sent the telegram's last byte returned;
+  /// 0 while part of it is still queued.
+  MonoTimeNs last_byte_ns{0};
+};
+
 class SickEmulator {
  public:
   /// Binds and listens on 127.0.0.1:port. @return an error text if that fails.
@@ -97,6 +115,13 @@ class SickEmulator {
 
   SickEmulatorStats stats() const;
   std::vector<SickTruth> truth() const;  ///< the last 100000 scans sent
+
+  /// Step mode: the obstacle is in every scan whose sweep starts after this call (thread-safe).
+  void set_obstacle(bool present);
+  bool obstacle() const;
+  /// The streamed telegrams with sequence >= `sequence` (of the last 100000), oldest first; a
+  /// telegram whose last byte is still queued has last_byte_ns 0 and is returned again later.
+  std::vector<SickSentTelegram> sent_since(std::uint64_t sequence) const;
 
  private:
   struct Impl;
