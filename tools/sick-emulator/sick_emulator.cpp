@@ -547,6 +547,11 @@ std::vector<SickSentTelegram> SickEmulator::sent_since(std::uint64_t sequence) c
   return out;
 }
 
+std::uint64_t SickEmulator::next_sequence() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->next_sequence;
+}
+
 void SickEmulator::run(const std::atomic<bool>& stop) {
   Impl& s = *impl_;
   (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);  // this thread's sleeps end on time

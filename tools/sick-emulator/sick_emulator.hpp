@@ -122,6 +122,8 @@ class SickEmulator {
   /// The streamed telegrams with sequence >= `sequence` (of the last 100000), oldest first; a
   /// telegram whose last byte is still queued has last_byte_ns 0 and is returned again later.
   std::vector<SickSentTelegram> sent_since(std::uint64_t sequence) const;
+  /// The sequence number the next streamed telegram will get.
+  std::uint64_t next_sequence() const;
 
  private:
   struct Impl;

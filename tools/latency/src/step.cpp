@@ -1,0 +1,606 @@
+#include "safetrack/tools/latency/step.hpp"
+
+#include <fcntl.h>
+#include <limits.h>
+#include <sched.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <optional>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include "safetrack/ipc/dds/dds.hpp"
+#include "safetrack/tools/latency/live.hpp"
+#include "safetrack/tools/latency/report.hpp"
+#include "sick_emulator.hpp"
+
+namespace safetrack::tools::latency {
+
+namespace dds = ipc::dds;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitFailed = 1;
+constexpr int kExitError = 2;
+constexpr int kExitSkip = 77;
+
+/// config/cyclonedds-loopback.xml inline: DDS stays on this host.
+constexpr const char* kLoopbackDds =
+    "<CycloneDDS><Domain Id=\"any\"><General><Interfaces><NetworkInterface name=\"lo\" "
+    "multicast=\"false\"/></Interfaces><AllowMulticast>false</AllowMulticast>"
+    "<DontRoute>true</DontRoute></General><Discovery><ParticipantIndex>auto</ParticipantIndex>"
+    "<MaxAutoParticipantIndex>31</MaxAutoParticipantIndex><Peers><Peer address=\"127.0.0.1\"/>"
+    "</Peers></Discovery></Domain></CycloneDDS>";
+
+std::string self_dir() {
+  std::array<char, PATH_MAX> buf{};
+  const ssize_t n = readlink("/proc/self/exe", buf.data(), buf.size() - 1);
+  if (n <= 0) return ".";
+  return fs::path(std::string(buf.data(), static_cast<std::size_t>(n))).parent_path().string();
+}
+
+bool executable(const fs::path& p) {
+  return access(p.c_str(), X_OK) == 0 && fs::is_regular_file(p);
+}
+
+/// --daemon, else the build tree's daemon/safetrackd/safetrackd next to tools/latency, else the
+/// installed one beside this program, else PATH.
+std::string find_daemon(const std::string& given) {
+  if (!given.empty()) return given;
+  const fs::path dir = self_dir();
+  for (const fs::path& p : {dir / "../../daemon/safetrackd/safetrackd", dir / "safetrackd",
+                            dir / "../sbin/safetrackd"}) {
+    if (executable(p)) return fs::weakly_canonical(p).string();
+  }
+  if (const char* path = std::getenv("PATH")) {
+    std::stringstream ss(path);
+    std::string d;
+    while (std::getline(ss, d, ':')) {
+      if (!d.empty() && executable(fs::path(d) / "safetrackd")) return (fs::path(d) / "safetrackd");
+    }
+  }
+  return "safetrackd";
+}
+
+/// A child process killed (SIGTERM, then SIGKILL) when this object goes.
+class Child {
+ public:
+  Child() = default;
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+  ~Child() { terminate(); }
+
+  /// A busy loop pinned to `cpu`.
+  bool start_hog(int cpu) {
+    pid_ = fork();
+    if (pid_ < 0) return false;
+    if (pid_ == 0) {
+      prctl(PR_SET_PDEATHSIG, SIGKILL);
+      cpu_set_t set;
+      CPU_ZERO(&set);
+      CPU_SET(cpu, &set);
+      sched_setaffinity(0, sizeof set, &set);
+      volatile std::uint64_t x = 0;
+      for (;;) x = x + 1;
+    }
+    return true;
+  }
+
+  /// `path` `args`, stdout and stderr to `log`.
+  bool start(const std::string& path, const std::vector<std::string>& args,
+             const std::string& log) {
+    std::vector<std::string> all{path};
+    all.insert(all.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (auto& a : all) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd < 0) return false;
+    pid_ = fork();
+    if (pid_ < 0) {
+      ::close(fd);
+      return false;
+    }
+    if (pid_ == 0) {
+      prctl(PR_SET_PDEATHSIG, SIGTERM);
+      dup2(fd, STDOUT_FILENO);
+      dup2(fd, STDERR_FILENO);
+      execv(path.c_str(), argv.data());
+      _exit(127);
+    }
+    ::close(fd);
+    return true;
+  }
+
+  /// @return false once it has exited (status in exit_status()).
+  bool running() {
+    if (pid_ <= 0) return false;
+    int st = 0;
+    if (waitpid(pid_, &st, WNOHANG) == pid_) {
+      status_ = st;
+      pid_ = -1;
+      return false;
+    }
+    return true;
+  }
+  int exit_status() const { return status_; }
+
+  /// SIGTERM, up to 5 s, then SIGKILL. @return the wait status.
+  int terminate() {
+    if (pid_ <= 0) return status_;
+    kill(pid_, SIGTERM);
+    for (int i = 0; i < 500; ++i) {
+      int st = 0;
+      if (waitpid(pid_, &st, WNOHANG) == pid_) {
+        pid_ = -1;
+        status_ = st;
+        return st;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    kill(pid_, SIGKILL);
+    int st = 0;
+    waitpid(pid_, &st, 0);
+    pid_ = -1;
+    status_ = st;
+    return st;
+  }
+
+ private:
+  pid_t pid_{-1};
+  int status_{0};
+};
+
+std::string tail_of(const std::string& path, std::size_t bytes) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  const std::string s = ss.str();
+  return s.size() > bytes ? s.substr(s.size() - bytes) : s;
+}
+
+void set_fifo(int priority) {
+  sched_param p{};
+  p.sched_priority = priority;
+  (void)pthread_setschedparam(pthread_self(), SCHED_FIFO, &p);
+}
+
+enum class State { kWaitRun, kDelay, kWaitStop, kHold };
+
+struct Output {
+  std::vector<Series> series;
+  nlohmann::json json;
+};
+
+std::string csv_of(const std::vector<StepRecord>& steps) {
+  std::ostringstream o;
+  o << "step,set_ns,t0_ns,scan_counter,stop_taken_ns,latency_ms,missed,fail_open,reason";
+  for (const Stage s : kStages) o << ',' << stage_name(s) << "_ms";
+  o << ",last_byte->received_ms\n";
+  for (const StepRecord& r : steps) {
+    o << r.index << ',' << r.set_ns << ',' << r.t0_ns << ',' << r.scan_counter << ','
+      << r.stop_taken_ns << ',' << (r.missed ? std::string() : format_ms(r.latency_ns())) << ','
+      << (r.missed ? 1 : 0) << ',' << r.fail_open << ',' << r.reason;
+    for (const Stage s : kStages) {
+      o << ',';
+      if (!r.missed) {
+        if (const auto d = stage_duration(r.stamps, s)) o << format_ms(*d);
+      }
+    }
+    o << ',';
+    if (!r.missed && r.stamps.received_ns != 0) o << format_ms(r.stamps.received_ns - r.t0_ns);
+    o << '\n';
+  }
+  return o.str();
+}
+
+/// The step latency, then its breakdown by the STOP's stamps.
+std::vector<Series> step_series(const std::vector<StepRecord>& steps) {
+  std::vector<Series> out;
+  Series total{"last_byte->taken", "step latency", {}};
+  Series wire{"last_byte->received", "socket receive", {}};
+  for (const StepRecord& r : steps) {
+    if (r.missed) continue;
+    total.values_ns.push_back(r.latency_ns());
+    if (r.stamps.received_ns != 0) wire.values_ns.push_back(r.stamps.received_ns - r.t0_ns);
+  }
+  out.push_back(std::move(total));
+  out.push_back(std::move(wire));
+  for (const Stage s : {Stage::kDriver, Stage::kWaitFusion, Stage::kCycle, Stage::kDecide,
+                        Stage::kPublish, Stage::kDds, Stage::kSweepTransport}) {
+    Series x{std::string(stage_name(s)), std::string(stage_label(s)), {}};
+    for (const StepRecord& r : steps) {
+      if (r.missed) continue;
+      if (const auto d = stage_duration(r.stamps, s)) x.values_ns.push_back(*d);
+    }
+    out.push_back(std::move(x));
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string step_config(const StepOptions& o, int domain, std::uint16_t port, int cpus) {
+  std::ostringstream c;
+  const std::string rt_cpu = "[0]";  // the hog takes the last CPU
+  c << "# Generated by safetrack-latency step: one emulated SICK TiM straight ahead, robot\n"
+    << "# standing; short holds so that steps follow each other quickly.\n"
+    << "robot_id: " << o.robot_id << "\n"
+    << "dds: {domain_id: " << domain << "}\n"
+    << "realtime: {lock_memory: " << (o.rt ? "true" : "false") << "}\n"
+    << "robot: {mobile: false}\n"
+    << "inputs: {odometry: {enabled: false}}\n"
+    << "sensors:\n"
+    << "  - name: front\n    type: sick\n    rate_hz: " << o.rate_hz << "\n"
+    << "    mount: {x_m: 0.3, y_m: 0.0, z_m: 0.2, yaw_deg: 0}\n"
+    << "    sick: {host: 127.0.0.1, port: " << port
+    << ", protocol: cola_b, family: tim, max_beams: 811, reconnect_max_s: 0.5}\n";
+  if (o.rt) {
+    c << "    thread: {policy: fifo, priority: 80" << (cpus > 1 ? ", cpus: " + rt_cpu : "")
+      << "}\n";
+  }
+  c << "fusion:\n"
+    << "  tracking: {coast_max_s: 0.1}\n";
+  if (o.rt) {
+    c << "  thread: {policy: fifo, priority: 70" << (cpus > 1 ? ", cpus: " + rt_cpu : "") << "}\n";
+  }
+  c << "safety:\n"
+    << "  decision: {release_hold_s: " << o.release_hold_s << "}\n";
+  return c.str();
+}
+
+int run_step(const StepOptions& opt, const std::atomic<bool>& stop) {
+  if (opt.rt && geteuid() != 0) {
+    std::fprintf(stderr, "safetrack-latency: --rt needs root (SCHED_FIFO); skipped\n");
+    return kExitSkip;
+  }
+  // DDS on this host only, for us and the daemon we start (before any thread exists).
+  if (std::getenv("CYCLONEDDS_URI") == nullptr) setenv("CYCLONEDDS_URI", kLoopbackDds, 1);
+  const int cpus = static_cast<int>(std::max(1L, sysconf(_SC_NPROCESSORS_ONLN)));
+  Child hog;
+  if (opt.cpu_hog) {
+    if (!hog.start_hog(cpus - 1)) {
+      std::fprintf(stderr, "safetrack-latency: could not start the CPU hog\n");
+      return kExitError;
+    }
+  }
+  const int domain = opt.domain >= 0 ? opt.domain : (opt.spawn ? 1 + getpid() % 99 : 0);
+
+  SickEmulatorOptions eo;
+  eo.port = opt.port;
+  eo.scenario = "static_only";
+  eo.mount = drivers::SensorMount{0.3, 0.0, 0.2, 0.0};
+  eo.rate_hz = opt.rate_hz;
+  eo.seed = opt.seed;
+  auto emu_r = SickEmulator::create(eo);
+  if (!emu_r) {
+    std::fprintf(stderr, "safetrack-latency: emulator: %s\n", emu_r.error().c_str());
+    return kExitError;
+  }
+  std::unique_ptr<SickEmulator> emu = std::move(emu_r.value());
+  std::atomic<bool> emu_stop{false};
+  std::thread emu_thread([&] {
+    if (opt.rt) set_fifo(60);
+    emu->run(emu_stop);
+  });
+  struct JoinEmu {
+    std::atomic<bool>& s;
+    std::thread& t;
+    ~JoinEmu() {
+      s.store(true);
+      if (t.joinable()) t.join();
+    }
+  } join_emu{emu_stop, emu_thread};
+
+  // The daemon.
+  std::string work = opt.work_dir;
+  if (work.empty()) {
+    char tmpl[] = "/tmp/safetrack-latency-XXXXXX";
+    if (mkdtemp(tmpl) == nullptr) {
+      std::fprintf(stderr, "safetrack-latency: mkdtemp: %s\n", std::strerror(errno));
+      return kExitError;
+    }
+    work = tmpl;
+  } else {
+    fs::create_directories(work);
+  }
+  const std::string log = work + "/safetrackd.log";
+  const std::string daemon = find_daemon(opt.daemon_path);
+  Child daemon_child;
+  if (opt.spawn) {
+    const std::string cfg = work + "/safetrack-latency.yaml";
+    const std::string err = write_text_file(cfg, step_config(opt, domain, emu->port(), cpus));
+    if (!err.empty()) {
+      std::fprintf(stderr, "safetrack-latency: %s\n", err.c_str());
+      return kExitError;
+    }
+    if (!daemon_child.start(daemon, {"--config", cfg}, log)) {
+      std::fprintf(stderr, "safetrack-latency: cannot start %s\n", daemon.c_str());
+      return kExitError;
+    }
+    if (opt.progress) {
+      std::fprintf(stderr,
+                   "safetrack-latency: %s on the emulator at 127.0.0.1:%u, domain %d, work "
+                   "dir %s\n",
+                   daemon.c_str(), emu->port(), domain, work.c_str());
+    }
+  } else if (opt.progress) {
+    std::fprintf(stderr,
+                 "safetrack-latency: emulator on 127.0.0.1:%u; attach a daemon whose SICK "
+                 "sensor points there (robot %s, domain %d)\n",
+                 emu->port(), opt.robot_id.c_str(), domain);
+  }
+  if (opt.rt) set_fifo(50);  // the subscriber: above the hog, below the daemon
+
+  auto ctx = dds::DdsContext::create(
+      dds::DdsContextOptions::for_domain(static_cast<std::uint32_t>(domain)));
+  if (!ctx) {
+    std::fprintf(stderr, "safetrack-latency: %s\n", ctx.error().message.c_str());
+    return kExitError;
+  }
+  dds::ReaderOptions ro;
+  ro.robot_id = opt.robot_id;
+  ro.deadline = std::chrono::nanoseconds{0};
+  ro.history_depth = 64;
+  auto reader = dds::Reader<dds::SafetyCommandTopic>::create(*ctx, ro);
+  if (!reader) {
+    std::fprintf(stderr, "safetrack-latency: %s\n", reader.error().message.c_str());
+    return kExitError;
+  }
+
+  std::mt19937_64 rng(opt.seed);
+  const auto period_ns = static_cast<std::int64_t>(1e9 / opt.rate_hz);
+  std::uniform_int_distribution<std::int64_t> delay(0, period_ns);
+  const std::int64_t start = mono_now_ns();
+  std::vector<StepRecord> steps;
+  steps.reserve(static_cast<std::size_t>(std::max(0, opt.steps)));
+  State state = State::kWaitRun;
+  bool first_run = false;
+  std::int64_t state_since = start, set_at = 0, hold_until = 0, removed_ns = start;
+  std::uint64_t seq_at_set = 0;
+  StepRecord cur;
+  int missed = 0, fail_open = 0;
+  std::size_t commands = 0;
+  std::string error;
+  dds::SafetyCommandData cmd;
+
+  while (!stop.load() && error.empty() && static_cast<int>(steps.size()) < opt.steps) {
+    if (opt.spawn && !daemon_child.running()) {
+      error = "the daemon exited (status " + std::to_string(daemon_child.exit_status()) +
+              "); its log:\n" + tail_of(log, 3000);
+      break;
+    }
+    bool any = false;
+    for (;;) {
+      auto r = reader->try_take_next(cmd);
+      const std::int64_t taken = mono_now_ns();
+      if (!r) {
+        if (r.error().code == dds::DdsErrc::kTake) error = r.error().message;
+        break;
+      }
+      if (*r == dds::TakeResult::kNoData) break;
+      any = true;
+      ++commands;
+      const bool is_stop = cmd.command == dds::SafetyCommandKind::kProtectiveStop;
+      switch (state) {
+        case State::kWaitRun:
+          // A RUN decided after the obstacle went (the transient-local one from before we
+          // joined is older than `start`).
+          if (cmd.command == dds::SafetyCommandKind::kRun && cmd.stamp_ns > removed_ns) {
+            first_run = true;
+            state = State::kDelay;
+            set_at = taken + delay(rng);
+            state_since = taken;
+          }
+          break;
+        case State::kDelay:
+          break;
+        case State::kWaitStop:
+          if (is_stop && cur.t0_ns != 0 && taken > cur.t0_ns) {
+            cur.stop_taken_ns = taken;
+            cur.reason = std::string(dds::to_string(cmd.reason));
+            cur.stamps = to_stamps(cmd.latency, taken);
+            state = State::kHold;
+            hold_until = taken + static_cast<std::int64_t>(opt.hold_s * 1e9);
+          }
+          break;
+        case State::kHold:
+          ++cur.commands_during_hold;
+          if (!is_stop) {
+            ++cur.fail_open;
+            std::fprintf(stderr,
+                         "safetrack-latency: FAIL-OPEN at step %d: %s (reason %s) while the "
+                         "obstacle is in view\n",
+                         cur.index, std::string(dds::to_string(cmd.command)).c_str(),
+                         std::string(dds::to_string(cmd.reason)).c_str());
+          }
+          break;
+      }
+    }
+    const std::int64_t now = mono_now_ns();
+    switch (state) {
+      case State::kWaitRun:
+        if (now - state_since >
+            static_cast<std::int64_t>((first_run ? opt.release_timeout_s : opt.startup_timeout_s) *
+                                      1e9)) {
+          error = first_run ? "no RUN within --release-timeout-s after the obstacle vanished"
+                            : "no RUN command within --startup-timeout-s (is the daemon "
+                              "running on the emulator, robot " +
+                                  opt.robot_id + ", domain " + std::to_string(domain) + "?)";
+          if (opt.spawn) error += "; daemon log:\n" + tail_of(log, 3000);
+        }
+        break;
+      case State::kDelay:
+        if (now >= set_at) {
+          cur = StepRecord{};
+          cur.index = static_cast<int>(steps.size());
+          seq_at_set = emu->next_sequence();
+          emu->set_obstacle(true);
+          cur.set_ns = mono_now_ns();
+          state = State::kWaitStop;
+          state_since = cur.set_ns;
+        }
+        break;
+      case State::kWaitStop: {
+        if (cur.t0_ns == 0) {
+          for (const auto& t : emu->sent_since(seq_at_set)) {
+            if (!t.obstacle) continue;
+            if (t.last_byte_ns != 0) {
+              cur.t0_ns = t.last_byte_ns;
+              cur.scan_counter = t.scan_counter;
+            }
+            break;
+          }
+        }
+        const std::int64_t since = cur.t0_ns != 0 ? cur.t0_ns : cur.set_ns;
+        if (now - since > static_cast<std::int64_t>(opt.miss_timeout_s * 1e9)) {
+          cur.missed = true;
+          ++missed;
+          std::fprintf(stderr, "safetrack-latency: MISSED step %d: no STOP within %.1f s\n",
+                       cur.index, opt.miss_timeout_s);
+          emu->set_obstacle(false);
+          removed_ns = mono_now_ns();
+          steps.push_back(cur);
+          state = State::kWaitRun;
+          state_since = removed_ns;
+        }
+        break;
+      }
+      case State::kHold:
+        if (now >= hold_until) {
+          emu->set_obstacle(false);
+          removed_ns = mono_now_ns();
+          fail_open += cur.fail_open;
+          steps.push_back(cur);
+          state = State::kWaitRun;
+          state_since = removed_ns;
+          if (opt.progress && (steps.size() % 50 == 0 || steps.size() == 1)) {
+            std::vector<std::int64_t> lat;
+            for (const auto& s : steps) {
+              if (!s.missed) lat.push_back(s.latency_ns());
+            }
+            const Summary sm = summarize(lat);
+            std::fprintf(stderr, "step %zu/%d: p50 %s ms, max %s ms, missed %d, fail-open %d\n",
+                         steps.size(), opt.steps, format_ms(sm.p50_ns).c_str(),
+                         format_ms(sm.max_ns).c_str(), missed, fail_open);
+          }
+        }
+        break;
+    }
+    if (!any) std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  emu->set_obstacle(false);
+  const double elapsed_s = 1e-9 * static_cast<double>(mono_now_ns() - start);
+  int daemon_status = 0;
+  if (opt.spawn) daemon_status = daemon_child.terminate();
+  emu_stop.store(true);
+  hog.terminate();
+
+  const std::vector<Series> series = step_series(steps);
+  std::printf("safetrack-latency step: %zu steps in %.1f s (%s), missed %d, fail-open %d\n",
+              steps.size(), elapsed_s, daemon.c_str(), missed, fail_open);
+  std::printf("%s", format_table(series, true).c_str());
+  std::fflush(stdout);
+
+  int rc = kExitOk;
+  if (!opt.json_path.empty()) {
+    nlohmann::json j;
+    j["mode"] = "step";
+    j["daemon"] = opt.spawn ? daemon : "(attached)";
+    j["rate_hz"] = opt.rate_hz;
+    j["cpu_hog"] = opt.cpu_hog;
+    j["rt"] = opt.rt;
+    j["steps_requested"] = opt.steps;
+    j["steps"] = steps.size();
+    j["missed"] = missed;
+    j["fail_open"] = fail_open;
+    j["commands_taken"] = commands;
+    j["elapsed_s"] = elapsed_s;
+    for (const Series& s : series) {
+      nlohmann::json x = summary_json(summarize(s.values_ns));
+      x["label"] = s.label;
+      j["summary"][s.name] = x;
+    }
+    nlohmann::json per = nlohmann::json::array();
+    for (const StepRecord& r : steps) {
+      nlohmann::json x;
+      x["step"] = r.index;
+      x["set_ns"] = r.set_ns;
+      x["t0_ns"] = r.t0_ns;
+      x["scan_counter"] = r.scan_counter;
+      x["missed"] = r.missed;
+      x["fail_open"] = r.fail_open;
+      if (!r.missed) {
+        x["stop_taken_ns"] = r.stop_taken_ns;
+        x["latency_ms"] = static_cast<double>(r.latency_ns()) * 1e-6;
+        x["reason"] = r.reason;
+        for (const Stage s : kStages) {
+          if (const auto d = stage_duration(r.stamps, s)) {
+            x["stages_ms"][std::string(stage_name(s))] = static_cast<double>(*d) * 1e-6;
+          }
+        }
+      }
+      per.push_back(x);
+    }
+    j["per_step"] = per;
+    const std::string err = write_text_file(opt.json_path, j.dump(1) + "\n");
+    if (!err.empty()) {
+      std::fprintf(stderr, "safetrack-latency: %s\n", err.c_str());
+      rc = kExitError;
+    }
+  }
+  if (!opt.csv_path.empty()) {
+    const std::string err = write_text_file(opt.csv_path, csv_of(steps));
+    if (!err.empty()) {
+      std::fprintf(stderr, "safetrack-latency: %s\n", err.c_str());
+      rc = kExitError;
+    }
+  }
+  if (!opt.svg_path.empty()) {
+    char title[200];
+    std::snprintf(title, sizeof title,
+                  "safetrack-latency step: last byte of the first telegram showing the obstacle "
+                  "-> PROTECTIVE_STOP taken (%zu steps%s%s)",
+                  steps.size(), opt.cpu_hog ? ", CPU hog" : "", opt.rt ? ", SCHED_FIFO" : "");
+    const std::string err = write_text_file(opt.svg_path, render_svg(series, title));
+    if (!err.empty()) {
+      std::fprintf(stderr, "safetrack-latency: %s\n", err.c_str());
+      rc = kExitError;
+    }
+  }
+  if (!error.empty()) {
+    std::fprintf(stderr, "safetrack-latency: %s\n", error.c_str());
+    return kExitError;
+  }
+  if (opt.spawn && !(WIFEXITED(daemon_status) && WEXITSTATUS(daemon_status) == 0)) {
+    std::fprintf(stderr, "safetrack-latency: the daemon did not stop cleanly (status %d)\n",
+                 daemon_status);
+  }
+  if (opt.work_dir.empty() && !opt.keep_work_dir && rc == kExitOk) {
+    std::error_code ec;
+    fs::remove_all(work, ec);
+  } else if (opt.progress) {
+    std::fprintf(stderr, "safetrack-latency: config and daemon log in %s\n", work.c_str());
+  }
+  if (missed > 0 || fail_open > 0) return kExitFailed;
+  if (static_cast<int>(steps.size()) < opt.steps) return kExitError;  // interrupted
+  return rc;
+}
+
+}  // namespace safetrack::tools::latency
