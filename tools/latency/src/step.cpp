@@ -256,6 +256,7 @@ std::string step_config(const StepOptions& o, int domain, std::uint16_t port, in
       << "}\n";
   }
   c << "fusion:\n"
+    << "  aggregate_scans: 1\n"
     << "  tracking: {coast_max_s: 0.1}\n";
   if (o.rt) {
     c << "  thread: {policy: fifo, priority: 70" << (cpus > 1 ? ", cpus: " + rt_cpu : "") << "}\n";
@@ -403,6 +404,7 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop) {
           // A RUN decided after the obstacle went (the transient-local one from before we
           // joined is older than `start`).
           if (cmd.command == dds::SafetyCommandKind::kRun && cmd.stamp_ns > removed_ns) {
+            if (!steps.empty() && steps.back().run_taken_ns == 0) steps.back().run_taken_ns = taken;
             first_run = true;
             state = State::kDelay;
             set_at = taken + delay(rng);
@@ -476,6 +478,7 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop) {
                        cur.index, opt.miss_timeout_s);
           emu->set_obstacle(false);
           removed_ns = mono_now_ns();
+          cur.removed_ns = removed_ns;
           steps.push_back(cur);
           state = State::kWaitRun;
           state_since = removed_ns;
@@ -486,6 +489,7 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop) {
         if (now >= hold_until) {
           emu->set_obstacle(false);
           removed_ns = mono_now_ns();
+          cur.removed_ns = removed_ns;
           fail_open += cur.fail_open;
           steps.push_back(cur);
           state = State::kWaitRun;
@@ -546,6 +550,10 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop) {
       x["scan_counter"] = r.scan_counter;
       x["missed"] = r.missed;
       x["fail_open"] = r.fail_open;
+      x["removed_ns"] = r.removed_ns;
+      if (r.run_taken_ns != 0) {
+        x["release_ms"] = static_cast<double>(r.run_taken_ns - r.removed_ns) * 1e-6;
+      }
       if (!r.missed) {
         x["stop_taken_ns"] = r.stop_taken_ns;
         x["latency_ms"] = static_cast<double>(r.latency_ns()) * 1e-6;

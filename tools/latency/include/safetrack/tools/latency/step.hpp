@@ -45,8 +45,10 @@ struct StepRecord {
   bool missed{false};
   int fail_open{0};  ///< RUN/SLOW commands taken between the first STOP and removal
   int commands_during_hold{0};
-  std::string reason;  ///< the STOP's reason
-  Stamps stamps;       ///< the STOP's LatencyStamps, taken_ns = stop_taken_ns
+  std::int64_t removed_ns{0};    ///< the obstacle was switched off
+  std::int64_t run_taken_ns{0};  ///< the first RUN decided after that was taken (0: none yet)
+  std::string reason;            ///< the STOP's reason
+  Stamps stamps;                 ///< the STOP's LatencyStamps, taken_ns = stop_taken_ns
   std::int64_t latency_ns() const { return stop_taken_ns - t0_ns; }
 };
 
