@@ -8,7 +8,8 @@ namespace safetrack::tools::latency {
 
 std::int64_t percentile_sorted(std::span<const std::int64_t> sorted, double p) {
   const std::size_t n = sorted.size();
-  const double rank = std::ceil(std::clamp(p, 0.0, 100.0) / 100.0 * static_cast<double>(n));
+  // The epsilon keeps 99.9 % of 1000 at rank 999 (0.999 * 1000 is 999.0000000000001).
+  const double rank = std::ceil(std::clamp(p, 0.0, 100.0) / 100.0 * static_cast<double>(n) - 1e-9);
   const std::size_t index = rank < 1.0 ? 0 : static_cast<std::size_t>(rank) - 1;
   return sorted[std::min(index, n - 1)];
 }

@@ -1,0 +1,31 @@
+# safetrack-latency (ctest -L latency): the percentile/stage math, the emulator's step mode, and
+# the step test in its short form against the real daemon and emulator. The step tests assert
+# only that every step was seen and the command stream never failed open (no timing thresholds);
+# the long form with figures is bench/latency.
+add_executable(latency_stats_tests latency_stats_test.cpp)
+target_link_libraries(latency_stats_tests PRIVATE safetrack_latency_stats GTest::gtest_main)
+safetrack_target_defaults(latency_stats_tests)
+gtest_discover_tests(latency_stats_tests PROPERTIES LABELS latency)
+
+add_executable(latency_emulator_step_tests emulator_step_test.cpp)
+target_link_libraries(latency_emulator_step_tests PRIVATE safetrack_sick_emulator
+                                                          GTest::gtest_main Threads::Threads)
+safetrack_target_defaults(latency_emulator_step_tests)
+gtest_discover_tests(latency_emulator_step_tests PROPERTIES LABELS latency TIMEOUT 60)
+
+# The short step test: ~100 steps of ~0.5 s at 15 Hz.
+add_test(NAME latency_step_short
+  COMMAND safetrack-latency step --steps 100 --hold-s 0.15 --quiet
+          --daemon $<TARGET_FILE:safetrackd>
+          --json ${CMAKE_CURRENT_BINARY_DIR}/step_short.json
+          --svg ${CMAKE_CURRENT_BINARY_DIR}/step_short.svg)
+set_tests_properties(latency_step_short PROPERTIES LABELS latency TIMEOUT 180
+  ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml")
+# Under load: a CPU hog on the other core, the daemon's threads SCHED_FIFO (root only: 77 skips).
+add_test(NAME latency_step_short_hog_rt
+  COMMAND safetrack-latency step --steps 50 --hold-s 0.15 --quiet --cpu-hog --rt
+          --daemon $<TARGET_FILE:safetrackd>
+          --json ${CMAKE_CURRENT_BINARY_DIR}/step_short_hog_rt.json)
+set_tests_properties(latency_step_short_hog_rt PROPERTIES LABELS latency TIMEOUT 180
+  SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
+  ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml")
