@@ -262,11 +262,13 @@ std::string step_config(const StepOptions& o, int domain, std::uint16_t port, in
     c << "  thread: {policy: fifo, priority: 70" << (cpus > 1 ? ", cpus: " + rt_cpu : "") << "}\n";
   }
   c << "safety:\n"
-    << "  decision: {release_hold_s: " << o.release_hold_s << "}\n";
+    << "  decision: {release_hold_s: " << o.release_hold_s
+    << ", reaction_time_s: " << o.reaction_time_s << "}\n";
   return c.str();
 }
 
-int run_step(const StepOptions& opt, const std::atomic<bool>& stop) {
+int run_step(const StepOptions& opt, const std::atomic<bool>& stop,
+             std::vector<StepRecord>* steps_out) {
   if (opt.rt && geteuid() != 0) {
     std::fprintf(stderr, "safetrack-latency: --rt needs root (SCHED_FIFO); skipped\n");
     return kExitSkip;
@@ -414,7 +416,13 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop) {
         case State::kDelay:
           break;
         case State::kWaitStop:
-          if (is_stop && cur.t0_ns != 0 && taken > cur.t0_ns) {
+          // The obstacle's STOP: one for its track or as a stationary obstacle. A STOP for
+          // another reason (latency exceeded, a stale sensor) is counted, not taken for it.
+          if (is_stop && cur.t0_ns != 0 && taken > cur.t0_ns &&
+              cmd.reason != dds::SafetyReason::kTrack &&
+              cmd.reason != dds::SafetyReason::kStationaryObstacle) {
+            ++cur.other_stops;
+          } else if (is_stop && cur.t0_ns != 0 && taken > cur.t0_ns) {
             cur.stop_taken_ns = taken;
             cur.reason = std::string(dds::to_string(cmd.reason));
             cur.stamps = to_stamps(cmd.latency, taken);
@@ -516,6 +524,7 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop) {
   emu_stop.store(true);
   hog.terminate();
 
+  if (steps_out != nullptr) *steps_out = steps;
   const std::vector<Series> series = step_series(steps);
   std::printf("safetrack-latency step: %zu steps in %.1f s (%s), missed %d, fail-open %d\n",
               steps.size(), elapsed_s, daemon.c_str(), missed, fail_open);
@@ -550,6 +559,7 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop) {
       x["scan_counter"] = r.scan_counter;
       x["missed"] = r.missed;
       x["fail_open"] = r.fail_open;
+      x["other_stops"] = r.other_stops;
       x["removed_ns"] = r.removed_ns;
       if (r.run_taken_ns != 0) {
         x["release_ms"] = static_cast<double>(r.run_taken_ns - r.removed_ns) * 1e-6;

@@ -24,8 +24,11 @@ struct StepOptions {
   double release_timeout_s{10.0};  ///< no RUN this long after the obstacle vanished: abort
   double startup_timeout_s{30.0};
   double release_hold_s{0.05};  ///< the generated config's safety.decision.release_hold_s
-  bool cpu_hog{false};          ///< a busy process pinned to the last CPU
-  bool rt{false};  ///< SCHED_FIFO + affinity for the daemon's sensor and fusion threads
+  /// The generated config's safety.decision.reaction_time_s: 0.2 s as config/emulated-lidars.yaml
+  /// (with the default 0.1 s a polling pipeline's data is often too old: latency_exceeded).
+  double reaction_time_s{0.2};
+  bool cpu_hog{false};  ///< a busy process pinned to the last CPU
+  bool rt{false};       ///< SCHED_FIFO + affinity for the daemon's sensor and fusion threads
   std::uint64_t seed{1};
   std::string json_path;
   std::string svg_path;
@@ -45,6 +48,7 @@ struct StepRecord {
   bool missed{false};
   int fail_open{0};  ///< RUN/SLOW commands taken between the first STOP and removal
   int commands_during_hold{0};
+  int other_stops{0};  ///< STOPs after t0 for another reason than the obstacle (e.g. latency)
   std::int64_t removed_ns{0};    ///< the obstacle was switched off
   std::int64_t run_taken_ns{0};  ///< the first RUN decided after that was taken (0: none yet)
   std::string reason;            ///< the STOP's reason
@@ -54,7 +58,9 @@ struct StepRecord {
 
 /// Exit codes of run_step: 0 all steps seen, never fail-open; 1 a missed step or a fail-open
 /// event; 2 setup error (daemon did not start, never RUN, DDS, files); 77 --rt without root.
-int run_step(const StepOptions& options, const std::atomic<bool>& stop);
+/// `steps_out`, when given, receives every step's record.
+int run_step(const StepOptions& options, const std::atomic<bool>& stop,
+             std::vector<StepRecord>* steps_out = nullptr);
 
 /// The daemon config the step test generates (exposed for tests and --print-config).
 std::string step_config(const StepOptions& options, int domain, std::uint16_t port, int cpus);
