@@ -76,6 +76,12 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 232));
   step_cmd->add_option("--port", step.port, "emulator TCP port (0 = ephemeral)")
       ->capture_default_str();
+  step_cmd
+      ->add_option("--lidar", step.lidar,
+                   "the emulated lidar: sick (TiM, CoLa-B, --rate-hz) or hokuyo "
+                   "(UTM-30LX-EW, SCIP 2.0, 40 Hz)")
+      ->check(CLI::IsMember({"sick", "hokuyo"}))
+      ->capture_default_str();
   step_cmd->add_option("--rate-hz", step.rate_hz, "the emulated TiM's scan rate [Hz]")
       ->check(CLI::Range(1.0, 100.0))
       ->capture_default_str();

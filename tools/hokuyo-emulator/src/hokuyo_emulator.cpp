@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <cstring>
 #include <ctime>
+#include <deque>
 #include <limits>
 #include <numbers>
 #include <random>
@@ -40,6 +41,7 @@ constexpr ModelSpec kUst{
 /// The error code sent for "no echo" (below DMIN, so never a range).
 constexpr std::uint32_t kNoEchoCode = 1;
 constexpr std::size_t kTruthRing = 4096;
+constexpr std::size_t kSentCapacity = 100000;  // step-mode records kept
 constexpr std::size_t kMaxPendingBytes = 4U << 20U;
 
 MonoTimeNs now_ns() {
@@ -132,6 +134,49 @@ struct HokuyoEmulator::Loop {
   std::array<Truth, kTruthRing> truth{};
   std::size_t truth_next{0};
 
+  // Step mode (guarded by HokuyoEmulator::mutex_ like the rest of the loop's state)
+  std::atomic<bool> obstacle{false};
+  std::uint64_t bytes_queued{0};  ///< bytes ever appended to `out`
+  std::uint64_t bytes_sent{0};    ///< bytes ever written (or dropped with the session)
+  struct Pending {
+    std::uint64_t end_offset;
+    std::uint64_t sequence;
+  };
+  std::deque<Pending> pending;
+  std::deque<HokuyoSentScan> sent;
+  std::uint64_t next_sequence{0};
+
+  void wrote(std::size_t n) {
+    bytes_sent += n;
+    if (pending.empty() || pending.front().end_offset > bytes_sent) return;
+    const MonoTimeNs now = now_ns();
+    while (!pending.empty() && pending.front().end_offset <= bytes_sent) {
+      const std::uint64_t seq = pending.front().sequence;
+      pending.pop_front();
+      if (!sent.empty() && seq >= sent.front().sequence) {
+        sent[static_cast<std::size_t>(seq - sent.front().sequence)].last_byte_ns = now;
+      }
+    }
+  }
+
+  /// The step obstacle: a circle centred straight ahead; beams that hit it end on its near side.
+  void add_step_obstacle() {
+    const double r = 0.5 * options.step_obstacle_diameter_m;
+    const double cx = options.step_obstacle_distance_m + r;
+    for (std::size_t i = 0; i < ranges_m.size(); ++i) {
+      const double a = (static_cast<double>(spec.amin + i) - static_cast<double>(spec.afrt)) * 2.0 *
+                       std::numbers::pi / static_cast<double>(spec.ares);
+      const double b = cx * std::cos(a);
+      const double disc = b * b - (cx * cx - r * r);
+      if (disc < 0.0 || b <= 0.0) continue;
+      const double d = b - std::sqrt(disc);
+      const float cur = ranges_m[i];
+      if (d > 0.0 && (!std::isfinite(cur) || cur <= 0.0F || d < cur)) {
+        ranges_m[i] = static_cast<float>(d);
+      }
+    }
+  }
+
   double device_ms(MonoTimeNs host) const {
     return options.clock_start_ms +
            1e-6 * static_cast<double>(host - epoch_ns) * (1.0 + options.clock_drift_ppm * 1e-6);
@@ -161,6 +206,8 @@ struct HokuyoEmulator::Loop {
 
   void reset_session() {
     in.clear();
+    bytes_sent += out.size() - out_off;  // dropped: those scans never complete
+    pending.clear();
     out.clear();
     out_off = 0;
     laser_on = false;
@@ -171,6 +218,7 @@ struct HokuyoEmulator::Loop {
   void append(std::string_view s) {
     if (out.size() - out_off + s.size() > kMaxPendingBytes) return;  // client not reading
     out.append(s);
+    bytes_queued += s.size();
   }
 
   void reply(std::string_view echo, std::string_view status) {
@@ -309,6 +357,8 @@ struct HokuyoEmulator::Loop {
     const std::uint32_t stamp = device_stamp(first_beam);
     const double t_s = 1e-9 * static_cast<double>(rot - epoch_ns);
     (void)lidar.ranges(t_s, ranges_m);
+    const bool with_obstacle = obstacle.load();
+    if (with_obstacle) add_step_obstacle();
     for (std::size_t i = 0; i < ranges_m.size(); ++i) {
       const float r = ranges_m[i];
       if (options.near_field_blocked) {
@@ -382,7 +432,14 @@ struct HokuyoEmulator::Loop {
       if (pos < w.size()) scratch[pos] = scratch[pos] == '0' ? '1' : '0';
       ++stats.scans_corrupted;
     }
+    const std::uint64_t queued_before = bytes_queued;
     append(text);
+    if (bytes_queued != queued_before) {
+      sent.push_back(HokuyoSentScan{next_sequence, stamp, with_obstacle, first_beam, 0});
+      if (sent.size() > kSentCapacity) sent.pop_front();
+      pending.push_back(Pending{bytes_queued, next_sequence});
+      ++next_sequence;
+    }
     ++stats.scans_sent;
     truth[truth_next] = Truth{stamp, first_beam, true};
     truth_next = (truth_next + 1) % kTruthRing;
@@ -463,6 +520,33 @@ std::optional<MonoTimeNs> HokuyoEmulator::true_first_beam_ns(std::uint32_t stamp
   return std::nullopt;
 }
 
+void HokuyoEmulator::set_obstacle(bool present) {
+  loop_->obstacle.store(present);
+}
+
+bool HokuyoEmulator::obstacle() const {
+  return loop_->obstacle.load();
+}
+
+std::vector<HokuyoSentScan> HokuyoEmulator::sent_since(std::uint64_t sequence) const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  const auto& sent = loop_->sent;
+  std::vector<HokuyoSentScan> out;
+  if (sent.empty()) return out;
+  std::size_t i = 0;
+  if (sequence > sent.front().sequence) {
+    i = static_cast<std::size_t>(
+        std::min<std::uint64_t>(sequence - sent.front().sequence, sent.size()));
+  }
+  out.assign(sent.begin() + static_cast<std::ptrdiff_t>(i), sent.end());
+  return out;
+}
+
+std::uint64_t HokuyoEmulator::next_sequence() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return loop_->next_sequence;
+}
+
 void HokuyoEmulator::run() {
   Loop& l = *loop_;
   const MonoTimeNs end_ns = options_.duration_s > 0.0 ? epoch_ns_ + seconds(options_.duration_s)
@@ -520,6 +604,7 @@ void HokuyoEmulator::run() {
           ::send(l.client, l.out.data() + l.out_off, n, MSG_DONTWAIT | MSG_NOSIGNAL);
       if (sent > 0) {
         l.out_off += static_cast<std::size_t>(sent);
+        l.wrote(static_cast<std::size_t>(sent));
         ++stats.write_chunks;
         if (l.out_off == l.out.size()) {
           l.out.clear();

@@ -24,6 +24,7 @@
 #include <thread>
 
 #include "safetrack/ipc/dds/dds.hpp"
+#include "safetrack/tools/hokuyo_emulator.hpp"
 #include "safetrack/tools/latency/live.hpp"
 #include "safetrack/tools/latency/report.hpp"
 #include "sick_emulator.hpp"
@@ -181,6 +182,98 @@ void set_fifo(int priority) {
   (void)pthread_setschedparam(pthread_self(), SCHED_FIFO, &p);
 }
 
+/// The emulated lidar of the step test, SICK or Hokuyo.
+struct SentRecord {
+  std::uint64_t sequence{0};
+  std::uint32_t counter{0};  ///< SICK scan counter, Hokuyo time stamp [ms]
+  bool obstacle{false};
+  std::int64_t last_byte_ns{0};
+};
+
+class StepLidar {
+ public:
+  virtual ~StepLidar() = default;
+  virtual std::uint16_t port() const = 0;
+  virtual void set_obstacle(bool on) = 0;
+  virtual std::uint64_t next_sequence() const = 0;
+  virtual std::vector<SentRecord> sent_since(std::uint64_t seq) const = 0;
+  /// Runs the emulator on a thread of its own (it inherits the caller's scheduling).
+  virtual void start() = 0;
+  virtual void stop() = 0;
+};
+
+class SickStepLidar final : public StepLidar {
+ public:
+  explicit SickStepLidar(std::unique_ptr<SickEmulator> e) : emu_(std::move(e)) {}
+  ~SickStepLidar() override { SickStepLidar::stop(); }
+  std::uint16_t port() const override { return emu_->port(); }
+  void set_obstacle(bool on) override { emu_->set_obstacle(on); }
+  std::uint64_t next_sequence() const override { return emu_->next_sequence(); }
+  std::vector<SentRecord> sent_since(std::uint64_t seq) const override {
+    std::vector<SentRecord> out;
+    for (const auto& t : emu_->sent_since(seq)) {
+      out.push_back(SentRecord{t.sequence, t.scan_counter, t.obstacle, t.last_byte_ns});
+    }
+    return out;
+  }
+  void start() override {
+    thread_ = std::thread([this] { emu_->run(stop_); });
+  }
+  void stop() override {
+    stop_.store(true);
+    if (thread_.joinable()) thread_.join();
+  }
+
+ private:
+  std::unique_ptr<SickEmulator> emu_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+class HokuyoStepLidar final : public StepLidar {
+ public:
+  explicit HokuyoStepLidar(std::unique_ptr<hokuyo::HokuyoEmulator> e) : emu_(std::move(e)) {}
+  ~HokuyoStepLidar() override { HokuyoStepLidar::stop(); }
+  std::uint16_t port() const override { return emu_->port(); }
+  void set_obstacle(bool on) override { emu_->set_obstacle(on); }
+  std::uint64_t next_sequence() const override { return emu_->next_sequence(); }
+  std::vector<SentRecord> sent_since(std::uint64_t seq) const override {
+    std::vector<SentRecord> out;
+    for (const auto& t : emu_->sent_since(seq)) {
+      out.push_back(SentRecord{t.sequence, t.stamp_ms, t.obstacle, t.last_byte_ns});
+    }
+    return out;
+  }
+  void start() override { emu_->start(); }
+  void stop() override { emu_->stop(); }
+
+ private:
+  std::unique_ptr<hokuyo::HokuyoEmulator> emu_;
+};
+
+/// The emulator of `opt.lidar` on 127.0.0.1, straight ahead of the robot at (0.3, 0, 0.2).
+Expected<std::unique_ptr<StepLidar>, std::string> make_lidar(const StepOptions& opt) {
+  if (opt.lidar == "hokuyo") {
+    hokuyo::EmulatorOptions ho;
+    ho.port = opt.port;
+    ho.scenario = "static_only";
+    ho.mount = sim::LidarMount{0.3, 0.0, 0.2, 0.0};
+    ho.seed = opt.seed;
+    auto e = hokuyo::HokuyoEmulator::create(ho);
+    if (!e) return Unexpected{e.error()};
+    return std::unique_ptr<StepLidar>(new HokuyoStepLidar(std::move(*e)));
+  }
+  SickEmulatorOptions eo;
+  eo.port = opt.port;
+  eo.scenario = "static_only";
+  eo.mount = drivers::SensorMount{0.3, 0.0, 0.2, 0.0};
+  eo.rate_hz = opt.rate_hz;
+  eo.seed = opt.seed;
+  auto e = SickEmulator::create(eo);
+  if (!e) return Unexpected{e.error()};
+  return std::unique_ptr<StepLidar>(new SickStepLidar(std::move(*e)));
+}
+
 enum class State { kWaitRun, kDelay, kWaitStop, kHold };
 
 struct Output {
@@ -236,6 +329,10 @@ std::vector<Series> step_series(const std::vector<StepRecord>& steps) {
 
 }  // namespace
 
+double lidar_rate_hz(const StepOptions& o) {
+  return o.lidar == "hokuyo" ? 40.0 : o.rate_hz;  // the UTM-30LX-EW turns at 2400 rpm
+}
+
 std::string step_config(const StepOptions& o, int domain, std::uint16_t port, int cpus) {
   std::ostringstream c;
   const std::string rt_cpu = "[0]";  // the hog takes the last CPU
@@ -247,10 +344,14 @@ std::string step_config(const StepOptions& o, int domain, std::uint16_t port, in
     << "robot: {mobile: false}\n"
     << "inputs: {odometry: {enabled: false}}\n"
     << "sensors:\n"
-    << "  - name: front\n    type: sick\n    rate_hz: " << o.rate_hz << "\n"
-    << "    mount: {x_m: 0.3, y_m: 0.0, z_m: 0.2, yaw_deg: 0}\n"
-    << "    sick: {host: 127.0.0.1, port: " << port
-    << ", protocol: cola_b, family: tim, max_beams: 811, reconnect_max_s: 0.5}\n";
+    << "  - name: front\n    type: " << o.lidar << "\n    rate_hz: " << lidar_rate_hz(o) << "\n"
+    << "    mount: {x_m: 0.3, y_m: 0.0, z_m: 0.2, yaw_deg: 0}\n";
+  if (o.lidar == "hokuyo") {
+    c << "    hokuyo: {host: 127.0.0.1, port: " << port << ", backoff_max_s: 0.5}\n";
+  } else {
+    c << "    sick: {host: 127.0.0.1, port: " << port
+      << ", protocol: cola_b, family: tim, max_beams: 811, reconnect_max_s: 0.5}\n";
+  }
   if (o.rt) {
     c << "    thread: {policy: fifo, priority: 80" << (cpus > 1 ? ", cpus: " + rt_cpu : "")
       << "}\n";
@@ -285,31 +386,14 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop,
   }
   const int domain = opt.domain >= 0 ? opt.domain : (opt.spawn ? 1 + getpid() % 99 : 0);
 
-  SickEmulatorOptions eo;
-  eo.port = opt.port;
-  eo.scenario = "static_only";
-  eo.mount = drivers::SensorMount{0.3, 0.0, 0.2, 0.0};
-  eo.rate_hz = opt.rate_hz;
-  eo.seed = opt.seed;
-  auto emu_r = SickEmulator::create(eo);
+  auto emu_r = make_lidar(opt);
   if (!emu_r) {
     std::fprintf(stderr, "safetrack-latency: emulator: %s\n", emu_r.error().c_str());
     return kExitError;
   }
-  std::unique_ptr<SickEmulator> emu = std::move(emu_r.value());
-  std::atomic<bool> emu_stop{false};
-  std::thread emu_thread([&] {
-    if (opt.rt) set_fifo(60);
-    emu->run(emu_stop);
-  });
-  struct JoinEmu {
-    std::atomic<bool>& s;
-    std::thread& t;
-    ~JoinEmu() {
-      s.store(true);
-      if (t.joinable()) t.join();
-    }
-  } join_emu{emu_stop, emu_thread};
+  std::unique_ptr<StepLidar> emu = std::move(emu_r.value());
+  if (opt.rt) set_fifo(60);  // inherited by the emulator's thread
+  emu->start();
 
   // The daemon.
   std::string work = opt.work_dir;
@@ -368,7 +452,7 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop,
   }
 
   std::mt19937_64 rng(opt.seed);
-  const auto period_ns = static_cast<std::int64_t>(1e9 / opt.rate_hz);
+  const auto period_ns = static_cast<std::int64_t>(1e9 / lidar_rate_hz(opt));
   std::uniform_int_distribution<std::int64_t> delay(0, period_ns);
   const std::int64_t start = mono_now_ns();
   std::vector<StepRecord> steps;
@@ -473,7 +557,7 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop,
             if (!t.obstacle) continue;
             if (t.last_byte_ns != 0) {
               cur.t0_ns = t.last_byte_ns;
-              cur.scan_counter = t.scan_counter;
+              cur.scan_counter = t.counter;
             }
             break;
           }
@@ -521,7 +605,7 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop,
   const double elapsed_s = 1e-9 * static_cast<double>(mono_now_ns() - start);
   int daemon_status = 0;
   if (opt.spawn) daemon_status = daemon_child.terminate();
-  emu_stop.store(true);
+  emu->stop();
   hog.terminate();
 
   if (steps_out != nullptr) *steps_out = steps;

@@ -16,6 +16,7 @@
 #include <string>
 #include <string_view>
 #include <thread>
+#include <vector>
 
 #include "safetrack/core/expected.hpp"
 #include "safetrack/core/types.hpp"
@@ -60,6 +61,21 @@ struct EmulatorOptions {
   std::string vendor;              ///< VV VEND; empty = "Hokuyo Automatic Co.,Ltd."
   std::string model_name;          ///< PP/II MODL; empty = the model's
   double duration_s{0.0};          ///< run() returns after this long; 0 = until stop()
+  // Step mode (HokuyoEmulator::set_obstacle): a person-sized cylinder of this diameter whose near
+  // side is this far straight ahead (step afrt), in every scan produced while it is switched on.
+  double step_obstacle_distance_m{0.6};
+  double step_obstacle_diameter_m{0.4};
+};
+
+/// One streamed scan as it left the emulator (step mode, HokuyoEmulator::sent_since).
+struct HokuyoSentScan {
+  std::uint64_t sequence{0};  ///< 0, 1, 2, ... over the emulator's life
+  std::uint32_t stamp_ms{0};  ///< the scan's device time stamp
+  bool obstacle{false};       ///< the step obstacle was in this scan
+  MonoTimeNs first_beam_ns{0};
+  /// Host CLOCK_MONOTONIC just after the send() that wrote the scan's last byte returned; 0 while
+  /// part of it is still queued.
+  MonoTimeNs last_byte_ns{0};
 };
 
 struct EmulatorStats {
@@ -101,6 +117,15 @@ class HokuyoEmulator {
   std::optional<MonoTimeNs> true_first_beam_ns(std::uint32_t stamp_ms) const;
   /// The device clock at host time `host_ns` [ms, unwrapped]. @concurrent
   double device_ms(MonoTimeNs host_ns) const;
+
+  /// Step mode: the obstacle is in every scan produced after this call. @concurrent
+  void set_obstacle(bool present);
+  bool obstacle() const;
+  /// The streamed scans with sequence >= `sequence` (of the last 100000), oldest first.
+  /// @concurrent
+  std::vector<HokuyoSentScan> sent_since(std::uint64_t sequence) const;
+  /// The sequence number the next streamed scan will get. @concurrent
+  std::uint64_t next_sequence() const;
 
  private:
   struct Loop;

@@ -18,6 +18,7 @@ struct StepOptions {
   std::string robot_id{"latency_step"};
   int domain{-1};                  ///< -1: one of this process's own (spawn), 0 (no spawn)
   std::uint16_t port{0};           ///< emulator port, 0 = ephemeral (no spawn: the daemon's config)
+  std::string lidar{"sick"};       ///< "sick" (TiM, CoLa-B) or "hokuyo" (UTM-30LX-EW, 40 Hz)
   double rate_hz{15.0};            ///< the emulated TiM's scan rate
   double hold_s{0.2};              ///< the obstacle stays this long after the first STOP
   double miss_timeout_s{2.0};      ///< no STOP this long after t0: a missed step
@@ -43,7 +44,7 @@ struct StepRecord {
   int index{0};
   std::int64_t set_ns{0};         ///< the obstacle was switched on
   std::int64_t t0_ns{0};          ///< last byte of the first telegram showing it (0: none)
-  std::uint16_t scan_counter{0};  ///< that telegram's scan counter
+  std::uint32_t scan_counter{0};  ///< that telegram's scan counter
   std::int64_t stop_taken_ns{0};  ///< the first PROTECTIVE_STOP after t0 was taken (0: missed)
   bool missed{false};
   int fail_open{0};  ///< RUN/SLOW commands taken between the first STOP and removal
@@ -61,6 +62,9 @@ struct StepRecord {
 /// `steps_out`, when given, receives every step's record.
 int run_step(const StepOptions& options, const std::atomic<bool>& stop,
              std::vector<StepRecord>* steps_out = nullptr);
+
+/// The emulated lidar's scan rate [Hz].
+double lidar_rate_hz(const StepOptions& options);
 
 /// The daemon config the step test generates (exposed for tests and --print-config).
 std::string step_config(const StepOptions& options, int domain, std::uint16_t port, int cpus);
