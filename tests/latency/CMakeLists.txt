@@ -29,3 +29,9 @@ add_test(NAME latency_step_short_hog_rt
 set_tests_properties(latency_step_short_hog_rt PROPERTIES LABELS latency TIMEOUT 180
   SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
   ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml")
+# The same through the Hokuyo driver (UTM-30LX-EW emulator, 40 Hz).
+add_test(NAME latency_step_short_hokuyo
+  COMMAND safetrack-latency step --lidar hokuyo --steps 60 --hold-s 0.15 --quiet
+          --daemon $<TARGET_FILE:safetrackd>)
+set_tests_properties(latency_step_short_hokuyo PROPERTIES LABELS latency TIMEOUT 120
+  ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml")
