@@ -11,7 +11,7 @@ safetrack_target_defaults(safetrack_latency_stats)
 add_library(safetrack_latency src/live.cpp src/step.cpp)
 target_include_directories(safetrack_latency PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(safetrack_latency PUBLIC safetrack_latency_stats safetrack_ipc_dds
-                                        PRIVATE safetrack_sick_emulator safetrack_hokuyo_emulator
+                                        PRIVATE safetrack_sick_emulator safetrack_hokuyo_emulator safetrack_ipc_can
                                                 Threads::Threads)
 safetrack_target_defaults(safetrack_latency)
 

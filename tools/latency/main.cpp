@@ -115,6 +115,9 @@ int main(int argc, char** argv) {
                    "safety.decision.reaction_time_s of the generated config")
       ->check(CLI::Range(0.0, 10.0))
       ->capture_default_str();
+  step_cmd->add_option("--can-interface", step.can_interface,
+                       "also enable safety.can on this SocketCAN interface (e.g. vcan0) and "
+                       "measure to the first STOP frame read there");
   step_cmd->add_flag("--cpu-hog", step.cpu_hog, "a busy process pinned to the last CPU");
   step_cmd->add_flag("--rt", step.rt,
                      "the daemon's sensor and fusion threads SCHED_FIFO 80/70 on CPU 0, memory "

@@ -2,9 +2,14 @@
 
 #include <fcntl.h>
 #include <limits.h>
+#include <linux/can.h>
+#include <linux/can/raw.h>
+#include <net/if.h>
+#include <poll.h>
 #include <sched.h>
 #include <signal.h>
 #include <sys/prctl.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -18,11 +23,13 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <random>
 #include <sstream>
 #include <thread>
 
+#include "safetrack/ipc/can/frame_codec.hpp"
 #include "safetrack/ipc/dds/dds.hpp"
 #include "safetrack/tools/hokuyo_emulator.hpp"
 #include "safetrack/tools/latency/live.hpp"
@@ -182,6 +189,76 @@ void set_fifo(int priority) {
   (void)pthread_setschedparam(pthread_self(), SCHED_FIFO, &p);
 }
 
+/// The safety frames on a SocketCAN interface, each stamped (host monotonic) when this process
+/// read it: the STOP frame of a step on the bus, in the same clock as the emulator's t0.
+class CanListener {
+ public:
+  struct Frame {
+    std::int64_t ns{0};
+    bool valid{false};
+    dds::SafetyCommandKind command{dds::SafetyCommandKind::kProtectiveStop};
+  };
+  ~CanListener() { stop(); }
+  /// @return an error text, empty on success.
+  std::string start(const std::string& interface, std::uint32_t can_id, std::uint16_t data_id) {
+    fd_ = ::socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC, CAN_RAW);
+    if (fd_ < 0) return std::string("CAN socket: ") + std::strerror(errno);
+    const unsigned index = if_nametoindex(interface.c_str());
+    if (index == 0) return "CAN interface " + interface + ": " + std::strerror(errno);
+    can_filter f{};
+    f.can_id = can_id;
+    f.can_mask = CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG;
+    (void)setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FILTER, &f, sizeof f);
+    sockaddr_can addr{};
+    addr.can_family = AF_CAN;
+    addr.can_ifindex = static_cast<int>(index);
+    if (::bind(fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
+      return "CAN bind " + interface + ": " + std::strerror(errno);
+    }
+    thread_ = std::thread([this, data_id] { loop(data_id); });
+    return {};
+  }
+  void stop() {
+    stop_.store(true);
+    if (thread_.joinable()) thread_.join();
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+  }
+  /// Frames with index >= `from`.
+  std::vector<Frame> since(std::size_t from) const {
+    std::lock_guard lock(mutex_);
+    if (from >= frames_.size()) return {};
+    return {frames_.begin() + static_cast<std::ptrdiff_t>(from), frames_.end()};
+  }
+
+ private:
+  void loop(std::uint16_t data_id) {
+    while (!stop_.load()) {
+      pollfd p{fd_, POLLIN, 0};
+      if (::poll(&p, 1, 50) <= 0) continue;
+      can_frame cf{};
+      const ssize_t n = ::read(fd_, &cf, sizeof cf);
+      const std::int64_t now = mono_now_ns();
+      if (n != static_cast<ssize_t>(sizeof cf)) continue;
+      Frame f;
+      f.ns = now;
+      const auto d =
+          ipc::can::decode_safety(std::span<const std::uint8_t>(cf.data, cf.len), data_id);
+      if (d) {
+        f.valid = true;
+        f.command = d->data.command;
+      }
+      std::lock_guard lock(mutex_);
+      frames_.push_back(f);
+    }
+  }
+  int fd_{-1};
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+  mutable std::mutex mutex_;
+  std::vector<Frame> frames_;
+};
+
 /// The emulated lidar of the step test, SICK or Hokuyo.
 struct SentRecord {
   std::uint64_t sequence{0};
@@ -313,7 +390,12 @@ std::vector<Series> step_series(const std::vector<StepRecord>& steps) {
     total.values_ns.push_back(r.latency_ns());
     if (r.stamps.received_ns != 0) wire.values_ns.push_back(r.stamps.received_ns - r.t0_ns);
   }
+  Series can{"last_byte->CAN_stop", "CAN STOP frame", {}};
+  for (const StepRecord& r : steps) {
+    if (!r.missed && r.can_stop_ns != 0) can.values_ns.push_back(r.can_stop_ns - r.t0_ns);
+  }
   out.push_back(std::move(total));
+  if (!can.values_ns.empty()) out.push_back(std::move(can));
   out.push_back(std::move(wire));
   for (const Stage s : {Stage::kDriver, Stage::kWaitFusion, Stage::kCycle, Stage::kDecide,
                         Stage::kPublish, Stage::kDds, Stage::kSweepTransport}) {
@@ -365,6 +447,9 @@ std::string step_config(const StepOptions& o, int domain, std::uint16_t port, in
   c << "safety:\n"
     << "  decision: {release_hold_s: " << o.release_hold_s
     << ", reaction_time_s: " << o.reaction_time_s << "}\n";
+  if (!o.can_interface.empty()) {
+    c << "  can: {enabled: true, interface: " << o.can_interface << "}\n";
+  }
   return c.str();
 }
 
@@ -451,6 +536,18 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop,
     return kExitError;
   }
 
+  CanListener can;
+  const bool with_can = !opt.can_interface.empty();
+  if (with_can) {
+    const std::string err = can.start(opt.can_interface, 0x0A0, 0x5354);
+    if (!err.empty()) {
+      std::fprintf(stderr, "safetrack-latency: %s\n", err.c_str());
+      return kExitError;
+    }
+  }
+  std::size_t can_cursor = 0;
+  int can_missed = 0, can_fail_open = 0;
+
   std::mt19937_64 rng(opt.seed);
   const auto period_ns = static_cast<std::int64_t>(1e9 / lidar_rate_hz(opt));
   std::uniform_int_distribution<std::int64_t> delay(0, period_ns);
@@ -527,6 +624,20 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop,
           break;
       }
     }
+    if (with_can) {
+      for (const auto& f : can.since(can_cursor)) {
+        ++can_cursor;
+        const bool active = (state == State::kWaitStop || state == State::kHold) && cur.t0_ns != 0;
+        if (!f.valid || !active || f.ns <= cur.t0_ns) continue;
+        if (f.command == dds::SafetyCommandKind::kProtectiveStop) {
+          if (cur.can_stop_ns == 0) cur.can_stop_ns = f.ns;
+        } else if (cur.can_stop_ns != 0) {
+          ++cur.can_fail_open;
+          std::fprintf(stderr, "safetrack-latency: FAIL-OPEN on CAN at step %d: %s frame\n",
+                       cur.index, std::string(dds::to_string(f.command)).c_str());
+        }
+      }
+    }
     const std::int64_t now = mono_now_ns();
     switch (state) {
       case State::kWaitRun:
@@ -583,6 +694,12 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop,
           removed_ns = mono_now_ns();
           cur.removed_ns = removed_ns;
           fail_open += cur.fail_open;
+          can_fail_open += cur.can_fail_open;
+          if (with_can && cur.can_stop_ns == 0) {
+            ++can_missed;
+            std::fprintf(stderr, "safetrack-latency: step %d: no STOP frame on %s\n", cur.index,
+                         opt.can_interface.c_str());
+          }
           steps.push_back(cur);
           state = State::kWaitRun;
           state_since = removed_ns;
@@ -606,6 +723,7 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop,
   int daemon_status = 0;
   if (opt.spawn) daemon_status = daemon_child.terminate();
   emu->stop();
+  can.stop();
   hog.terminate();
 
   if (steps_out != nullptr) *steps_out = steps;
@@ -627,6 +745,11 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop,
     j["steps"] = steps.size();
     j["missed"] = missed;
     j["fail_open"] = fail_open;
+    if (with_can) {
+      j["can_interface"] = opt.can_interface;
+      j["can_missed"] = can_missed;
+      j["can_fail_open"] = can_fail_open;
+    }
     j["commands_taken"] = commands;
     j["elapsed_s"] = elapsed_s;
     for (const Series& s : series) {
@@ -644,6 +767,11 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop,
       x["missed"] = r.missed;
       x["fail_open"] = r.fail_open;
       x["other_stops"] = r.other_stops;
+      if (r.can_stop_ns != 0) {
+        x["can_stop_ns"] = r.can_stop_ns;
+        x["can_latency_ms"] = static_cast<double>(r.can_stop_ns - r.t0_ns) * 1e-6;
+      }
+      if (r.can_fail_open != 0) x["can_fail_open"] = r.can_fail_open;
       x["removed_ns"] = r.removed_ns;
       if (r.run_taken_ns != 0) {
         x["release_ms"] = static_cast<double>(r.run_taken_ns - r.removed_ns) * 1e-6;
@@ -700,7 +828,11 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop,
   } else if (opt.progress) {
     std::fprintf(stderr, "safetrack-latency: config and daemon log in %s\n", work.c_str());
   }
-  if (missed > 0 || fail_open > 0) return kExitFailed;
+  if (with_can) {
+    std::printf("CAN (%s): %d steps without a STOP frame, %d fail-open frames\n",
+                opt.can_interface.c_str(), can_missed, can_fail_open);
+  }
+  if (missed > 0 || fail_open > 0 || can_missed > 0 || can_fail_open > 0) return kExitFailed;
   if (static_cast<int>(steps.size()) < opt.steps) return kExitError;  // interrupted
   return rc;
 }

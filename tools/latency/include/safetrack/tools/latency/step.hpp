@@ -28,6 +28,9 @@ struct StepOptions {
   /// The generated config's safety.decision.reaction_time_s: 0.2 s as config/emulated-lidars.yaml
   /// (with the default 0.1 s a polling pipeline's data is often too old: latency_exceeded).
   double reaction_time_s{0.2};
+  /// SocketCAN interface (e.g. vcan0): the generated config enables safety.can on it and the
+  /// tool reads the safety frames there too (latency to the first STOP frame). Empty: off.
+  std::string can_interface;
   bool cpu_hog{false};  ///< a busy process pinned to the last CPU
   bool rt{false};       ///< SCHED_FIFO + affinity for the daemon's sensor and fusion threads
   std::uint64_t seed{1};
@@ -49,7 +52,10 @@ struct StepRecord {
   bool missed{false};
   int fail_open{0};  ///< RUN/SLOW commands taken between the first STOP and removal
   int commands_during_hold{0};
-  int other_stops{0};  ///< STOPs after t0 for another reason than the obstacle (e.g. latency)
+  int other_stops{0};
+  std::int64_t can_stop_ns{0};  ///< the first STOP safety frame after t0 was read (0: none)
+  int can_fail_open{0};  ///< RUN/SLOW frames after that, before removal  ///< STOPs after t0 for
+                         ///< another reason than the obstacle (e.g. latency)
   std::int64_t removed_ns{0};    ///< the obstacle was switched off
   std::int64_t run_taken_ns{0};  ///< the first RUN decided after that was taken (0: none yet)
   std::string reason;            ///< the STOP's reason
