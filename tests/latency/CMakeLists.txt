@@ -35,3 +35,13 @@ add_test(NAME latency_step_short_hokuyo
           --daemon $<TARGET_FILE:safetrackd>)
 set_tests_properties(latency_step_short_hokuyo PROPERTIES LABELS latency TIMEOUT 120
   ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml")
+# To the STOP frame on a real kernel's vcan0, in the QEMU guest of the CAN test (TCG): every step
+# must also be seen as a STOP frame, and no RUN/SLOW frame may follow it. 77 = no QEMU.
+add_test(NAME latency_step_qemu_can
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/qemu-can/run-latency-step.sh
+          --cache-dir ${CMAKE_BINARY_DIR}/qemu-can-cache
+          --work-dir ${CMAKE_CURRENT_BINARY_DIR}/qemu-latency-work
+          --latency $<TARGET_FILE:safetrack-latency> --daemon $<TARGET_FILE:safetrackd>
+          --timeout-s 600 -- --steps 50 --hold-s 0.15 --quiet)
+set_tests_properties(latency_step_qemu_can PROPERTIES LABELS "latency;qemu" TIMEOUT 900
+  SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)

@@ -103,7 +103,10 @@ nlohmann::json summary_json(const Summary& s) {
 std::string render_svg(std::span<const Series> rows, std::string_view title) {
   std::vector<std::int64_t> all;
   for (const Series& r : rows) all.insert(all.end(), r.values_ns.begin(), r.values_ns.end());
-  const auto [lo_exp, hi_exp] = decade_range(all);
+  // Not a structured binding: the lambda below captures them (clang 14, the fuzz build).
+  const std::pair<int, int> range = decade_range(all);
+  const int lo_exp = range.first;
+  const int hi_exp = range.second;
   constexpr int kBinsPerDecade = 20;
   constexpr double kLeft = 280.0, kPlotW = 700.0, kRowH = 80.0, kTop = 50.0, kRight = 20.0;
   const double width = kLeft + kPlotW + kRight;
