@@ -127,6 +127,13 @@ class Child {
     }
     if (pid_ == 0) {
       prctl(PR_SET_PDEATHSIG, SIGTERM);
+      // Time-sharing, whatever this thread runs at (--rt): the daemon sets its own threads'.
+      sched_param sp{};
+      sched_setscheduler(0, SCHED_OTHER, &sp);
+      cpu_set_t all;
+      CPU_ZERO(&all);
+      for (int c = 0; c < CPU_SETSIZE; ++c) CPU_SET(c, &all);
+      sched_setaffinity(0, sizeof all, &all);
       dup2(fd, STDOUT_FILENO);
       dup2(fd, STDERR_FILENO);
       execv(path.c_str(), argv.data());
