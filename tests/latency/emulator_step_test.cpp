@@ -108,20 +108,25 @@ TEST(SickEmulatorStep, ObstacleAppearsAndVanishesWithRecords) {
   }
   ASSERT_TRUE(shown.has_value()) << "no scan showed the obstacle";
   EXPECT_NEAR(shown->second, 0.6F, 0.01F);
-  const std::int64_t seen_ns = now_ns();
-
-  const auto recs = (*emu)->sent_since(seq);
+  // The record is stamped just after the emulator's send() returned, which may be a moment
+  // after this client already read the bytes: wait (bounded) for the stamp.
+  std::vector<SickSentTelegram> recs;
   const SickSentTelegram* rec = nullptr;
-  for (const auto& r : recs) {
-    if (r.obstacle) {
-      rec = &r;
-      break;
+  for (int i = 0; i < 200; ++i) {
+    recs = (*emu)->sent_since(seq);
+    rec = nullptr;
+    for (const auto& r : recs) {
+      if (r.obstacle) {
+        rec = &r;
+        break;
+      }
     }
+    if (rec != nullptr && rec->last_byte_ns != 0) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   ASSERT_NE(rec, nullptr);
   EXPECT_EQ(rec->scan_counter, shown->first);
   EXPECT_GT(rec->last_byte_ns, set_ns);
-  EXPECT_LE(rec->last_byte_ns, seen_ns);  // written before this client had read all of it
   EXPECT_GT(rec->last_byte_ns, rec->first_beam_ns);
   for (const auto& r : recs) {
     if (r.sequence < rec->sequence) {
