@@ -108,7 +108,7 @@ std::string render_svg(std::span<const Series> rows, std::string_view title) {
   const int lo_exp = range.first;
   const int hi_exp = range.second;
   constexpr int kBinsPerDecade = 20;
-  constexpr double kLeft = 280.0, kPlotW = 700.0, kRowH = 80.0, kTop = 50.0, kRight = 20.0;
+  constexpr double kLeft = 280.0, kPlotW = 700.0, kRowH = 80.0, kTop = 50.0, kRight = 40.0;
   const double width = kLeft + kPlotW + kRight;
   const double height =
       kTop + kRowH * static_cast<double>(std::max<std::size_t>(1, rows.size())) + 40.0;
