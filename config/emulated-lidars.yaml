@@ -57,12 +57,3 @@ sensors:
 
 inputs:
   odometry: {enabled: false}
-
-safety:
-  decision:
-    # Through the real drivers (a 15 Hz TiM polled at its scan rate, fusion at 20 Hz) the data
-    # behind a decision is older than in the simulator: measured here (safetrack-echo --topic
-    # safety, stamp_ns - data_stamp_ns, 236 commands) p50 95 ms, p95 127 ms, max 129 ms. With the
-    # default 0.1 s half the cycles were latency_exceeded (fail-safe). The separation distance must
-    # assume what the pipeline really takes, so T_r is set from that measurement.
-    reaction_time_s: 0.2

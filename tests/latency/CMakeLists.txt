@@ -13,13 +13,13 @@ target_link_libraries(latency_emulator_step_tests PRIVATE safetrack_sick_emulato
 safetrack_target_defaults(latency_emulator_step_tests)
 gtest_discover_tests(latency_emulator_step_tests PROPERTIES LABELS latency TIMEOUT 60)
 
-# The short step test: ~100 steps of ~0.5 s at 15 Hz.
+# The short step test: 200 steps of ~0.57 s at 15 Hz.
 add_test(NAME latency_step_short
-  COMMAND safetrack-latency step --steps 100 --hold-s 0.15 --quiet
+  COMMAND safetrack-latency step --steps 200 --hold-s 0.15 --quiet
           --daemon $<TARGET_FILE:safetrackd>
           --json ${CMAKE_CURRENT_BINARY_DIR}/step_short.json
           --svg ${CMAKE_CURRENT_BINARY_DIR}/step_short.svg)
-set_tests_properties(latency_step_short PROPERTIES LABELS latency TIMEOUT 180
+set_tests_properties(latency_step_short PROPERTIES LABELS latency TIMEOUT 300
   ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml")
 # Under load: a CPU hog on the other core, the daemon's threads SCHED_FIFO (root only: 77 skips).
 add_test(NAME latency_step_short_hog_rt

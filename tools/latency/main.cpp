@@ -112,7 +112,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   step_cmd
       ->add_option("--reaction-time-s", step.reaction_time_s,
-                   "safety.decision.reaction_time_s of the generated config")
+                   "safety.decision.reaction_time_s of the generated config; 0 = the "
+                   "daemon's default")
       ->check(CLI::Range(0.0, 10.0))
       ->capture_default_str();
   step_cmd->add_option("--can-interface", step.can_interface,

@@ -452,8 +452,9 @@ std::string step_config(const StepOptions& o, int domain, std::uint16_t port, in
     c << "  thread: {policy: fifo, priority: 70" << (cpus > 1 ? ", cpus: " + rt_cpu : "") << "}\n";
   }
   c << "safety:\n"
-    << "  decision: {release_hold_s: " << o.release_hold_s
-    << ", reaction_time_s: " << o.reaction_time_s << "}\n";
+    << "  decision: {release_hold_s: " << o.release_hold_s;
+  if (o.reaction_time_s > 0.0) c << ", reaction_time_s: " << o.reaction_time_s;
+  c << "}\n";
   if (!o.can_interface.empty()) {
     c << "  can: {enabled: true, interface: " << o.can_interface << "}\n";
   }
@@ -570,6 +571,11 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop,
   std::size_t commands = 0;
   std::string error;
   dds::SafetyCommandData cmd;
+  struct EarlyStop {
+    std::int64_t taken_ns{0};
+    std::string reason;
+    Stamps stamps;
+  } early;  ///< an obstacle STOP taken while the step's t0 was not known yet
 
   while (!stop.load() && error.empty() && static_cast<int>(steps.size()) < opt.steps) {
     if (opt.spawn && !daemon_child.running()) {
@@ -577,6 +583,19 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop,
               "); its log:\n" + tail_of(log, 3000);
       break;
     }
+    // t0 of the current step: the last-byte time of the first telegram that shows the obstacle.
+    const auto find_t0 = [&] {
+      if (state != State::kWaitStop || cur.t0_ns != 0) return;
+      for (const auto& t : emu->sent_since(seq_at_set)) {
+        if (!t.obstacle) continue;
+        if (t.last_byte_ns != 0) {
+          cur.t0_ns = t.last_byte_ns;
+          cur.scan_counter = t.counter;
+        }
+        break;
+      }
+    };
+    find_t0();
     bool any = false;
     for (;;) {
       auto r = reader->try_take_next(cmd);
@@ -604,6 +623,15 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop,
         case State::kDelay:
           break;
         case State::kWaitStop:
+          // An obstacle STOP taken before t0 is known (before this loop looked it up, or before
+          // the emulator's thread stamped the telegram just after its write returned) is kept
+          // as a candidate and judged once t0 is known, so that it is not passed over for the
+          // next cycle's.
+          if (is_stop && cur.t0_ns == 0 && early.taken_ns == 0 &&
+              (cmd.reason == dds::SafetyReason::kTrack ||
+               cmd.reason == dds::SafetyReason::kStationaryObstacle)) {
+            early = {taken, std::string(dds::to_string(cmd.reason)), to_stamps(cmd.latency, taken)};
+          }
           // The obstacle's STOP: one for its track or as a stationary obstacle. A STOP for
           // another reason (latency exceeded, a stale sensor) is counted, not taken for it.
           if (is_stop && cur.t0_ns != 0 && taken > cur.t0_ns &&
@@ -661,6 +689,7 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop,
       case State::kDelay:
         if (now >= set_at) {
           cur = StepRecord{};
+          early = {};
           cur.index = static_cast<int>(steps.size());
           seq_at_set = emu->next_sequence();
           emu->set_obstacle(true);
@@ -670,15 +699,17 @@ int run_step(const StepOptions& opt, const std::atomic<bool>& stop,
         }
         break;
       case State::kWaitStop: {
-        if (cur.t0_ns == 0) {
-          for (const auto& t : emu->sent_since(seq_at_set)) {
-            if (!t.obstacle) continue;
-            if (t.last_byte_ns != 0) {
-              cur.t0_ns = t.last_byte_ns;
-              cur.scan_counter = t.counter;
-            }
-            break;
+        find_t0();
+        if (cur.t0_ns != 0 && early.taken_ns != 0) {
+          if (early.taken_ns > cur.t0_ns) {  // after the telegram: the step's STOP
+            cur.stop_taken_ns = early.taken_ns;
+            cur.reason = early.reason;
+            cur.stamps = early.stamps;
+            state = State::kHold;
+            hold_until = early.taken_ns + static_cast<std::int64_t>(opt.hold_s * 1e9);
           }
+          early = {};
+          if (state == State::kHold) break;
         }
         const std::int64_t since = cur.t0_ns != 0 ? cur.t0_ns : cur.set_ns;
         if (now - since > static_cast<std::int64_t>(opt.miss_timeout_s * 1e9)) {

@@ -25,9 +25,10 @@ struct StepOptions {
   double release_timeout_s{10.0};  ///< no RUN this long after the obstacle vanished: abort
   double startup_timeout_s{30.0};
   double release_hold_s{0.05};  ///< the generated config's safety.decision.release_hold_s
-  /// The generated config's safety.decision.reaction_time_s: 0.2 s as config/emulated-lidars.yaml
-  /// (with the default 0.1 s a polling pipeline's data is often too old: latency_exceeded).
-  double reaction_time_s{0.2};
+  /// The generated config's safety.decision.reaction_time_s; 0 = the daemon's default (0.1 s).
+  /// Main's polling pipeline (before issue 12) needed 0.2 s: its data was often too old, and the
+  /// latency_exceeded STOPs hid the obstacle's.
+  double reaction_time_s{0.0};
   /// SocketCAN interface (e.g. vcan0): the generated config enables safety.can on it and the
   /// tool reads the safety frames there too (latency to the first STOP frame). Empty: off.
   std::string can_interface;
@@ -52,10 +53,9 @@ struct StepRecord {
   bool missed{false};
   int fail_open{0};  ///< RUN/SLOW commands taken between the first STOP and removal
   int commands_during_hold{0};
-  int other_stops{0};
-  std::int64_t can_stop_ns{0};  ///< the first STOP safety frame after t0 was read (0: none)
-  int can_fail_open{0};  ///< RUN/SLOW frames after that, before removal  ///< STOPs after t0 for
-                         ///< another reason than the obstacle (e.g. latency)
+  int other_stops{0};  ///< STOPs after t0 for another reason than the obstacle (e.g. latency)
+  std::int64_t can_stop_ns{0};   ///< the first STOP safety frame after t0 was read (0: none)
+  int can_fail_open{0};          ///< RUN/SLOW frames after that, before removal
   std::int64_t removed_ns{0};    ///< the obstacle was switched off
   std::int64_t run_taken_ns{0};  ///< the first RUN decided after that was taken (0: none yet)
   std::string reason;            ///< the STOP's reason
