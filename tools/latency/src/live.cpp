@@ -37,8 +37,23 @@ struct TopicStats {
   std::size_t samples{0};
   std::array<std::vector<std::int64_t>, kStageCount> stages;
   std::map<std::string, std::size_t> missing;  ///< stamp name -> samples without it
+  /// Outputs of a cycle that took no new batch (the fallback deadline) carry the stamps of a
+  /// batch an earlier output already reported: only the first output of each batch is its
+  /// latency, the rest (and each sensor's first sample, which may repeat a batch from before
+  /// we listened) are counted here.
+  std::size_t repeated{0};
+  std::map<std::uint32_t, std::int64_t> last_acquired;  ///< per sensor_index
 
-  void add(const Stamps& s) {
+  void add(const dds::LatencyStampsData& l, const Stamps& s) {
+    if (l.acquired_ns != 0) {
+      // The first sample of a sensor may itself repeat a batch from before we listened.
+      auto [it, fresh] = last_acquired.try_emplace(l.sensor_index, l.acquired_ns);
+      if (fresh || l.acquired_ns <= it->second) {
+        ++repeated;
+        return;
+      }
+      it->second = l.acquired_ns;
+    }
     ++samples;
     for (std::size_t i = 0; i < kStageCount; ++i) {
       if (const auto d = stage_duration(s, kStages[i])) stages[i].push_back(*d);
@@ -57,6 +72,11 @@ struct TopicStats {
 
   std::string missing_text() const {
     std::string out;
+    if (repeated > 0) {
+      out += "  " + std::to_string(repeated) +
+             " samples repeated an earlier sample's batch (a cycle without a new batch) or were a "
+             "sensor's first: left out\n";
+    }
     for (const auto& [name, n] : missing) {
       out += "  " + name + " is 0 in " + std::to_string(n) + " of " + std::to_string(samples) +
              " samples\n";
@@ -67,6 +87,7 @@ struct TopicStats {
   nlohmann::json to_json() const {
     nlohmann::json j;
     j["samples"] = samples;
+    j["repeated_batch_samples"] = repeated;
     for (std::size_t i = 0; i < kStageCount; ++i) {
       nlohmann::json s = summary_json(summarize(stages[i]));
       s["label"] = stage_label(kStages[i]);
@@ -133,8 +154,10 @@ int run_live(const LiveOptions& opt, const std::atomic<bool>& stop) {
   dds::SafetyCommandData cmd;
   dds::TracksSample tr(dds::limits::kMaxTracks, dds::limits::kMaxFootprintCells);
   dds::HealthSample hs;
-  TopicStats safety_stats{"safety_command", 0, {}, {}};
-  TopicStats tracks_stats{"tracks", 0, {}, {}};
+  TopicStats safety_stats;
+  safety_stats.topic = "safety_command";
+  TopicStats tracks_stats;
+  tracks_stats.topic = "tracks";
   HealthView hv;
   std::size_t historical = 0;
   const std::int64_t start = mono_now_ns();
@@ -173,7 +196,7 @@ int run_live(const LiveOptions& opt, const std::atomic<bool>& stop) {
         ++historical;
         continue;
       }
-      safety_stats.add(to_stamps(cmd.latency, taken));
+      safety_stats.add(cmd.latency, to_stamps(cmd.latency, taken));
     }
     for (;;) {
       auto r = tracks->try_take_next(tr);
@@ -185,7 +208,7 @@ int run_live(const LiveOptions& opt, const std::atomic<bool>& stop) {
         ++historical;
         continue;
       }
-      tracks_stats.add(to_stamps(l, taken));
+      tracks_stats.add(l, to_stamps(l, taken));
     }
     for (;;) {
       auto r = health->try_take_next(hs);
