@@ -17,9 +17,9 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <ostream>
-#include <regex>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -309,11 +309,16 @@ INSTANTIATE_TEST_SUITE_P(BothLidars, EmulatorRestart,
                            return std::string(info.param == Lidar::kSick ? "Sick" : "Hokuyo");
                          });
 
-/// The number before `what` in an emulator's exit line ("... 412 scans written, ..."), if any.
-std::optional<std::uint64_t> count_before(const std::string& text, const std::string& what) {
-  std::smatch m;
-  if (!std::regex_search(text, m, std::regex("([0-9]+) " + what))) return std::nullopt;
-  return std::stoull(m[1].str());
+/// The number before " `what`" in `text` ("... 412 scans written, ..."), if any. Plain string
+/// search: std::regex trips gcc 12's -Wmaybe-uninitialized in the sanitized -O1 build.
+std::optional<std::uint64_t> count_before(std::string_view text, std::string_view what) {
+  const std::string key = " " + std::string(what);
+  for (std::size_t at = text.find(key); at != std::string_view::npos; at = text.find(key, at + 1)) {
+    std::size_t begin = at;
+    while (begin > 0 && text[begin - 1] >= '0' && text[begin - 1] <= '9') --begin;
+    if (begin < at) return std::stoull(std::string(text.substr(begin, at - begin)));
+  }
+  return std::nullopt;
 }
 
 // Issue 12, "no scan lost, none read late": each lidar at its device's own rate (SICK 15 Hz,
@@ -434,19 +439,21 @@ TEST_F(EmulatedLidarFixture, ScansWithoutARingSlotAreCountedNotLost) {
   const std::string log = stop_daemon();
   for (const Lidar l : {Lidar::kSick, Lidar::kHokuyo}) {
     const std::string name = sensor_name(l);
-    std::smatch m;
-    ASSERT_TRUE(std::regex_search(
-        log, m,
-        std::regex("final: sensor '" + name +
-                   "': ([0-9]+) batches fused.*; ([0-9]+) scan telegrams received, ([0-9]+) "
-                   "superseded in the driver, ([0-9]+) without a ring slot, ([0-9]+) stamps "
-                   "refused")))
-        << log;
-    const std::uint64_t fused = std::stoull(m[1].str());
-    const std::uint64_t telegrams = std::stoull(m[2].str());
-    const std::uint64_t superseded = std::stoull(m[3].str());
-    const std::uint64_t no_slot = std::stoull(m[4].str());
-    std::printf("%s: %s\n", name.c_str(), m[0].str().c_str());
+    const std::string head = "final: sensor '" + name + "': ";
+    const std::size_t at = log.find(head);
+    ASSERT_NE(at, std::string::npos) << log;
+    const std::string_view line = std::string_view(log).substr(
+        at, log.find('\n', at) == std::string::npos ? std::string::npos : log.find('\n', at) - at);
+    const auto count = [&](std::string_view what) {
+      const std::optional<std::uint64_t> n = count_before(line, what);
+      EXPECT_TRUE(n.has_value()) << "no '" << what << "' in: " << line;
+      return n.value_or(0);
+    };
+    const std::uint64_t fused = count("batches fused");
+    const std::uint64_t telegrams = count("scan telegrams received");
+    const std::uint64_t superseded = count("superseded in the driver");
+    const std::uint64_t no_slot = count("without a ring slot");
+    std::printf("%s: %.*s\n", name.c_str(), static_cast<int>(line.size()), line.data());
     EXPECT_EQ(telegrams, written[static_cast<std::size_t>(l)]) << name;
     EXPECT_GT(no_slot, 0U) << name << ": the ring never filled";
     EXPECT_EQ(telegrams, fused + no_slot + 16U) << name;
