@@ -590,10 +590,11 @@ TEST_F(DaemonFixture, BatchesStampedAheadAreRefusedAndSilenceStillStops) {
                    "fault_injection: {future_stamps_sensor: rear_right, future_stamps_s: 1000000,\n"
                    "  future_stamps_after_s: 1.5, future_stamps_for_s: 1,\n"
                    "  silence_sensor: rear_right, silence_sensor_after_s: 2.5}\n");
-  // 20 commands a second: 120 cover the start, the second stamped ahead and 2.5 s of silence.
-  const Heard heard = run_and_listen(config, robot, domain, 120, 10);
+  // A command every cycle (about 45/s on two 15 Hz lidars, 20-35/s once one is silent): 250
+  // cover the start, the second stamped ahead and a few seconds of silence.
+  const Heard heard = run_and_listen(config, robot, domain, 250, 10);
   const auto& commands = heard.commands;
-  ASSERT_EQ(commands.size(), 120U);
+  ASSERT_EQ(commands.size(), 250U);
   const auto first_stale = std::find_if(commands.begin(), commands.end(), [](const auto& c) {
     return c.at("reason") == "sensor_stale";
   });
@@ -618,9 +619,11 @@ TEST_F(DaemonFixture, ReleaseHoldAfterARecoveredSensorNamesTheCause) {
       write_config(robot, domain,
                    "fault_injection: {future_stamps_sensor: rear_right, future_stamps_s: 1000000,\n"
                    "  future_stamps_after_s: 1.5, future_stamps_for_s: 1}\n");
-  const Heard heard = run_and_listen(config, robot, domain, 100, 1);
+  // Commands come with every cycle (about 45/s on two 15 Hz lidars, not 20): 250 reach past the
+  // fault's end at 2.5 s and the 0.5 s release hold after it.
+  const Heard heard = run_and_listen(config, robot, domain, 250, 1);
   const auto& commands = heard.commands;
-  ASSERT_EQ(commands.size(), 100U);
+  ASSERT_EQ(commands.size(), 250U);
   const auto last_active = std::find_if(commands.rbegin(), commands.rend(), [](const auto& c) {
     return c.at("reason") == "sensor_stale" &&
            c.at("fault_bits").template get<std::uint32_t>() != 0;
