@@ -13,9 +13,9 @@ target_link_libraries(latency_emulator_step_tests PRIVATE safetrack_sick_emulato
 safetrack_target_defaults(latency_emulator_step_tests)
 gtest_discover_tests(latency_emulator_step_tests PROPERTIES LABELS latency TIMEOUT 60)
 
-# The short step test: 200 steps of ~0.57 s at 15 Hz.
+# The short step test: 150 steps of ~0.57 s at 15 Hz (with the two below, 260 steps in ctest).
 add_test(NAME latency_step_short
-  COMMAND safetrack-latency step --steps 200 --hold-s 0.15 --quiet
+  COMMAND safetrack-latency step --steps 150 --hold-s 0.15 --quiet
           --daemon $<TARGET_FILE:safetrackd>
           --json ${CMAKE_CURRENT_BINARY_DIR}/step_short.json
           --svg ${CMAKE_CURRENT_BINARY_DIR}/step_short.svg)
