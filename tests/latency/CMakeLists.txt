@@ -13,9 +13,11 @@ target_link_libraries(latency_emulator_step_tests PRIVATE safetrack_sick_emulato
 safetrack_target_defaults(latency_emulator_step_tests)
 gtest_discover_tests(latency_emulator_step_tests PROPERTIES LABELS latency TIMEOUT 60)
 
+# Each step test its own --robot-id: the rings in /dev/shm are named after it, and ctest runs
+# them side by side.
 # The short step test: 150 steps of ~0.57 s at 15 Hz (with the two below, 260 steps in ctest).
 add_test(NAME latency_step_short
-  COMMAND safetrack-latency step --steps 150 --hold-s 0.15 --quiet
+  COMMAND safetrack-latency step --steps 150 --hold-s 0.15 --quiet --robot-id latency_short
           --daemon $<TARGET_FILE:safetrackd>
           --json ${CMAKE_CURRENT_BINARY_DIR}/step_short.json
           --svg ${CMAKE_CURRENT_BINARY_DIR}/step_short.svg)
@@ -24,6 +26,7 @@ set_tests_properties(latency_step_short PROPERTIES LABELS latency TIMEOUT 300
 # Under load: a CPU hog on the other core, the daemon's threads SCHED_FIFO (root only: 77 skips).
 add_test(NAME latency_step_short_hog_rt
   COMMAND safetrack-latency step --steps 50 --hold-s 0.15 --quiet --cpu-hog --rt
+          --robot-id latency_hog_rt
           --daemon $<TARGET_FILE:safetrackd>
           --json ${CMAKE_CURRENT_BINARY_DIR}/step_short_hog_rt.json)
 set_tests_properties(latency_step_short_hog_rt PROPERTIES LABELS latency TIMEOUT 180
@@ -32,6 +35,7 @@ set_tests_properties(latency_step_short_hog_rt PROPERTIES LABELS latency TIMEOUT
 # The same through the Hokuyo driver (UTM-30LX-EW emulator, 40 Hz).
 add_test(NAME latency_step_short_hokuyo
   COMMAND safetrack-latency step --lidar hokuyo --steps 60 --hold-s 0.15 --quiet
+          --robot-id latency_hokuyo
           --daemon $<TARGET_FILE:safetrackd>)
 set_tests_properties(latency_step_short_hokuyo PROPERTIES LABELS latency TIMEOUT 120
   ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml")
