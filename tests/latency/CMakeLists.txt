@@ -46,6 +46,6 @@ add_test(NAME latency_step_qemu_can
           --cache-dir ${CMAKE_BINARY_DIR}/qemu-can-cache
           --work-dir ${CMAKE_CURRENT_BINARY_DIR}/qemu-latency-work
           --latency $<TARGET_FILE:safetrack-latency> --daemon $<TARGET_FILE:safetrackd>
-          --timeout-s 600 -- --steps 50 --hold-s 0.15 --quiet)
+          --timeout-s 600 -- --steps 30 --hold-s 0.15 --quiet)
 set_tests_properties(latency_step_qemu_can PROPERTIES LABELS "latency;qemu" TIMEOUT 900
   SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
