@@ -840,11 +840,7 @@ void Daemon::fusion_loop() {
   while (!stop_requested_.load(std::memory_order_relaxed)) {
     if (previous_start_ns != 0) {
       // The minimum spacing: batches committed meanwhile wait for the next start (together).
-      const MonoTimeNs earliest = previous_start_ns + spacing_ns;
-      const timespec ts{static_cast<time_t>(earliest / 1'000'000'000),
-                        static_cast<long>(earliest % 1'000'000'000)};
-      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-      }
+      sleep_until_ns(previous_start_ns + spacing_ns);
     }
     // The one bounded wait: a commit to any ring, or the fallback deadline.
     (void)waits.wait_until(fallback_deadline_ns);
@@ -863,11 +859,7 @@ void Daemon::fusion_loop() {
     if (stall_after_s > 0.0 && 1e-9 * static_cast<double>(now - epoch_ns_) > stall_after_s) {
       // Fault injection: the loop keeps running but never beats again (and, with batches
       // pending, must not spin: one fallback period per round).
-      const MonoTimeNs until = now + period_ns;
-      const timespec ts{static_cast<time_t>(until / 1'000'000'000),
-                        static_cast<long>(until % 1'000'000'000)};
-      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-      }
+      sleep_until_ns(now + period_ns);
       continue;
     }
 

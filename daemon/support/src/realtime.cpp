@@ -162,12 +162,16 @@ PeriodicTimer::PeriodicTimer(std::chrono::nanoseconds period, MonoTimeNs start_n
       start_ns_(start_ns),
       next_ns_(start_ns + period_ns_) {}
 
-std::uint64_t PeriodicTimer::wait_next() {
+void sleep_until_ns(MonoTimeNs deadline_ns) {
   timespec deadline{};
-  deadline.tv_sec = static_cast<std::time_t>(next_ns_ / 1'000'000'000);
-  deadline.tv_nsec = static_cast<long>(next_ns_ % 1'000'000'000);
+  deadline.tv_sec = static_cast<std::time_t>(deadline_ns / 1'000'000'000);
+  deadline.tv_nsec = static_cast<long>(deadline_ns % 1'000'000'000);
   while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &deadline, nullptr) == EINTR) {
   }
+}
+
+std::uint64_t PeriodicTimer::wait_next() {
+  sleep_until_ns(next_ns_);
   const MonoTimeNs now = mono_now_ns();
   const std::uint64_t missed =
       now > next_ns_ ? static_cast<std::uint64_t>((now - next_ns_) / period_ns_) : 0U;

@@ -39,6 +39,10 @@ std::optional<std::string> lock_memory(
 /// Touches `bytes` of the calling thread's stack (call at the start of each real-time thread).
 void prefault_stack(std::size_t bytes = kDefaultPrefaultStackBytes);
 
+/// Sleeps until the absolute CLOCK_MONOTONIC time `deadline_ns` (returns at once when it has
+/// passed; an interrupting signal does not cut the sleep short).
+void sleep_until_ns(MonoTimeNs deadline_ns);
+
 /// A periodic schedule on absolute CLOCK_MONOTONIC deadlines (clock_nanosleep TIMER_ABSTIME),
 /// so that the loop's own run time does not shift later cycles. Deadlines are always
 /// start + k * period; a cycle that overran skips the deadlines it missed.
