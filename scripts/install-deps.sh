@@ -15,6 +15,7 @@ packages=(
   libfreenect-dev libfreenect-bin
   libgtest-dev libgmock-dev libbenchmark-dev libboost-dev
   qemu-system-x86 busybox-static can-utils        # the CAN test boots a real kernel with vcan
+  librosbag-storage-dev unzip                    # safetrack-replay/-eval read ROS 1 bags (no ROS runtime)
 )
 
 missing=()
