@@ -1292,6 +1292,9 @@ void Daemon::publisher_loop() {
         d.sensor_mask = t.sensor_mask;
         d.age_s = 1e-9 * static_cast<double>(latest.header.stamp_ns - t.first_seen_ns);
         d.state = to_dds(t.state);
+        d.static_background = t.static_background;
+        d.dynamic_candidate = t.dynamic_candidate;
+        d.structure_id = t.structure_id;
         for (std::uint32_t k = 0; k < t.footprint_count; ++k) {
           const GridCell& c = latest.cells[t.footprint_first + k];
           cells[k] = {c.ix, c.iy};

@@ -69,6 +69,9 @@ void fill_tracks(dds::TracksSample& s, std::uint64_t k) {
     t.covariance[0] = 0.01;
     t.covariance[5] = 0.01;
     t.is_moving = j != 0;
+    t.dynamic_candidate = j == 1;
+    t.static_background = j == 2;
+    t.structure_id = j == 2 ? 7 : 0;
     t.height_max_m = 1.7;
     t.sensor_mask = 1;
     t.state = dds::TrackState::kConfirmed;

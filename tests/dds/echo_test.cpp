@@ -88,6 +88,9 @@ TEST_F(EchoTest, TracksFromAnotherProcessArriveAsJsonLines) {
       EXPECT_DOUBLE_EQ(tr.at("vy_mps").get<double>(), 0.2);
       EXPECT_EQ(tr.at("state"), "confirmed");
       EXPECT_EQ(tr.at("is_moving").get<bool>(), t != 0);
+      EXPECT_EQ(tr.at("dynamic_candidate").get<bool>(), t == 1);
+      EXPECT_EQ(tr.at("static_background").get<bool>(), t == 2);
+      EXPECT_EQ(tr.at("structure_id").get<std::uint64_t>(), t == 2 ? 7U : 0U);
       const int ij = static_cast<int>(t);
       EXPECT_EQ(tr.at("footprint"),
                 json::parse("[[" + std::to_string(ij) + "," + std::to_string(-ij) + "],[" +

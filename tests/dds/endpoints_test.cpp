@@ -59,9 +59,13 @@ TEST_F(EndpointsTest, TracksRoundTripKeepsEveryField) {
   t0.sensor_mask = 0b101;
   t0.age_s = 3.5;
   t0.state = TrackState::kConfirmed;
+  t0.dynamic_candidate = true;
   TrackData t1 = t0;
   t1.id = 9;
   t1.is_moving = false;
+  t1.dynamic_candidate = false;
+  t1.static_background = true;
+  t1.structure_id = 5;
   t1.state = TrackState::kCoasting;
   t1.covariance = covariance_pattern(2.0);
   ASSERT_TRUE(in.add_track(t0, fp0));
@@ -90,12 +94,18 @@ TEST_F(EndpointsTest, TracksRoundTripKeepsEveryField) {
   EXPECT_EQ(r0.sensor_mask, 0b101U);
   EXPECT_DOUBLE_EQ(r0.age_s, 3.5);
   EXPECT_EQ(r0.state, TrackState::kConfirmed);
+  EXPECT_TRUE(r0.dynamic_candidate);
+  EXPECT_FALSE(r0.static_background);
+  EXPECT_EQ(r0.structure_id, 0U);
   ASSERT_EQ(out.footprint(0).size(), 3U);
   EXPECT_TRUE(std::equal(fp0.begin(), fp0.end(), out.footprint(0).begin()));
   const TrackData r1 = out.track(1);
   EXPECT_EQ(r1.id, 9U);
   EXPECT_FALSE(r1.is_moving);
   EXPECT_EQ(r1.state, TrackState::kCoasting);
+  EXPECT_FALSE(r1.dynamic_candidate);
+  EXPECT_TRUE(r1.static_background);
+  EXPECT_EQ(r1.structure_id, 5U);
   EXPECT_EQ(r1.covariance, covariance_pattern(2.0));
   EXPECT_TRUE(out.footprint(1).empty());
 }

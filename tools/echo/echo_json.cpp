@@ -53,6 +53,9 @@ json to_json(const dds::TracksSample& s) {
                       {"sensor_mask", t.sensor_mask},
                       {"age_s", t.age_s},
                       {"state", str(dds::to_string(t.state))},
+                      {"static_background", t.static_background},
+                      {"dynamic_candidate", t.dynamic_candidate},
+                      {"structure_id", t.structure_id},
                       {"footprint", std::move(footprint)}});
   }
   const dds::GridGeometry g = s.grid();

@@ -78,6 +78,9 @@ bool TracksSample::add_track(const TrackData& track,
   t.sensor_mask = track.sensor_mask;
   t.age_s = track.age_s;
   t.state = static_cast<safetrack_TrackState>(track.state);
+  t.static_background = track.static_background;
+  t.dynamic_candidate = track.dynamic_candidate;
+  t.structure_id = track.structure_id;
   t.footprint_offset = static_cast<std::uint32_t>(cells_used);
   t.footprint_count = static_cast<std::uint32_t>(footprint.size());
   std::copy(footprint.begin(), footprint.end(), s.cells.begin() + static_cast<long>(cells_used));
@@ -126,6 +129,9 @@ TrackData TracksSample::track(std::size_t i) const noexcept {
   d.sensor_mask = t.sensor_mask;
   d.age_s = t.age_s;
   d.state = static_cast<TrackState>(t.state);
+  d.static_background = t.static_background;
+  d.dynamic_candidate = t.dynamic_candidate;
+  d.structure_id = t.structure_id;
   return d;
 }
 

@@ -113,6 +113,9 @@ struct TrackData {
   std::uint32_t sensor_mask{0};  ///< bit i = configured sensor i measured it this cycle
   double age_s{0.0};             ///< time since creation [s]
   TrackState state{TrackState::kTentative};
+  bool static_background{false};  ///< part of the long-lived static scene
+  bool dynamic_candidate{false};  ///< has moved, or person-sized and not background
+  std::uint64_t structure_id{0};  ///< shared by the parts of one static structure; 0 none
 };
 
 /// Builder and reader destination for topic safetrack/tracks.
