@@ -1,5 +1,6 @@
 #include "safetrack/core/tracker.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -463,25 +464,21 @@ void Tracker::absorb_fragments(const Clustering& clustering) {
   };
 
   // Duplicates: two small tracks, measured side by side with similar velocities for
-  // duplicate_merge_cycles cycles while one of them moves and neither is known to stand still,
-  // are one object (the two feet of a person); the younger one joins the older one.
+  // duplicate_merge_cycles cycles, moving or standing, are one object (the two legs of a
+  // person); the younger one joins the older one.
   if (params_.duplicate_merge_cycles > 0) {
     const double max_dv = params_.duplicate_max_speed_difference_mps;
     const double radius = params_.duplicate_radius_m;
-    auto known_static = [&](std::uint32_t ti) {
-      return tracks_[ti].velocity_converged && !tracks_[ti].is_moving;
-    };
     for (std::uint32_t k = 0; k < small_tracks_.size(); ++k) {
       const std::uint32_t ti = small_tracks_[k];
       Internal& in = internal_[ti];
       const Eigen::Vector2d p = in.kf.x.head<2>();
       double best_d = radius;
       std::int32_t best = -1;
-      if (!known_static(ti)) {
+      {
         birth_index_.radius_search(p.x(), p.y(), radius + 2.0 * max_extent, [&](std::uint32_t j) {
           const std::uint32_t tj = small_tracks_[j];
-          if (tj == ti || known_static(tj)) return;
-          if (!tracks_[ti].is_moving && !tracks_[tj].is_moving) return;
+          if (tj == ti) return;
           const Internal& other = internal_[tj];
           if ((other.kf.x.tail<2>() - in.kf.x.tail<2>()).norm() > max_dv) return;
           const double d = (other.kf.x.head<2>() - p).norm();
@@ -676,7 +673,7 @@ void Tracker::start_track(std::span<const GridCell> cells, const ObjectFeatures&
   ++counters_.created;
 }
 
-double Tracker::record_and_displacement(Internal& in, MonoTimeNs stamp_ns) const {
+Eigen::Vector2d Tracker::record_and_displacement(Internal& in, MonoTimeNs stamp_ns) const {
   const Eigen::Vector2d p = in.kf.x.head<2>();
   const auto window_ns = static_cast<MonoTimeNs>(params_.moving_window_s * 1e9);
   const MonoTimeNs spacing = window_ns / static_cast<MonoTimeNs>(kHistory - 2);
@@ -696,12 +693,13 @@ double Tracker::record_and_displacement(Internal& in, MonoTimeNs stamp_ns) const
       break;
     }
   }
-  return (p - in.history[anchor]).norm();
+  return p - in.history[anchor];
 }
 
 void Tracker::classify(Track& t, Internal& in, MonoTimeNs stamp_ns) const {
   const bool evidence = params_.moving_min_displacement_m > 0.0;
-  const double displacement = evidence ? record_and_displacement(in, stamp_ns) : 0.0;
+  Eigen::Vector2d moved =
+      evidence ? record_and_displacement(in, stamp_ns) : Eigen::Vector2d::Zero();
   const Eigen::Matrix2d Pvv = in.kf.P.bottomRightCorner<2, 2>();
   const double sigma_max = std::sqrt(std::max(largest_eigenvalue(Pvv), 0.0));
   t.velocity_converged = sigma_max <= params_.velocity_converged_sigma_mps;
@@ -709,7 +707,27 @@ void Tracker::classify(Track& t, Internal& in, MonoTimeNs stamp_ns) const {
     if (!t.velocity_converged) return;  // keep the classification until the velocity is known
     in.reclassify_after_reset = false;
   }
-  const Eigen::Vector2d v = in.kf.x.tail<2>();
+  Eigen::Vector2d v = in.kf.x.tail<2>();
+  // A long straight edge (a wall seen over a stretch) shows no motion along itself: as the
+  // robot passes, the visible part grows at one end and shrinks at the other, and the shape's
+  // position slides along it. Only the motion across the edge is evidence.
+  if (params_.straight_edge_sigma_m > 0.0 && t.footprint_count > 2) {
+    Eigen::Vector2d mean;
+    Eigen::Matrix2d spread;
+    centroid_and_spread(
+        std::span<const GridCell>(shape_cells_).subspan(t.footprint_first, t.footprint_count), mean,
+        spread);
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> axes(spread);
+    const double along = axes.eigenvalues()(1);
+    const double across = std::max(axes.eigenvalues()(0), 0.0);
+    if (along > params_.straight_edge_sigma_m * params_.straight_edge_sigma_m &&
+        along > kStraightEdgeRatio * kStraightEdgeRatio * across) {
+      const Eigen::Vector2d n = axes.eigenvectors().col(0);  // across the edge
+      v = v.dot(n) * n;
+      moved = moved.dot(n) * n;
+    }
+  }
+  const double displacement = moved.norm();
   const double speed = v.norm();
   const double speed_sigma =
       speed > 1e-9 ? std::sqrt(std::max(v.dot(Pvv * v), 0.0)) / speed : sigma_max;

@@ -708,6 +708,73 @@ TEST_F(TrackerFixture, FeetStartOneTrackAndDuplicatesAreMerged) {
   EXPECT_EQ(tracker_->tracks().size(), 2U);
 }
 
+// The two legs of a person who stands still, seen as two tracks (born apart: one leg was hidden
+// at first), become one track: side by side with the same velocity for duplicate_merge_cycles,
+// moving or not. Before, only pairs of which one moved were merged, so a standing person kept
+// two ids (two tracks on one label) for as long as they stood.
+TEST_F(TrackerFixture, StandingLegsBornApartBecomeOneTrack) {
+  TrackerParams p;
+  p.birth_group_radius_m = 0.0;  // born as two tracks
+  p.fragment_gap_m = 0.0;
+  reset(p);
+  for (int k = 0; k < 60; ++k) cycle({{40, 50, 41, 51}, {40, 54, 41, 55}});  // 0.2 m gap
+  ASSERT_EQ(tracker_->tracks().size(), 1U);
+  EXPECT_GE(tracker_->counters().duplicates_merged, 1U);
+  EXPECT_EQ(tracker_->footprint(tracker_->tracks()[0]).size(), 8U);  // both legs' cells
+  p.duplicate_merge_cycles = 0;
+  reset(p);
+  for (int k = 0; k < 60; ++k) cycle({{40, 50, 41, 51}, {40, 54, 41, 55}});
+  EXPECT_EQ(tracker_->tracks().size(), 2U);
+}
+
+// A walker hidden for half a second who reappears 0.8 m off the constant-velocity prediction
+// (it turned while hidden) keeps the id, and no second track is born beside the coasting one
+// (a ghost): a coasting walker's grown uncertainty keeps it within the association gate.
+TEST_F(TrackerFixture, HiddenWalkerReappearingOffItsPredictionKeepsTheIdWithoutAGhost) {
+  double x = -3.0;
+  for (int k = 0; k < 30; ++k, x += 0.05) cycle({square_at(x, 0.0, 2)});  // 1 m/s along +x
+  ASSERT_EQ(tracker_->tracks().size(), 1U);
+  ASSERT_TRUE(tracker_->tracks()[0].is_moving);
+  const std::uint64_t id = tracker_->tracks()[0].id;
+  for (int k = 0; k < 10; ++k, x += 0.05) cycle({});
+  std::set<std::uint64_t> ids;
+  for (int k = 0; k < 10; ++k, x += 0.05) {
+    cycle({square_at(x, 0.8, 2)});
+    for (const Track& t : tracker_->tracks()) ids.insert(t.id);
+  }
+  EXPECT_EQ(ids, std::set<std::uint64_t>{id});
+}
+
+// A wall seen over a stretch while the robot passes it: its visible part grows at one end and
+// shrinks at the other, so the shape's centroid slides along it at the robot's speed. That is no
+// evidence of motion (on a real recording walls were flagged moving in 220 frames); only the
+// motion across a straight edge counts. A bar that really moves across itself is moving.
+TEST_F(TrackerFixture, AWallWhoseVisiblePartSlidesAlongItIsNotMovingButABarMovingAcrossIs) {
+  auto run = [&](double straight_edge_sigma_m) {
+    TrackerParams p;
+    p.straight_edge_sigma_m = straight_edge_sigma_m;
+    reset(p);
+    int moving_cycles = 0;
+    for (int k = 0; k < 80; ++k) {
+      const int x0 = 10 + k / 2;  // 1 m/s along the wall, 1.5 m of it visible
+      cycle({{x0, 60, x0 + 14, 60}});
+      for (const Track& t : tracker_->tracks()) moving_cycles += t.is_moving ? 1 : 0;
+    }
+    return moving_cycles;
+  };
+  EXPECT_EQ(run(TrackerParams{}.straight_edge_sigma_m), 0);
+  EXPECT_GT(run(0.0), 0) << "without the rule the sliding wall is classified moving";
+
+  reset(TrackerParams{});
+  bool moving = false;
+  for (int k = 0; k < 40; ++k) {
+    const int y = 20 + k / 2;  // 1 m/s across its long axis
+    cycle({{30, y, 44, y}});
+    moving = moving || (tracker_->tracks().size() == 1 && tracker_->tracks()[0].is_moving);
+  }
+  EXPECT_TRUE(moving);
+}
+
 // Every parameter is described to the archive (YAML, validation, parameter table), and every
 // default lies within its documented bounds.
 /// Visits a Params struct: counts fields and nested structs, collects defaults outside bounds.
@@ -735,7 +802,7 @@ TEST(TrackerParams, DefaultsLieWithinTheirBounds) {
   TrackerParams p;
   p.serialize(checker);
   EXPECT_EQ(checker.nested_structs, 3);
-  EXPECT_EQ(checker.fields, 43);
+  EXPECT_EQ(checker.fields, 44);
   EXPECT_TRUE(checker.outside.empty()) << (checker.outside.empty() ? "" : checker.outside[0]);
 }
 

@@ -29,10 +29,12 @@
 //     cells are part of the predicted shape and the composite forms;
 //   - unexplained fragments within birth_group_radius_m of each other start one track;
 //   - two small tracks within duplicate_radius_m with velocities within
-//     duplicate_max_speed_difference_mps, one of them moving and neither converged-stationary,
-//     for duplicate_merge_cycles cycles in a row: the younger joins the older (deleted, counted).
-//   Stationary objects never merge; two people walking shoulder to shoulder may (their cells stay
-//   in the footprint).
+//     duplicate_max_speed_difference_mps, for duplicate_merge_cycles cycles in a row, moving or
+//     not: the younger joins the older (deleted, counted). The legs of a person who stands
+//     still are one object as much as those of a walker (on a real recording, a standing
+//     person born as two leg tracks kept two ids for as long as they stood). Two people walking
+//     shoulder to shoulder, or two chair legs, may become one track: their cells stay in the
+//     footprint, so the safety decision sees all of them.
 //
 // Track management:
 //   tentative --confirm_hits consecutive hits--> confirmed --miss--> coasting --hit--> confirmed
@@ -98,6 +100,7 @@ struct TrackerParams {
   double moving_sigma_factor{2.0};   ///< speed must exceed this many of its std deviations [1]
   double moving_min_displacement_m{0.4};  ///< and the position must have moved this far [m]
   double moving_window_s{1.0};            ///< ... from where it was this long ago (or at birth) [s]
+  double straight_edge_sigma_m{0.3};      ///< longer straight shapes: only motion across counts [m]
   double velocity_converged_sigma_mps{0.5};  ///< velocity sigma (largest axis) of "converged"
   int max_skipped_stamps{10};                ///< then a stamp behind the last is the new time base
   double max_ego_speed_mps{3.0};             ///< fastest plausible robot translation [m/s]
@@ -138,6 +141,12 @@ struct TrackerParams {
       "0 = off [m]");
     a("moving_window_s", moving_window_s, Bounds{0.0, 60.0, Bounds::kOpenMin},
       "the displacement of moving_min_displacement_m is measured over at most this time [s]");
+    a("straight_edge_sigma_m", straight_edge_sigma_m, Bounds{0.0, 10.0},
+      "a footprint whose spread along its main axis exceeds this standard deviation (0.3 m: a "
+      "straight segment of about 1 m, longer than a person's pair of legs) and is 4 times its "
+      "spread across is a straight edge: only the velocity and displacement across it count as "
+      "evidence of moving (a wall's visible part slides along it as the robot passes); the "
+      "filter's velocity is not changed; 0 = off [m]");
     a("velocity_converged_sigma_mps", velocity_converged_sigma_mps,
       Bounds{0.0, 10.0, Bounds::kOpenMin},
       "velocity standard deviation (largest axis) below which the velocity counts as converged "
@@ -165,8 +174,8 @@ struct TrackerParams {
       "of a person); 0 = off [m]");
     a("duplicate_merge_cycles", duplicate_merge_cycles, Bounds{0, 1000},
       "two small tracks measured within duplicate_radius_m of each other with velocities within "
-      "duplicate_max_speed_difference_mps, one moving and neither known to stand still, for "
-      "this many consecutive cycles are one object: the younger joins the older (the two feet "
+      "duplicate_max_speed_difference_mps, moving or standing, for this many consecutive "
+      "cycles are one object: the younger joins the older (the two feet "
       "of a person); 0 = off");
     a("duplicate_radius_m", duplicate_radius_m, Bounds{0.0, 5.0},
       "largest distance between the positions of two tracks that may be duplicates [m]");
@@ -287,6 +296,8 @@ class Tracker {
   /// Past positions for the moving evidence (current frame): a ring of kHistory samples, at
   /// least moving_window_s / (kHistory - 2) apart, so the one moving_window_s ago is kept.
   static constexpr std::size_t kHistory = 8;
+  /// Main-axis to cross-axis standard deviation ratio of a straight edge (straight_edge_sigma_m).
+  static constexpr double kStraightEdgeRatio = 4.0;
   struct Internal {
     CvState kf;
     std::array<Eigen::Vector2d, kHistory> history{};  ///< current frame [m]
@@ -313,9 +324,9 @@ class Tracker {
   void start_track(std::span<const GridCell> cells, const ObjectFeatures& features,
                    MonoTimeNs stamp_ns, std::uint8_t measured_by);
   void classify(Track& t, Internal& in, MonoTimeNs stamp_ns) const;
-  /// Records the position for the moving evidence; returns the displacement from the anchor
+  /// Records the position for the moving evidence; returns the displacement vector from the anchor
   /// (where the track was moving_window_s ago, or its oldest sample) [m].
-  double record_and_displacement(Internal& in, MonoTimeNs stamp_ns) const;
+  Eigen::Vector2d record_and_displacement(Internal& in, MonoTimeNs stamp_ns) const;
   void centroid_and_spread(std::span<const GridCell> cells, Eigen::Vector2d& mean,
                            Eigen::Matrix2d& spread) const;
 
