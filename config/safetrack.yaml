@@ -62,6 +62,7 @@ fusion:
     moving_sigma_factor: 2  # to become moving, the speed must also exceed this many ..., [0, 100] 1
     moving_min_displacement_m: 0.4  # to become moving, the position must also have moved this far, [0, 10] m
     moving_window_s: 1  # ... within this time (or since birth), (0, 60] s
+    straight_edge_sigma_m: 0.3  # longer straight footprints: only motion across them counts for moving, [0, 10] m
     velocity_converged_sigma_mps: 0.5  # velocity standard deviation (largest axis) below which ..., (0, 10] m/s
     max_skipped_stamps: 10  # updates whose stamp does not advance are skipped, [1, 100000]
     max_ego_speed_mps: 3  # fastest plausible robot translation, (0, 50] m/s
