@@ -42,18 +42,6 @@ std::string ring_name(std::string_view robot_id, std::string_view channel) {
   return fmt::format("/safetrack.{}.{}", robot_id, channel);
 }
 
-ipc::dds::TrackState to_dds(TrackState s) {
-  switch (s) {
-    case TrackState::kTentative:
-      return ipc::dds::TrackState::kTentative;
-    case TrackState::kConfirmed:
-      return ipc::dds::TrackState::kConfirmed;
-    case TrackState::kCoasting:
-      return ipc::dds::TrackState::kCoasting;
-  }
-  return ipc::dds::TrackState::kTentative;
-}
-
 ipc::dds::SensorState to_dds(SensorVerdict v) {
   switch (v) {
     case SensorVerdict::kOk:
@@ -1279,19 +1267,7 @@ void Daemon::publisher_loop() {
       tracks.set_close_range_min_distance(latest.header.inputs.close_range_min_distance_m);
       tracks.set_latency(latest.header.latency);
       for (const Track& t : latest.tracks) {
-        ipc::dds::TrackData d;
-        d.id = t.id;
-        d.x_m = t.x_m;
-        d.y_m = t.y_m;
-        d.vx_mps = t.vx_mps;
-        d.vy_mps = t.vy_mps;
-        d.covariance = t.covariance;
-        d.is_moving = t.is_moving;
-        d.height_min_m = t.min_z_m;
-        d.height_max_m = t.max_z_m;
-        d.sensor_mask = t.sensor_mask;
-        d.age_s = 1e-9 * static_cast<double>(latest.header.stamp_ns - t.first_seen_ns);
-        d.state = to_dds(t.state);
+        const ipc::dds::TrackData d = to_track_data(t, latest.header.stamp_ns);
         for (std::uint32_t k = 0; k < t.footprint_count; ++k) {
           const GridCell& c = latest.cells[t.footprint_first + k];
           cells[k] = {c.ix, c.iy};

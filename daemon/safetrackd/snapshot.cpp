@@ -19,4 +19,37 @@ bool decode_snapshot(std::span<const std::byte> bytes, SnapshotView& out) {
   return true;
 }
 
+namespace {
+
+ipc::dds::TrackState to_dds(TrackState s) {
+  switch (s) {
+    case TrackState::kTentative:
+      return ipc::dds::TrackState::kTentative;
+    case TrackState::kConfirmed:
+      return ipc::dds::TrackState::kConfirmed;
+    case TrackState::kCoasting:
+      return ipc::dds::TrackState::kCoasting;
+  }
+  return ipc::dds::TrackState::kTentative;
+}
+
+}  // namespace
+
+ipc::dds::TrackData to_track_data(const Track& t, MonoTimeNs stamp_ns) {
+  ipc::dds::TrackData d;
+  d.id = t.id;
+  d.x_m = t.x_m;
+  d.y_m = t.y_m;
+  d.vx_mps = t.vx_mps;
+  d.vy_mps = t.vy_mps;
+  d.covariance = t.covariance;
+  d.is_moving = t.is_moving;
+  d.height_min_m = t.min_z_m;
+  d.height_max_m = t.max_z_m;
+  d.sensor_mask = t.sensor_mask;
+  d.age_s = 1e-9 * static_cast<double>(stamp_ns - t.first_seen_ns);
+  d.state = to_dds(t.state);
+  return d;
+}
+
 }  // namespace safetrack::daemon

@@ -131,6 +131,10 @@ struct SnapshotView {
 /// Checks the sizes in the header against the byte count before handing out views.
 bool decode_snapshot(std::span<const std::byte> bytes, SnapshotView& out);
 
+/// A track as the tracks topic carries it (footprint cells apart), at output stamp `stamp_ns`.
+/// The publisher and safetrack-replay both use it, so the two outputs cannot drift apart.
+ipc::dds::TrackData to_track_data(const Track& t, MonoTimeNs stamp_ns);
+
 }  // namespace safetrack::daemon
 
 namespace safetrack::daemon {
