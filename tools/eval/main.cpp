@@ -30,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "rosbag_cli.hpp"
 #include "safetrack/drivers/sim/sim_world.hpp"
 #include "safetrack/eval/evaluation.hpp"
 
@@ -67,6 +68,7 @@ int main(int argc, char** argv) {
   bool no_alignment = false;
   bool no_composites = false;
   bool no_splits = false;
+  safetrack::eval::RosbagEvalOptions rosbag;
 
   app.add_flag("--in-process", in_process,
                "run the scenarios through the pipeline(s) in this process");
@@ -111,7 +113,26 @@ int main(int argc, char** argv) {
   app.add_option("--skip-s", params.skip_s, "frames before this scenario time are not scored [s]")
       ->check(CLI::NonNegativeNumber);
   app.add_flag("--json", json, "print JSON instead of the table");
+  // A real recording (docs/EVALUATION.md, "Real recordings").
+  safetrack::replay::add_replay_options(app, rosbag.replay, "--rosbag", false);
+  app.add_option("--gt-topic", rosbag.gt_topic, "--rosbag: leg_tracker/Person labels");
+  app.add_option("--filter", rosbag.filter,
+                 "--rosbag: tracks scored: all, moving, dynamic_candidate, or every (one row each)")
+      ->check(CLI::IsMember({"all", "moving", "dynamic_candidate", "every"}));
+  app.add_option("--tracks-out", rosbag.tracks_out, "--rosbag: keep the replay's tracks (JSONL)");
+  app.add_option("--sector-deg", rosbag.sector_min_deg, "--rosbag: scored sector start [deg]");
+  app.add_option("--sector-end-deg", rosbag.sector_max_deg, "--rosbag: scored sector end [deg]");
   CLI11_PARSE(app, argc, argv);
+
+  if (!rosbag.replay.bag.empty()) {
+    if (in_process) return fail("--rosbag runs the replay itself: no --in-process");
+    rosbag.tracks_file = tracks_file;
+    rosbag.include_tentative = params.include_tentative;
+    rosbag.json = json;
+    // The benchmark's 0.75 m unless given.
+    if (app.count("--match-distance-m") > 0) rosbag.match_distance_m = params.mot.match_distance_m;
+    return safetrack::eval::run_rosbag_eval(rosbag);
+  }
 
   params.mot.gate = gate == "centre" ? eval::Gate::kCentre : eval::Gate::kFootprint;
   params.mot.matching = matching == "greedy" ? eval::Matching::kGreedy : eval::Matching::kHungarian;

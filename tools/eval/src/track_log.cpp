@@ -74,7 +74,12 @@ Expected<TrackLog, std::string> read_track_log(std::istream& in) {
         lt.id = t.at("id").get<std::uint64_t>();
         lt.x_m = t.at("x_m").get<double>();
         lt.y_m = t.at("y_m").get<double>();
+        lt.vx_mps = t.value("vx_mps", 0.0);
+        lt.vy_mps = t.value("vy_mps", 0.0);
         lt.is_moving = t.value("is_moving", false);
+        if (t.contains("dynamic_candidate")) {
+          lt.dynamic_candidate = t.at("dynamic_candidate").get<bool>();
+        }
         lt.state = state_of(t.value("state", std::string("confirmed")));
         f.tracks.push_back(lt);
       }

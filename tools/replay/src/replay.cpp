@@ -13,10 +13,6 @@ namespace {
 
 constexpr double kDegToRad = std::numbers::pi / 180.0;
 
-double wrap(double a) {
-  return std::atan2(std::sin(a), std::cos(a));
-}
-
 }  // namespace
 
 ReplaySetup setup_from_config(const daemon::Config& config) {
@@ -64,7 +60,7 @@ Pose2D OdometryTimeline::pose_at(std::int64_t t_ns) const {
   const double f =
       static_cast<double>(t_ns - stamps_[k - 1]) / static_cast<double>(stamps_[k] - stamps_[k - 1]);
   return {a.x_m + f * (b.x_m - a.x_m), a.y_m + f * (b.y_m - a.y_m),
-          wrap(a.yaw_rad + f * wrap(b.yaw_rad - a.yaw_rad))};
+          wrap_angle(a.yaw_rad + f * wrap_angle(b.yaw_rad - a.yaw_rad))};
 }
 
 std::int64_t commit_time_ns(const LaserScanMsg& scan) {

@@ -7,11 +7,13 @@
 
 namespace safetrack::replay {
 
-void add_replay_options(CLI::App& app, ReplayOptions& opt) {
-  app.add_option("--bag", opt.bag, "ROS 1 bag")->required()->check(CLI::ExistingFile);
+void add_replay_options(CLI::App& app, ReplayOptions& opt, const std::string& bag_flag,
+                        bool bag_required) {
+  app.add_option(bag_flag, opt.bag, "ROS 1 bag")->required(bag_required)->check(CLI::ExistingFile);
   app.add_option("--scan-topic", opt.scan_topic, "sensor_msgs/LaserScan topic");
   app.add_option("--odom-topic", opt.odom_topic,
-                 "nav_msgs/Odometry topic (the base motion); none: the robot is taken as still");
+                 "nav_msgs/Odometry topic (the base motion); \"none\": the robot is taken as "
+                 "still");
   app.add_option("--config", opt.config,
                  "safetrackd's YAML (fusion block, first SICK/Hokuyo sensor's preprocessing and "
                  "mount); default: the daemon's defaults")
@@ -40,7 +42,7 @@ Expected<LoadedReplay, std::string> load_setup(const ReplayOptions& opt,
   out.setup = setup_from_config(config);
   BagTopics topics;
   topics.scan = opt.scan_topic;
-  topics.odometry = opt.odom_topic;
+  topics.odometry = opt.odom_topic == "none" ? std::string() : opt.odom_topic;
   topics.ground_truth = ground_truth_topic;
   auto bag = read_bag(opt.bag, topics);
   if (!bag) return Unexpected{bag.error()};

@@ -17,15 +17,17 @@ namespace safetrack::replay {
 struct ReplayOptions {
   std::string bag;
   std::string scan_topic{"/scan"};
-  std::string odom_topic;
+  std::string odom_topic{"/odom"};  ///< "none": no odometry
   std::string config;
   bool mount_from_tf{false};
   std::vector<double> mount;  ///< x y z yaw_deg
   std::string base_frame{"base_link"};
 };
 
-/// Adds --bag, --scan-topic, --odom-topic, --config, --mount-from-tf, --mount, --base-frame.
-void add_replay_options(CLI::App& app, ReplayOptions& opt);
+/// Adds `bag_flag` (the bag; required when `bag_required`), --scan-topic, --odom-topic,
+/// --config, --mount-from-tf, --mount, --base-frame.
+void add_replay_options(CLI::App& app, ReplayOptions& opt, const std::string& bag_flag = "--bag",
+                        bool bag_required = true);
 
 /// A bag read and a setup ready to replay.
 struct LoadedReplay {
