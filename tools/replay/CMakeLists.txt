@@ -41,3 +41,9 @@ add_executable(safetrack-replay main.cpp)
 target_link_libraries(safetrack-replay PRIVATE safetrack_replay)
 safetrack_target_defaults(safetrack-replay)
 install(TARGETS safetrack-replay RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# Cuts the tests' real data out of a recording (tests/data/leg_tracker/README.md). Not installed.
+add_executable(safetrack-bag-excerpt excerpt_main.cpp)
+target_link_libraries(safetrack-bag-excerpt PRIVATE safetrack_ros_messages safetrack_rosbag_storage
+                                                    CLI11::CLI11)
+safetrack_target_defaults(safetrack-bag-excerpt)
