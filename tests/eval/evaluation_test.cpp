@@ -236,7 +236,8 @@ class RecordingPipeline final : public TrackingPipeline {
     TrackFrame f;
     f.stamp_ns = stamp_ns;
     for (const Track& t : inner_->tracks()) {
-      f.tracks.push_back(LoggedTrack{t.id, t.x_m, t.y_m, t.is_moving, t.state});
+      f.tracks.push_back(
+          LoggedTrack{t.id, t.x_m, t.y_m, t.is_moving, t.state, t.vx_mps, t.vy_mps, {}});
     }
     frames_.push_back(std::move(f));
   }

@@ -21,12 +21,12 @@ struct LoggedTrack {
   std::uint64_t id{0};
   double x_m{0.0};
   double y_m{0.0};
+  bool is_moving{false};
+  TrackState state{TrackState::kConfirmed};
   double vx_mps{0.0};  ///< 0 when the line has none
   double vy_mps{0.0};
-  bool is_moving{false};
   /// The track's "dynamic_candidate" flag; nothing when the line has no such field.
   std::optional<bool> dynamic_candidate;
-  TrackState state{TrackState::kConfirmed};
 };
 
 struct TrackFrame {
