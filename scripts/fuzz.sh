@@ -29,6 +29,7 @@ fuzzers=(
   "fuzz_urdf         16384  tests/fuzz/urdf/corpus config/robot/*.urdf"
   "fuzz_inputs       8192   tests/fuzz/inputs/corpus"
   "fuzz_depth_frame  8192   tests/fuzz/depth/corpus"
+  "fuzz_ros_messages 8192   tests/fuzz/ros_messages/corpus"
 )
 if [[ -n "${SAFETRACK_FUZZ_TARGETS:-}" ]]; then
   selected=()

@@ -1,16 +1,19 @@
 // safetrack-bag-excerpt: copies a short window of a ROS 1 bag into a small bag, byte for byte
 // (the tests' real data: tests/data/leg_tracker/). Not installed.
 //
-//   safetrack-bag-excerpt --bag IN --out OUT --from-s A --to-s B [--topic T ...]
+//   safetrack-bag-excerpt --bag IN --out OUT --from-s A --to-s B [--topic T ...] [--raw-dir D]
 //
 // Copies every message of the topics recorded between A and B seconds after the first message
 // of the first topic, and from /tf and /tf_static the first message naming each child frame.
+// --raw-dir: also the serialized bytes of the first copied message of each topic, one file each
+// (the fuzz target's seeds, tests/fuzz/ros_messages/corpus).
 #include <CLI/CLI.hpp>
 
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 
 #include <cstdio>
+#include <fstream>
 #include <set>
 #include <vector>
 
@@ -28,6 +31,8 @@ int main(int argc, char** argv) {
   app.add_option("--from-s", from_s);
   app.add_option("--to-s", to_s);
   app.add_option("--topic", topics);
+  std::string raw_dir;
+  app.add_option("--raw-dir", raw_dir);
   CLI11_PARSE(app, argc, argv);
   try {
     rosbag::Bag in(in_file, rosbag::bagmode::Read);
@@ -41,9 +46,21 @@ int main(int argc, char** argv) {
     const ros::Time from = t0 + ros::Duration(from_s);
     const ros::Time to = t0 + ros::Duration(to_s);
     std::size_t copied = 0;
+    std::set<std::string> raw_written;
+    const auto write_raw = [&](const rosbag::MessageInstance& m) {
+      if (raw_dir.empty() || !raw_written.insert(m.getTopic()).second) return;
+      std::vector<std::uint8_t> b(m.size());
+      ros::serialization::OStream s(b.data(), static_cast<std::uint32_t>(b.size()));
+      m.write(s);
+      std::string name = m.getTopic();
+      for (char& c : name) c = c == '/' ? '_' : c;
+      std::ofstream(raw_dir + "/" + name.substr(1) + ".bin", std::ios::binary)
+          .write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(b.size()));
+    };
     rosbag::View window(in, rosbag::TopicQuery(topics), from, to);
     for (const rosbag::MessageInstance& m : window) {
       out.write(m.getTopic(), m.getTime(), m, m.getConnectionHeader());
+      write_raw(m);
       ++copied;
     }
     // The first /tf message carrying each child frame not seen yet.
@@ -60,6 +77,7 @@ int main(int argc, char** argv) {
       for (const auto& t : *decoded) fresh = children.insert(t.child_frame_id).second || fresh;
       if (!fresh) continue;
       out.write(m.getTopic(), m.getTime(), m, m.getConnectionHeader());
+      write_raw(m);
       ++copied;
     }
     out.close();

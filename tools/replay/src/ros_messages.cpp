@@ -35,7 +35,7 @@ class ByteReader {
     std::uint32_t n = 0;
     if (!read(n) || (bytes_.size() - pos_) / sizeof(float) < n) return fail();
     out.resize(n);
-    std::memcpy(out.data(), bytes_.data() + pos_, std::size_t{n} * sizeof(float));
+    if (n > 0) std::memcpy(out.data(), bytes_.data() + pos_, std::size_t{n} * sizeof(float));
     pos_ += std::size_t{n} * sizeof(float);
     return true;
   }
@@ -121,6 +121,7 @@ std::optional<OdometryMsg> decode_odometry(std::span<const std::uint8_t> bytes) 
   m.x_m = p[0];
   m.y_m = p[1];
   m.yaw_rad = yaw_of_quaternion(q[0], q[1], q[2], q[3]);
+  if (!std::isfinite(m.yaw_rad)) return std::nullopt;  // finite parts can still overflow
   m.vx_mps = linear[0];
   m.vy_mps = linear[1];
   m.wz_radps = angular[2];
@@ -139,6 +140,8 @@ std::optional<std::vector<TransformMsg>> decode_tf_message(std::span<const std::
         !r.read_pose(t.translation, t.rotation) || !finite(t.translation) || !finite(t.rotation)) {
       return std::nullopt;
     }
+    const auto& q = t.rotation;
+    if (!std::isfinite(yaw_of_quaternion(q[0], q[1], q[2], q[3]))) return std::nullopt;
   }
   if (!r.done()) return std::nullopt;
   return out;
