@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <sstream>
 #include <vector>
 
 #include "safetrack/eval/recording_eval.hpp"
@@ -167,6 +168,27 @@ TEST(RecordingEval, TentativeTracksOnlyOnRequestAndDynamicCandidatesByTheirFlag)
   EXPECT_FALSE(r->filter_field_missing);
   EXPECT_EQ(r->summary.all.matches, 0U);  // track 2 is 1 m off, beyond 0.75 m
   EXPECT_EQ(r->summary.all.false_positives, 1U);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(RecordingEval, TheTimeMapTakesTheNearestServedScansOffset) {
+  safetrack::eval::TimeMap map;
+  EXPECT_EQ(map.to_bag(5), 5);  // empty: unchanged
+  map.add(2'000, 1'000'000);    // bag = host + 998000
+  map.add(1'000, 500'000);      // bag = host + 499000 (added out of order)
+  EXPECT_EQ(map.to_bag(900), 900 + 499'000);
+  EXPECT_EQ(map.to_bag(1'400), 1'400 + 499'000);
+  EXPECT_EQ(map.to_bag(1'600), 1'600 + 998'000);
+  EXPECT_EQ(map.to_bag(9'000), 9'000 + 998'000);
+  std::istringstream ok("{\"scan\":0,\"host_ns\":10,\"bag_stamp_ns\":110}\n\n");
+  auto m = safetrack::eval::read_time_map(ok);
+  ASSERT_TRUE(m) << m.error();
+  EXPECT_EQ(m->to_bag(20), 120);
+  std::istringstream bad("{\"host_ns\":10}\n");
+  EXPECT_FALSE(safetrack::eval::read_time_map(bad));
 }
 
 }  // namespace

@@ -120,12 +120,17 @@ int main(int argc, char** argv) {
                  "--rosbag: tracks scored: all, moving, dynamic_candidate, or every (one row each)")
       ->check(CLI::IsMember({"all", "moving", "dynamic_candidate", "every"}));
   app.add_option("--tracks-out", rosbag.tracks_out, "--rosbag: keep the replay's tracks (JSONL)");
+  app.add_option("--time-map", rosbag.time_map,
+                 "--rosbag --tracks: host <-> bag time pairs of safetrack-replay --realtime");
   app.add_option("--sector-deg", rosbag.sector_min_deg, "--rosbag: scored sector start [deg]");
   app.add_option("--sector-end-deg", rosbag.sector_max_deg, "--rosbag: scored sector end [deg]");
   CLI11_PARSE(app, argc, argv);
 
   if (!rosbag.replay.bag.empty()) {
     if (in_process) return fail("--rosbag runs the replay itself: no --in-process");
+    if (!rosbag.time_map.empty() && tracks_file.empty()) {
+      return fail("--time-map goes with --tracks FILE (a daemon's recording)");
+    }
     rosbag.tracks_file = tracks_file;
     rosbag.include_tentative = params.include_tentative;
     rosbag.json = json;

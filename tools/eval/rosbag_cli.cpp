@@ -55,6 +55,15 @@ int run_rosbag_eval(const RosbagEvalOptions& opt) {
   }
   auto log = read_track_log(lines);
   if (!log) return fail(log.error());
+  if (!opt.time_map.empty()) {
+    // Tracks of a daemon fed by safetrack-replay --realtime: host monotonic stamps.
+    std::ifstream in(opt.time_map);
+    if (!in) return fail("cannot open " + opt.time_map);
+    auto map = read_time_map(in);
+    if (!map) return fail(opt.time_map + ": " + map.error());
+    if (map->empty()) return fail(opt.time_map + ": no pairs");
+    for (TrackFrame& f : log->frames) f.stamp_ns = map->to_bag(f.stamp_ns);
+  }
   std::stable_sort(
       log->frames.begin(), log->frames.end(),
       [](const TrackFrame& a, const TrackFrame& b) { return a.stamp_ns < b.stamp_ns; });

@@ -15,6 +15,7 @@ struct RosbagEvalOptions {
   std::string filter{"every"};  ///< all, moving, dynamic_candidate, or every (one row each)
   std::string tracks_file;      ///< empty: replay in process
   std::string tracks_out;       ///< the in-process replay's tracks, to keep
+  std::string time_map;         ///< with tracks_file: host monotonic -> bag time pairs
   double match_distance_m{0.75};
   double sector_min_deg{-80.0};
   double sector_max_deg{12.0};

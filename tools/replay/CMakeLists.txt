@@ -37,8 +37,9 @@ add_library(safetrack_ros_messages src/ros_messages.cpp)
 target_include_directories(safetrack_ros_messages PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 safetrack_target_defaults(safetrack_ros_messages)
 
-add_executable(safetrack-replay main.cpp)
-target_link_libraries(safetrack-replay PRIVATE safetrack_replay)
+add_executable(safetrack-replay main.cpp realtime.cpp)
+target_link_libraries(safetrack-replay PRIVATE safetrack_replay safetrack_sick_emulator
+                                               safetrack_ipc_dds)
 safetrack_target_defaults(safetrack-replay)
 install(TARGETS safetrack-replay RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 

@@ -3,10 +3,15 @@
 //
 //   safetrack-replay --bag FILE --scan-topic T [--odom-topic T] [--mount-from-tf |
 //                    --mount X Y Z YAW_DEG] [--config safetrack.yaml] --fast --out tracks.jsonl
+//   safetrack-replay --bag FILE --scan-topic T [--odom-topic T] --realtime [--port 2112]
+//                    [--robot-id replay] [--time-map map.jsonl]
 //
 // --fast: in process, as fast as possible and deterministic (tools/replay/.../replay.hpp): one
 // JSON line per tracks output, in safetrack-echo's form; stamps are the bag's header stamps
 // (ROS time) as int64 ns.
+//
+// --realtime: the recorded timing through a running safetrackd (config/replay-sick.yaml):
+// realtime.hpp.
 //
 // Exit codes: 0 = replayed; 2 = usage or input error.
 #include <CLI/CLI.hpp>
@@ -15,6 +20,7 @@
 #include <fstream>
 #include <iostream>
 
+#include "realtime.hpp"
 #include "safetrack/replay/replay_cli.hpp"
 
 int main(int argc, char** argv) {
@@ -26,13 +32,32 @@ int main(int argc, char** argv) {
   safetrack::replay::add_replay_options(app, opt);
   app.add_flag("--fast", fast, "in process, as fast as possible, deterministic (the default)");
   app.add_flag("--realtime", realtime, "at the recorded timing through a running safetrackd");
-  app.add_option("--out", out_file, "tracks as JSON lines (safetrack-echo's form); - = stdout")
-      ->required();
+  app.add_option("--out", out_file,
+                 "--fast: tracks as JSON lines (safetrack-echo's form); - = stdout");
+  safetrack::replay::RealtimeOptions rt;
+  app.add_option("--port", rt.port, "--realtime: the emulated SICK's TCP port on 127.0.0.1");
+  app.add_option("--robot-id", rt.robot_id,
+                 "--realtime: robot id of the odometry (the daemon config's robot_id)");
+  app.add_option("--time-map", rt.time_map_file,
+                 "--realtime: host monotonic <-> bag time of every served scan (JSON lines)");
   CLI11_PARSE(app, argc, argv);
   if (fast && realtime) return safetrack::replay::fail("give one of --fast and --realtime");
   if (realtime) {
-    return safetrack::replay::fail("--realtime is not available in this build yet");
+    if (!out_file.empty()) {
+      return safetrack::replay::fail(
+          "--realtime: the daemon's tracks are recorded with "
+          "safetrack-echo, not --out (docs/EVALUATION.md)");
+    }
+    auto loaded = safetrack::replay::load_setup(opt);
+    if (!loaded) return safetrack::replay::fail(loaded.error());
+    auto stats = safetrack::replay::replay_realtime(loaded->bag, rt);
+    if (!stats) return safetrack::replay::fail(stats.error());
+    std::fprintf(stderr, "safetrack-replay: %llu scans served, %llu odometry samples published\n",
+                 static_cast<unsigned long long>(stats->scans_served),
+                 static_cast<unsigned long long>(stats->odometry_published));
+    return 0;
   }
+  if (out_file.empty()) return safetrack::replay::fail("--fast needs --out FILE");
   auto setup = safetrack::replay::load_setup(opt);
   if (!setup) return safetrack::replay::fail(setup.error());
   std::ofstream file;

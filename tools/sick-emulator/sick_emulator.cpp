@@ -276,7 +276,8 @@ struct SickEmulator::Impl {
   /// Encodes the scan whose beam 0 is at `first_beam`, transmitted at `tx`, into `frame`.
   void encode_scan(MonoTimeNs first_beam, CommandType type, MonoTimeNs tx) {
     const double t_s = 1e-9 * static_cast<double>(first_beam - t0);
-    const std::size_t n = lidar->ranges(t_s, ranges);
+    const std::size_t n = opt.range_source ? std::min(opt.range_source(t_s, ranges), ranges.size())
+                                           : lidar->ranges(t_s, ranges);
     prepared_obstacle = obstacle.load();
     if (prepared_obstacle) add_step_obstacle(n);
     const float mm_per_raw = opt.scale_factor;

@@ -10,8 +10,10 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -61,6 +63,11 @@ struct SickEmulatorOptions {
   /// The device status bytes of every scan (0 0 = ok; 0 1 error, 0 4 contamination error).
   std::array<std::uint8_t, 2> device_status{0, 0};
   double duration_s{0.0};  ///< 0 = until stopped
+
+  /// Set: the ranges of each scan come from here instead of the ray-cast world (safetrack-replay
+  /// serves a recording's scans): called once per scan with the time of its beam 0 since the
+  /// emulator was created [s] and room for `beams` ranges [m]; returns how many it wrote.
+  std::function<std::size_t(double t_s, std::span<float> ranges)> range_source;
 
   // Step mode: an obstacle that appears and vanishes at instants the caller controls
   // (SickEmulator::set_obstacle): a person-sized cylinder (diameter step_obstacle_diameter_m)

@@ -2,8 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <iterator>
 #include <numbers>
 #include <set>
+#include <string>
+
+#include <nlohmann/json.hpp>
 
 namespace safetrack::eval {
 
@@ -35,6 +40,38 @@ Pose2D track_in_laser_frame(const LoggedTrack& track, std::int64_t output_ns, st
   const Pose2D T_frame_output = relative_motion(odometry(frame_ns), odometry(output_ns));
   const Pose2D in_base = compose(T_frame_output, at_output);
   return compose(inverse(mount), in_base);
+}
+
+void TimeMap::add(std::int64_t host_ns, std::int64_t bag_ns) {
+  const std::pair<std::int64_t, std::int64_t> p{host_ns, bag_ns - host_ns};
+  pairs_.insert(std::upper_bound(pairs_.begin(), pairs_.end(), p), p);
+}
+
+std::int64_t TimeMap::to_bag(std::int64_t host_ns) const {
+  if (pairs_.empty()) return host_ns;
+  auto it = std::lower_bound(pairs_.begin(), pairs_.end(), std::pair{host_ns, INT64_MIN});
+  if (it == pairs_.end()) return host_ns + pairs_.back().second;
+  if (it != pairs_.begin() && host_ns - std::prev(it)->first < it->first - host_ns) --it;
+  return host_ns + it->second;
+}
+
+Expected<TimeMap, std::string> read_time_map(std::istream& in) {
+  TimeMap map;
+  std::string line;
+  std::size_t number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const nlohmann::json j = nlohmann::json::parse(line, nullptr, false);
+    if (j.is_discarded() || !j.is_object() || !j.contains("host_ns") ||
+        !j.contains("bag_stamp_ns") || !j["host_ns"].is_number_integer() ||
+        !j["bag_stamp_ns"].is_number_integer()) {
+      return Unexpected{"time map line " + std::to_string(number) +
+                        ": expected {\"host_ns\": N, \"bag_stamp_ns\": N}"};
+    }
+    map.add(j["host_ns"].get<std::int64_t>(), j["bag_stamp_ns"].get<std::int64_t>());
+  }
+  return map;
 }
 
 Expected<RecordingEvalResult, std::string> evaluate_recording(std::span<const RecordedScan> scans,

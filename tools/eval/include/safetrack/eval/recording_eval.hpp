@@ -16,8 +16,10 @@
 // only those flagged moving, or only those flagged dynamic_candidate.
 #include <cstdint>
 #include <functional>
+#include <istream>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "safetrack/core/expected.hpp"
@@ -81,6 +83,25 @@ struct RecordingEvalResult {
   /// For kDynamicCandidate: no track of the log carries the field (nothing can be scored).
   bool filter_field_missing{false};
 };
+
+/// Host monotonic time -> bag time, from pairs (safetrack-replay --realtime's --time-map: each
+/// served scan's host time of beam 0 and its header stamp): the offset of the nearest pair in
+/// host time (the emulator runs at the recording's mean rate, so the offset drifts a little over
+/// a recording; the nearest pair keeps it within one scan's jitter).
+class TimeMap {
+ public:
+  /// Adds a pair; pairs may come in any order.
+  void add(std::int64_t host_ns, std::int64_t bag_ns);
+  bool empty() const { return pairs_.empty(); }
+  std::int64_t to_bag(std::int64_t host_ns) const;
+
+ private:
+  std::vector<std::pair<std::int64_t, std::int64_t>> pairs_;  ///< (host, bag - host), by host
+};
+
+/// Reads the JSON lines of a time map ({"host_ns": H, "bag_stamp_ns": B} per line).
+/// @return an error naming the line for a line without both fields.
+Expected<TimeMap, std::string> read_time_map(std::istream& in);
 
 /// Scores `frames` (tracks outputs in stamp order) against the labels (see the top of this file).
 /// @return an error for scans out of record order.
