@@ -299,6 +299,21 @@ TEST(ReplayFast, CyclesAtEachCommitAndAtTheFallbackRate) {
   EXPECT_GT(stats->points, 0U);
 }
 
+TEST(ReplayFast, AGivenCommitDelayReplacesTheScansDuration) {
+  const BagContents bag = synthetic_scans(2);
+  ReplaySetup setup;
+  setup.commit_delay_s = 0.1;
+  std::vector<std::int64_t> stamps;
+  auto stats = replay_fast(bag, setup, [&](const safetrack::ipc::dds::TracksSample& s) {
+    stamps.push_back(s.stamp_ns());
+  });
+  ASSERT_TRUE(stats) << stats.error();
+  const std::int64_t c0 = bag.scans[0].msg.header.stamp_ns + 100'000'000;
+  const std::int64_t c1 = bag.scans[1].msg.header.stamp_ns + 100'000'000;
+  // 133 ms apart: the scan cycle, two fallback cycles (50, 100 ms), the next scan at 133 ms.
+  EXPECT_EQ(stamps, (std::vector<std::int64_t>{c0, c0 + 50'000'000, c0 + 100'000'000, c1}));
+}
+
 TEST(ReplayFast, RangesOutsideTheMessagesLimitsAreNoReturn) {
   BagContents bag = synthetic_scans(1);
   ScanConverter converter(ReplaySetup{}.preprocess, {});

@@ -154,7 +154,12 @@ Expected<ReplayStats, std::string> replay_fast(const BagContents& bag, const Rep
   std::vector<std::pair<std::int64_t, std::size_t>> commits;
   std::size_t max_beams = 1;
   for (std::size_t i = 0; i < bag.scans.size(); ++i) {
-    commits.emplace_back(commit_time_ns(bag.scans[i].msg), i);
+    const LaserScanMsg& scan = bag.scans[i].msg;
+    commits.emplace_back(setup.commit_delay_s >= 0.0
+                             ? scan.header.stamp_ns + static_cast<std::int64_t>(
+                                                          std::llround(setup.commit_delay_s * 1e9))
+                             : commit_time_ns(scan),
+                         i);
     max_beams = std::max(max_beams, bag.scans[i].msg.ranges.size());
   }
   std::stable_sort(commits.begin(), commits.end(),

@@ -24,6 +24,9 @@ void add_replay_options(CLI::App& app, ReplayOptions& opt, const std::string& ba
   app.add_option("--mount", opt.mount, "the lidar mount in the base frame: X_M Y_M Z_M YAW_DEG")
       ->expected(4);
   app.add_option("--base-frame", opt.base_frame, "the robot base frame in /tf");
+  app.add_option("--commit-delay-ms", opt.commit_delay_ms,
+                 "--fast: a scan's batch is committed this long after its header stamp "
+                 "(default: after the scan's duration, time_increment * (beams - 1)) [ms]");
 }
 
 Expected<LoadedReplay, std::string> load_setup(const ReplayOptions& opt,
@@ -40,6 +43,7 @@ Expected<LoadedReplay, std::string> load_setup(const ReplayOptions& opt,
     config = std::move(*c);
   }
   out.setup = setup_from_config(config);
+  if (opt.commit_delay_ms >= 0.0) out.setup.commit_delay_s = 1e-3 * opt.commit_delay_ms;
   BagTopics topics;
   topics.scan = opt.scan_topic;
   topics.odometry = opt.odom_topic == "none" ? std::string() : opt.odom_topic;

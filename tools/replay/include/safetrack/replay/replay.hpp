@@ -39,6 +39,10 @@ struct ReplaySetup {
   double min_cycle_spacing_ms{1.0};  ///< fusion.min_cycle_spacing_ms
   drivers::LidarPreprocessParams preprocess;
   drivers::SensorMount mount;
+  /// >= 0: every batch is committed this long after its header stamp instead of after the
+  /// scan's duration (e.g. 0.1 s: what the SICK emulator's sweep model gives a 7.5 Hz, 270 deg
+  /// scan, for comparing with a daemon fed by it) [s].
+  double commit_delay_s{-1.0};
 };
 
 /// The daemon's defaults, or `config`'s fusion block and the preprocessing and mount of its

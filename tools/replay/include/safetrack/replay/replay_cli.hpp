@@ -22,6 +22,7 @@ struct ReplayOptions {
   bool mount_from_tf{false};
   std::vector<double> mount;  ///< x y z yaw_deg
   std::string base_frame{"base_link"};
+  double commit_delay_ms{-1.0};  ///< < 0: the scan's duration
 };
 
 /// Adds `bag_flag` (the bag; required when `bag_required`), --scan-topic, --odom-topic,
