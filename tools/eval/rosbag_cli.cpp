@@ -70,6 +70,14 @@ int run_rosbag_eval(const RosbagEvalOptions& opt) {
 
   std::vector<RecordedScan> scans;
   for (const replay::BagScan& s : bag.scans) scans.push_back({s.record_ns, s.msg.header.stamp_ns});
+  // Host monotonic stamps (a daemon's recording without --time-map) lie decades before the bag.
+  if (log->frames.empty()) return fail("no tracks output in the tracks");
+  if (log->frames.back().stamp_ns < scans.front().stamp_ns ||
+      log->frames.front().stamp_ns > scans.back().stamp_ns) {
+    return fail(
+        "the tracks' stamps do not overlap the bag's scans: a daemon's recording needs "
+        "--time-map (safetrack-replay --realtime writes it)");
+  }
   std::vector<RecordedLabel> labels;
   for (const replay::BagLabel& l : bag.labels) {
     labels.push_back({l.record_ns, l.msg.id, l.msg.x_m, l.msg.y_m});
