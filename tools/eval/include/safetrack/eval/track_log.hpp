@@ -23,6 +23,10 @@ struct LoggedTrack {
   double y_m{0.0};
   bool is_moving{false};
   TrackState state{TrackState::kConfirmed};
+  double vx_mps{0.0};  ///< 0 when the line has none
+  double vy_mps{0.0};
+  /// The track's "dynamic_candidate" flag; nothing when the line has no such field.
+  std::optional<bool> dynamic_candidate;
 };
 
 struct TrackFrame {
