@@ -98,6 +98,17 @@ fusion:
       height_weight_per_m: 1  # weight of the difference in lowest and highest point, ..., [0, 100] 1/m
       no_common_sensor_penalty: 1  # d_S when no sensor saw both the hypothesis and the track ..., [0, 100] 1
       max_candidates: 65536  # most candidate pairs per cycle, [1, 10000000]
+    # Scene flags for subscribers (static_background, structure_id, dynamic_candidate); the
+    # safety decision never reads them. core/include/safetrack/core/scene_model.hpp says why.
+    scene:
+      background_min_age_s: 5  # a cell occupied this long (world-fixed) is long-lived static scene, (0, 3600] s
+      occupancy_gap_s: 2  # a cell unseen for longer starts a new run of occupancy, (0, 3600] s
+      background_min_share: 0.6  # share of a footprint on long-lived cells for static_background, (0, 1] 1
+      structure_gap_m: 0.2  # long-lived cells this far apart are one structure, [0, 5] m
+      moved_distance_m: 0.6  # displacement within moved_window_s that makes a compact track "moved", (0, 100] m
+      moved_window_s: 2  # the displacement is measured over at most this time, (0, 60] s
+      person_min_extent_m: 0.1  # smallest footprint length of a person-sized track (a leg), [0, 10] m
+      person_max_extent_m: 1  # largest footprint length and width of one (two legs mid-stride), (0, 10] m
   alignment:
     enabled: true  # correct measured positions by aligning the track's shape ...
     min_overlap_share: 0.5  # the aligned shapes must share at least this share of the ..., [0, 1] 1

@@ -8,6 +8,7 @@ add_library(safetrack_core
   src/hypotheses.cpp
   src/association.cpp
   src/tracker.cpp
+  src/scene_model.cpp
   src/shape_alignment.cpp
   src/prediction.cpp
   src/safety_decision.cpp

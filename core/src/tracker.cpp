@@ -32,7 +32,8 @@ Tracker::Tracker(const TrackerParams& params, int max_clusters, int max_cells,
                                            geometry_.cell_count())),
       associator_(params.association, max_clusters + params.hypotheses.max_extra_hypotheses,
                   params.max_tracks, max_clusters),
-      birth_index_(static_cast<std::size_t>(std::max({max_clusters, params.max_tracks, 0}))) {
+      birth_index_(static_cast<std::size_t>(std::max({max_clusters, params.max_tracks, 0}))),
+      scene_(params.scene, geometry_, params.max_tracks) {
   const auto max_t = static_cast<std::size_t>(params.max_tracks);
   const auto max_c = static_cast<std::size_t>(std::max(max_clusters, 0));
   const std::size_t cells = std::max<std::size_t>(static_cast<std::size_t>(std::max(max_cells, 0)),
@@ -300,6 +301,8 @@ void Tracker::update(const Clustering& clustering, MonoTimeNs stamp_ns, const Po
     t.footprint_count = in.shape_count;
     classify(t, in, stamp_ns);
   }
+  // 9. Scene flags (never read by the safety decision).
+  scene_.update(tracks_, shape_cells_, clustering.cells(), stamp_ns, motion, odometry_reset);
 
   const HypothesisCounters& hc = generator_.counters();
   counters_.hypothesis_overflow = hc.overflow;

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <optional>
 #include <random>
@@ -195,6 +196,51 @@ TEST(FailClosed, ATrackNeverRemovesTheCellsItOwns) {
   const SafetyOutput& out = f.decide();
   EXPECT_LT(permissiveness(out.decided_command, out.decided_speed_scale), tracks_only_scale);
   EXPECT_TRUE(out.reason.occupancy);
+}
+
+// The scene flags (static_background, dynamic_candidate, structure_id) are for subscribers: a
+// track flagged as static background and not a dynamic candidate stops and slows the robot
+// exactly as the same track without the flags, standing or moving, near or far.
+TEST(FailClosed, SceneFlagsNeverChangeTheDecision) {
+  struct Case {
+    double x, vx;
+    bool moving;
+  };
+  // 0.6 m ahead of the front edge (STOP), 0.8 to 1.2 m (SLOW), 7 m (RUN), one approaching.
+  const std::array<Case, 6> cases{{{1.0, 0.0, false},
+                                   {1.2, 0.0, false},
+                                   {1.4, 0.0, false},
+                                   {1.6, 0.0, false},
+                                   {7.4, 0.0, false},
+                                   {2.5, -1.0, true}}};
+  std::array<int, 3> seen{};  // STOP, SLOW, RUN among the cases
+  for (const Case& c : cases) {
+    const std::array<GridCell, 1> cell{cell_at(c.x, 0.0)};
+    Track plain = make_track(4, c.x, 0.0, c.vx, 0.0, c.moving);
+    plain.dynamic_candidate = true;  // what an unflagged person-sized track would say
+    Track background = plain;
+    background.static_background = true;
+    background.dynamic_candidate = false;
+    background.structure_id = 2;
+    Fixture a;
+    ASSERT_TRUE(a.predictor.add(plain, cell));
+    const SafetyOutput expected = a.decide();
+    Fixture b;
+    ASSERT_TRUE(b.predictor.add(background, cell));
+    const SafetyOutput& out = b.decide();
+    std::printf("x %.1f: command %d scale %.3f\n", c.x, static_cast<int>(out.decided_command),
+                out.decided_speed_scale);
+    EXPECT_EQ(out.decided_command, expected.decided_command) << "x = " << c.x;
+    EXPECT_EQ(out.decided_speed_scale, expected.decided_speed_scale) << "x = " << c.x;
+    EXPECT_EQ(out.reason.current_distance_m, expected.reason.current_distance_m) << "x = " << c.x;
+    EXPECT_EQ(out.reason.track_id, expected.reason.track_id) << "x = " << c.x;
+    ++seen[out.decided_command == SafetyCommand::kProtectiveStop ? 0
+           : out.decided_command == SafetyCommand::kSlow         ? 1
+                                                                 : 2];
+  }
+  EXPECT_GE(seen[0], 1) << "a case that stops";
+  EXPECT_GE(seen[1], 1) << "a case that slows";
+  EXPECT_GE(seen[2], 1) << "a case that runs";
 }
 
 TEST(FailClosed, NoAllocationWithThousandsOfOccupiedCells) {

@@ -7,6 +7,7 @@ add_executable(tracking_tests
   hypotheses_test.cpp
   association_test.cpp
   tracker_test.cpp
+  scene_model_test.cpp
 )
 target_link_libraries(tracking_tests PRIVATE safetrack_core PkgConfig::NANOFLANN GTest::gtest_main)
 safetrack_target_defaults(tracking_tests)

@@ -734,8 +734,8 @@ TEST(TrackerParams, DefaultsLieWithinTheirBounds) {
   BoundsChecker checker;
   TrackerParams p;
   p.serialize(checker);
-  EXPECT_EQ(checker.nested_structs, 3);
-  EXPECT_EQ(checker.fields, 43);
+  EXPECT_EQ(checker.nested_structs, 4);
+  EXPECT_EQ(checker.fields, 51);
   EXPECT_TRUE(checker.outside.empty()) << (checker.outside.empty() ? "" : checker.outside[0]);
 }
 

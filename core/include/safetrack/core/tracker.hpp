@@ -20,6 +20,7 @@
 //      Joseph-form update; a non-finite result re-initialises the track (filter_resets)
 //   7. management (below); unexplained clusters (and unexplained split parts) start tracks
 //   8. classification: moving / stationary with hysteresis, velocity converged flag
+//   9. scene flags: static_background, structure_id, dynamic_candidate (scene_model.hpp)
 //
 // Fragments and duplicates (small objects, at most fragment_max_cells cells; each step can be
 // switched off by its parameter). A walking person is two feet that part and meet; a foot that
@@ -83,6 +84,7 @@
 #include "safetrack/core/kalman_cv.hpp"
 #include "safetrack/core/param_archive.hpp"
 #include "safetrack/core/pose2d.hpp"
+#include "safetrack/core/scene_model.hpp"
 #include "safetrack/core/track.hpp"
 
 namespace safetrack {
@@ -113,6 +115,7 @@ struct TrackerParams {
   KalmanCvParams filter;
   HypothesisParams hypotheses;
   AssociationParams association;
+  SceneParams scene;
 
   template <typename Archive>
   void serialize(Archive& a) {
@@ -175,6 +178,7 @@ struct TrackerParams {
     a.nested("filter", filter);
     a.nested("hypotheses", hypotheses);
     a.nested("association", association);
+    a.nested("scene", scene);
   }
 };
 
@@ -282,6 +286,7 @@ class Tracker {
   /// This cycle's hypotheses and association, for tests and diagnostics.
   const HypothesisGenerator& hypotheses() const { return generator_; }
   const Associator& associator() const { return associator_; }
+  const SceneModel& scene() const { return scene_; }
 
  private:
   /// Past positions for the moving evidence (current frame): a ring of kHistory samples, at
@@ -324,6 +329,7 @@ class Tracker {
   HypothesisGenerator generator_;
   Associator associator_;
   PointIndex2D birth_index_;
+  SceneModel scene_;
   ShapeAligner* aligner_{nullptr};
   std::uint32_t height_sensor_mask_{0};
 
