@@ -4,7 +4,10 @@
 
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <numbers>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "alloc_counter.hpp"
@@ -245,6 +248,120 @@ TEST(TrackerOnSimulator, AllocationCounterCountsAllocations) {
   auto* v = new std::vector<int>(100);
   delete v;
   EXPECT_GE(counter.allocations(), 2U);
+}
+
+// The scene flags on every simulated scenario: each confirmed or coasting track is matched to
+// the object whose shape is nearest (within 0.3 m, world frame); a walker or vehicle
+// (TruthObject::dynamic) should be dynamic_candidate, furniture and walls should not once they
+// have been in view longer than background_min_age_s. Printed per scenario and in total (the
+// figures of the issue 13 note); the assertions hold the totals to what the rule promises.
+double distance_to_shape(const sim::Shape& s, double x, double y) {
+  const double dx = x - s.cx_m;
+  const double dy = y - s.cy_m;
+  if (s.kind == sim::Shape::Kind::kCircle) return std::max(std::hypot(dx, dy) - s.radius_m, 0.0);
+  const double c = std::cos(s.yaw_rad);
+  const double sn = std::sin(s.yaw_rad);
+  const double lx = std::abs(c * dx + sn * dy) - s.half_x_m;
+  const double ly = std::abs(-sn * dx + c * dy) - s.half_y_m;
+  return std::hypot(std::max(lx, 0.0), std::max(ly, 0.0));
+}
+
+TEST(TrackerOnSimulator, SceneFlagsOnEveryScenario) {
+  const double warm_up_s = TrackerParams{}.scene.background_min_age_s + 1.0;
+  struct Tally {
+    long dynamic_cycles{0}, dynamic_flagged{0};  // track-cycles on walkers/vehicles
+    long static_cycles{0}, static_flagged{0};    // on furniture/walls, after warm-up
+    long static_background{0};                   // ... of those, static_background
+    int walkers{0}, walkers_flagged{0};          // objects: >= 90 % of cycles flagged
+    int statics{0}, statics_quiet{0};            // objects: <= 10 % of cycles flagged
+  };
+  Tally total;
+  std::vector<sim::Shape> shapes;
+  for (const std::string_view name : sim::SimWorld::scenario_names()) {
+    if (name == "hundreds") continue;  // a load test: objects packed closer than the match gate
+    SimulatedTracking sim(std::string(name).c_str(), TrackerParams{});
+    Tally tally;
+    std::map<std::uint32_t, std::pair<long, long>> per_object;  // (cycles, flagged)
+    std::map<std::uint32_t, bool> dynamic_object;
+    const int cycles = 600;  // 30 s
+    for (int k = 1; k <= cycles; ++k) {
+      const MonoTimeNs now = k * kCycleNs;
+      sim.step(now);
+      const double t = 1e-9 * static_cast<double>(now);
+      const Pose2D T_world_base = sim.world().robot_pose(t);
+      sim.world().shapes_at(t, shapes);
+      for (const sim::TruthObject& o : sim.world().truth_at(t)) dynamic_object[o.id] = o.dynamic;
+      const double c = std::cos(T_world_base.yaw_rad);
+      const double sn = std::sin(T_world_base.yaw_rad);
+      for (const Track& tr : sim.tracker().tracks()) {
+        if (tr.state == TrackState::kTentative) continue;
+        const double wx = T_world_base.x_m + c * tr.x_m - sn * tr.y_m;
+        const double wy = T_world_base.y_m + sn * tr.x_m + c * tr.y_m;
+        double best = 0.3;
+        std::uint32_t object = 0;
+        for (const sim::Shape& s : shapes) {
+          const double d = distance_to_shape(s, wx, wy);
+          if (d < best) {
+            best = d;
+            object = s.object_id;
+          }
+        }
+        if (object == 0 || dynamic_object.count(object) == 0) continue;
+        const bool dynamic = dynamic_object[object];
+        if (dynamic) {
+          ++tally.dynamic_cycles;
+          tally.dynamic_flagged += tr.dynamic_candidate ? 1 : 0;
+        } else {
+          if (t < warm_up_s) continue;
+          ++tally.static_cycles;
+          tally.static_flagged += tr.dynamic_candidate ? 1 : 0;
+          tally.static_background += tr.static_background ? 1 : 0;
+        }
+        auto& po = per_object[object];
+        ++po.first;
+        po.second += tr.dynamic_candidate ? 1 : 0;
+      }
+    }
+    for (const auto& [object, po] : per_object) {
+      if (dynamic_object[object]) {
+        ++tally.walkers;
+        tally.walkers_flagged += po.second >= 0.9 * static_cast<double>(po.first) ? 1 : 0;
+      } else {
+        ++tally.statics;
+        tally.statics_quiet += po.second <= 0.1 * static_cast<double>(po.first) ? 1 : 0;
+      }
+    }
+    std::printf(
+        "%-14s dynamic objects %2d/%2d flagged (track-cycles %5.1f %%), static objects %2d/%2d "
+        "not flagged (track-cycles flagged %5.1f %%, background %5.1f %%)\n",
+        std::string(name).c_str(), tally.walkers_flagged, tally.walkers,
+        tally.dynamic_cycles ? 100.0 * tally.dynamic_flagged / tally.dynamic_cycles : 0.0,
+        tally.statics_quiet, tally.statics,
+        tally.static_cycles ? 100.0 * tally.static_flagged / tally.static_cycles : 0.0,
+        tally.static_cycles ? 100.0 * tally.static_background / tally.static_cycles : 0.0);
+    total.dynamic_cycles += tally.dynamic_cycles;
+    total.dynamic_flagged += tally.dynamic_flagged;
+    total.static_cycles += tally.static_cycles;
+    total.static_flagged += tally.static_flagged;
+    total.static_background += tally.static_background;
+    total.walkers += tally.walkers;
+    total.walkers_flagged += tally.walkers_flagged;
+    total.statics += tally.statics;
+    total.statics_quiet += tally.statics_quiet;
+  }
+  const double dyn_share = static_cast<double>(total.dynamic_flagged) / total.dynamic_cycles;
+  const double static_share = static_cast<double>(total.static_flagged) / total.static_cycles;
+  std::printf(
+      "all: dynamic objects %d/%d flagged (track-cycles %.1f %%), static objects %d/%d not "
+      "flagged (track-cycles flagged %.1f %%, background %.1f %%)\n",
+      total.walkers_flagged, total.walkers, 100.0 * dyn_share, total.statics_quiet, total.statics,
+      100.0 * static_share, 100.0 * total.static_background / total.static_cycles);
+  RecordProperty("dynamic_flagged_percent", static_cast<int>(100.0 * dyn_share));
+  RecordProperty("static_flagged_percent", static_cast<int>(100.0 * static_share));
+  ASSERT_GT(total.dynamic_cycles, 1000);
+  ASSERT_GT(total.static_cycles, 1000);
+  EXPECT_GT(dyn_share, 0.9);
+  EXPECT_LT(static_share, 0.1);
 }
 
 }  // namespace
