@@ -81,6 +81,11 @@ SceneModel::SceneModel(const SceneParams& params, const GridGeometry& geometry, 
   label_mark_.assign(cells, 0U);
   label_.assign(cells, 0U);
   queue_.reserve(cells);
+  object_mark_of_.assign(cells, 0U);
+  object_of_.assign(cells, 0U);
+  // Two objects are at least 2 cells apart (structure_reach_ >= 1): at most a quarter of the
+  // cells start one.
+  objects_.reserve(cells / 4 + 1);
   long_lived_cells_.reserve(2 * geometry_.cell_count());
   const auto n = static_cast<std::size_t>(std::max(max_tracks, 0));
   memory_.reserve(n);
@@ -194,6 +199,7 @@ void SceneModel::update(std::span<Track> tracks, std::span<const GridCell> shape
     if (!current(cell)) cell.since_ns = stamp_ns;  // a new run of occupancy
     cell.last_ns = stamp_ns;
   }
+  label_objects(occupied);
 
   // 3. Per track.
   const double c = std::cos(T_odom_curr_.yaw_rad);
@@ -268,9 +274,12 @@ void SceneModel::update(std::span<Track> tracks, std::span<const GridCell> shape
     } else if (on_scene) {
       m.background = true;
     }
+    // Person-sized: the track, and the object its cells belong to in the map (a fragment of a
+    // wall seen at a grazing angle is small, the wall is not).
     const bool person_sized = !footprint.empty() && e.length_m >= params_.person_min_extent_m &&
                               e.length_m <= params_.person_max_extent_m &&
-                              e.width_m <= params_.person_max_extent_m;
+                              e.width_m <= params_.person_max_extent_m &&
+                              object_length_m(footprint) <= params_.person_max_extent_m;
     t.static_background = m.background;
     t.dynamic_candidate = t.is_moving || m.has_moved || (person_sized && !m.background);
     counters_.background += t.static_background ? 1U : 0U;
@@ -285,6 +294,67 @@ void SceneModel::update(std::span<Track> tracks, std::span<const GridCell> shape
 
   // 4. Structures.
   update_structures(tracks, shape_cells);
+}
+
+void SceneModel::label_objects(std::span<const GridCell> occupied) {
+  if (++object_mark_ == 0) {
+    std::fill(object_mark_of_.begin(), object_mark_of_.end(), 0U);
+    object_mark_ = 1;
+  }
+  objects_.clear();
+  const int g = structure_reach_;
+  // Only objects with a cell occupied this update: the footprints that ask are on them.
+  for (const GridCell& c : occupied) {
+    const std::int32_t m = map_cell_of(c);
+    if (m < 0 || object_mark_of_[static_cast<std::size_t>(m)] == object_mark_) continue;
+    if (objects_.size() >= objects_.capacity()) break;  // cannot happen: see the constructor
+    const auto label = static_cast<std::uint32_t>(objects_.size());
+    objects_.push_back({});
+    ObjectMoments& o = objects_.back();
+    queue_.clear();
+    object_mark_of_[static_cast<std::size_t>(m)] = object_mark_;
+    object_of_[static_cast<std::size_t>(m)] = label;
+    queue_.push_back(m);
+    for (std::size_t head = 0; head < queue_.size(); ++head) {
+      const int mx = queue_[head] % side_;
+      const int my = queue_[head] / side_;
+      o.n += 1.0;
+      o.sx += mx;
+      o.sy += my;
+      o.sxx += static_cast<double>(mx) * mx;
+      o.sxy += static_cast<double>(mx) * my;
+      o.syy += static_cast<double>(my) * my;
+      for (int y = std::max(my - g, 0); y <= std::min(my + g, side_ - 1); ++y) {
+        for (int x = std::max(mx - g, 0); x <= std::min(mx + g, side_ - 1); ++x) {
+          const auto n = static_cast<std::size_t>(y * side_ + x);
+          if (object_mark_of_[n] == object_mark_ || !current(map_[n])) continue;
+          object_mark_of_[n] = object_mark_;
+          object_of_[n] = label;
+          queue_.push_back(static_cast<std::int32_t>(n));
+        }
+      }
+    }
+  }
+}
+
+double SceneModel::object_length_m(std::span<const GridCell> footprint) const {
+  double longest = 0.0;
+  for (const GridCell& cell : footprint) {
+    const std::int32_t m = map_cell_of(cell);
+    if (m < 0 || object_mark_of_[static_cast<std::size_t>(m)] != object_mark_) continue;
+    const ObjectMoments& o = objects_[object_of_[static_cast<std::size_t>(m)]];
+    // Principal variance of the cells; a row of n cells has (n^2 - 1) / 12.
+    const double mx = o.sx / o.n;
+    const double my = o.sy / o.n;
+    const double vxx = o.sxx / o.n - mx * mx;
+    const double vxy = o.sxy / o.n - mx * my;
+    const double vyy = o.syy / o.n - my * my;
+    const double half_trace = 0.5 * (vxx + vyy);
+    const double lambda =
+        half_trace + std::sqrt(std::max(0.25 * (vxx - vyy) * (vxx - vyy) + vxy * vxy, 0.0));
+    longest = std::max(longest, std::sqrt(std::max(12.0 * lambda + 1.0, 1.0)));
+  }
+  return longest * geometry_.resolution_m;
 }
 
 void SceneModel::update_structures(std::span<Track> tracks, std::span<const GridCell> shape_cells) {

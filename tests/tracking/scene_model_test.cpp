@@ -285,6 +285,34 @@ TEST_F(SceneFixture, PersonSizedPostIsCandidateUntilItBecomesBackground) {
   EXPECT_GT(after, 180);
 }
 
+// A wall seen at a grazing angle is hit sparsely: clusters and tracks of one or two cells, each
+// person-sized. They are not dynamic candidates (the object their cells form in the map, gaps up
+// to structure_gap_m, is a wall), while an isolated post of the same size is.
+TEST_F(SceneFixture, SparseWallFragmentsAreNotPersonSized) {
+  std::vector<WorldPoint> points;
+  for (double x = -3.0; x <= 3.0; x += 0.25) points.push_back({x, 3.0});
+  points.push_back({1.0, -1.5});  // the post: one cell
+  std::set<std::uint64_t> fragments;
+  int post_cycles = 0;
+  for (int k = 0; k < 60; ++k) {  // 3 s: nothing is background yet
+    cycle(points);
+    for (const Track& t : tracker_->tracks()) {
+      if (t.state == TrackState::kTentative) continue;
+      EXPECT_FALSE(t.static_background);
+      if (std::abs(t.y_m - 3.0) < 0.2) {
+        fragments.insert(t.id);
+        EXPECT_LE(tracker_->footprint(t).size(), 6U) << "a person-sized track";
+        EXPECT_FALSE(t.dynamic_candidate) << "fragment " << t.id << " at x " << t.x_m;
+      } else {
+        ++post_cycles;
+        EXPECT_TRUE(t.dynamic_candidate) << "the post, at t = " << t_;
+      }
+    }
+  }
+  EXPECT_GE(fragments.size(), 5U) << "the wall is several small tracks";
+  EXPECT_GT(post_cycles, 50);
+}
+
 // A static post seen while the robot drives a circle for 60 s with odometry 3 % off in
 // translation and rotation (the post drifts by about 1 m in the odometry frame over the run, by
 // 4 cm within the moved window):

@@ -19,7 +19,9 @@
 // One update(), after the tracker's (tracks, footprints and the applied motion are this cycle's):
 //   1. compose the motion into the odometry pose; an odometry reset (the motion is unknown)
 //      forgets the map and every track's position history (the flags already set are kept)
-//   2. stamp every occupied cell of the cycle (the clustering's cells) into the map
+//   2. stamp every occupied cell of the cycle (the clustering's cells) into the map; label the
+//      objects: the connected components (gaps up to structure_gap_m) of the current cells
+//      (seen within occupancy_gap_s) that hold a cell occupied now
 //   3. per track (state kept by id, so it survives the tracker's management, births, deaths and
 //      reordering): footprint extent along its principal axes; the share of its footprint on
 //      long-lived cells (occupied for at least background_min_age_s); the position in the
@@ -34,9 +36,11 @@
 //        the long-lived scene: at least background_min_share of its footprint on long-lived
 //        cells, or a long-lived part longer than person_max_extent_m (a wall track whose far end
 //        has just come into view; no person is that long)
-//      - dynamic_candidate: is_moving, or has_moved, or person-sized (footprint length in
-//        [person_min_extent_m, person_max_extent_m], width <= person_max_extent_m) and not
-//        static_background
+//      - dynamic_candidate: is_moving, or has_moved, or person-sized and not static_background.
+//        Person-sized: footprint length in [person_min_extent_m, person_max_extent_m], width
+//        <= person_max_extent_m, and the object its cells belong to no longer than
+//        person_max_extent_m (a wall seen at a grazing angle is hit sparsely: tracks of a cell
+//        or two along it; the object they form is the wall)
 //   4. structures: the long-lived cells connected with gaps of at most structure_gap_m,
 //      flooded from each background track's footprint in increasing id order; every background
 //      track in one component gets the id of the oldest background track in it (ids increase
@@ -44,7 +48,8 @@
 //
 // Bounded: the map covers the grid at any heading (its side is the grid's diagonal plus the
 // recentring margin), all buffers are allocated in the constructor; update() costs O(occupied
-// cells + footprint cells * 9 + flooded cells * (2g+1)^2) with g = structure_gap_m / resolution,
+// cells + footprint cells * 9 + (labelled + flooded cells) * (2g+1)^2) with
+// g = 1 + structure_gap_m / resolution,
 // plus one O(map) shift at most every map_recentre_m of travel. No allocation per update.
 #include <Eigen/Core>
 #include <array>
@@ -162,6 +167,11 @@ class SceneModel {
   bool long_lived_near(std::int32_t m) const;
   void follow_robot();
   const TrackMemory* previous_memory(std::uint64_t id) const;
+  /// Connected components of the current cells (gaps up to structure_gap_m) that hold a cell
+  /// occupied this update: the objects.
+  void label_objects(std::span<const GridCell> occupied);
+  /// Length along its principal axis of the longest object the footprint's cells belong to [m].
+  double object_length_m(std::span<const GridCell> footprint) const;
   void update_structures(std::span<Track> tracks, std::span<const GridCell> shape_cells);
 
   SceneParams params_;
@@ -187,6 +197,13 @@ class SceneModel {
   std::vector<std::uint32_t> order_;       ///< background tracks by increasing id
   std::vector<std::uint32_t> label_mark_;  ///< per map cell: update that labelled it
   std::vector<std::uint64_t> label_;       ///< per map cell: structure id
+  struct ObjectMoments {
+    double n{0.0}, sx{0.0}, sy{0.0}, sxx{0.0}, sxy{0.0}, syy{0.0};  ///< map cell units
+  };
+  std::vector<std::uint32_t> object_mark_of_;  ///< per map cell: update that labelled it
+  std::vector<std::uint32_t> object_of_;       ///< per map cell: index into objects_
+  std::vector<ObjectMoments> objects_;
+  std::uint32_t object_mark_{0};
   std::vector<std::int32_t> queue_;
   std::vector<GridCell> long_lived_cells_;  ///< of one footprint
   std::uint32_t mark_{0};
