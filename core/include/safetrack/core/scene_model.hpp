@@ -46,6 +46,24 @@
 //      track in one component gets the id of the oldest background track in it (ids increase
 //      with age). A background track alone in its component carries its own id.
 //
+// Defaults, from what they must separate:
+//   background_min_age_s 5 s: longer than the pause of a walking person (at a door, waiting for
+//     the robot to pass: 1-3 s), so a pausing person stays a candidate; short enough that a
+//     robot passing a wall at 0.5-1 m/s sees it long-lived while it is near (on the shared
+//     recording, driven at about 0.7 m/s, the wall cells near a track held runs of 3-6 s). A
+//     person who stands still longer becomes background: the price of having no classifier.
+//   occupancy_gap_s 2 s: a passer-by (0.5 m wide, >= 0.25 m/s) hides a wall point for less; a
+//     walker's trail is forgotten after it.
+//   background_min_share 0.6: "mostly", with room for a wall track's newly seen end.
+//   structure_gap_m 0.2 m: two empty cells (beam gaps on a far wall, the map's rotation
+//     aliasing); narrower than a door or a person walking between furniture.
+//   moved_distance_m 0.6 m in moved_window_s 2 s: above the centroid jitter of a partially seen
+//     person-sized object (half of person_max_extent_m) plus odometry drift in the window (a
+//     few centimetres: 3 % error turning gives 4 cm at 2.5 m in the test); the older anchor is
+//     1-2 s old, so a walker at 0.3-0.6 m/s or faster reaches it.
+//   person_min_extent_m 0.1 m: one leg (10-15 cm) is one or two cells at 0.1 m resolution.
+//   person_max_extent_m 1.0 m: two legs mid-stride (a 0.7-0.8 m step plus the legs).
+//
 // Bounded: the map covers the grid at any heading (its side is the grid's diagonal plus the
 // recentring margin), all buffers are allocated in the constructor; update() costs O(occupied
 // cells + footprint cells * 9 + (labelled + flooded cells) * (2g+1)^2) with

@@ -34,13 +34,17 @@ struct Track {
   std::uint32_t footprint_count{0};
   bool velocity_converged{false};  ///< velocity standard deviation below the tracker's bound
   std::uint8_t measured_by{0};     ///< this cycle: 0 not measured, 1 cluster, 2 composite, 3 split
-  /// Scene flags for subscribers (what to show); the safety decision ignores them and treats
-  /// every track as an obstacle. Part of the long-lived static scene (a wall, furniture).
+  /// Scene flags for subscribers (what to show), set by the SceneModel (scene_model.hpp); the
+  /// safety decision ignores them and treats every track as an obstacle. Part of the long-lived
+  /// static scene (a wall, furniture): never moved, on cells occupied world-fixed for at least
+  /// scene.background_min_age_s. Kept until the track moves.
   bool static_background{false};
-  /// Has moved, or is person-sized and not static_background (no learned person classifier).
+  /// Is moving, or has moved (for the track's life), or is person-sized (the track and the
+  /// object its cells form) and not static_background (no learned person classifier).
   bool dynamic_candidate{false};
-  /// Non-zero: the track is one part of a static structure (a wall seen as several tracks); all
-  /// parts carry the same structure_id. 0: not part of a structure.
+  /// Non-zero exactly when static_background: the background tracks of one static structure
+  /// (a wall seen as several tracks, connected through long-lived cells) carry the same id, that
+  /// of its oldest track (a lone one its own).
   std::uint64_t structure_id{0};
 };
 
