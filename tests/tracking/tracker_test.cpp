@@ -801,8 +801,8 @@ TEST(TrackerParams, DefaultsLieWithinTheirBounds) {
   BoundsChecker checker;
   TrackerParams p;
   p.serialize(checker);
-  EXPECT_EQ(checker.nested_structs, 3);
-  EXPECT_EQ(checker.fields, 44);
+  EXPECT_EQ(checker.nested_structs, 4);
+  EXPECT_EQ(checker.fields, 52);
   EXPECT_TRUE(checker.outside.empty()) << (checker.outside.empty() ? "" : checker.outside[0]);
 }
 
