@@ -4,6 +4,7 @@ add_library(safetrack_core
   src/fusion_grid.cpp
   src/clustering.cpp
   src/fusion_cycle.cpp
+  src/pose_history.cpp
   src/kalman_cv.cpp
   src/hypotheses.cpp
   src/association.cpp

@@ -133,7 +133,7 @@ void BM_TrackingCycle(benchmark::State& state) {
     cycle.finish(now, relative_motion(robot_pose((f + kFrames - 1) % kFrames), robot_pose(f)));
     timespec cp{};
     ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cp);
-    predictor.predict(tracker);
+    predictor.predict(cycle);
     ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
     predict_s += static_cast<double>(c1.tv_sec - cp.tv_sec) +
                  1e-9 * static_cast<double>(c1.tv_nsec - cp.tv_nsec);

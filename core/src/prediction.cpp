@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "safetrack/core/fusion_cycle.hpp"
 #include "safetrack/core/kalman_cv.hpp"
 #include "safetrack/core/tracker.hpp"
 
@@ -130,6 +131,11 @@ bool Predictor::add(const Track& track, std::span<const GridCell> footprint,
 void Predictor::predict(const Tracker& tracker, bool assume_stationary) {
   clear();
   for (const Track& t : tracker.tracks()) add(t, tracker.footprint(t), assume_stationary);
+}
+
+void Predictor::predict(const FusionCycle& cycle, bool assume_stationary) {
+  clear();
+  for (const Track& t : cycle.tracks()) add(t, cycle.footprint(t), assume_stationary);
 }
 
 }  // namespace safetrack

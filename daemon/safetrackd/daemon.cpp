@@ -35,6 +35,9 @@ namespace {
 constexpr double kDegToRad = std::numbers::pi / 180.0;
 /// Footprint cells a snapshot carries at most, all tracks together.
 constexpr std::size_t kMaxSnapshotCells = 16384;
+/// How far past the newest odometry sample its pose is extrapolated (with the last velocity) to a
+/// batch or cycle stamp; further out it is held (odometry staleness is the policy's verdict).
+constexpr double kOdometryExtrapolationS = 0.1;
 /// Health is published at this period, and at once when the state changes.
 constexpr MonoTimeNs kHealthPeriodNs = 500'000'000;
 
@@ -815,8 +818,11 @@ void Daemon::fusion_loop() {
   const MonoTimeNs future_until_ns =
       future_from_ns + static_cast<MonoTimeNs>(fi.future_stamps_for_s * 1e9);
   bool jumped = false;
-  Pose2D last_pose;
-  bool have_pose = false;
+  Pose2D jump;  ///< fault injection: added to every odometry pose once the jump happened
+  // The odometry poses the fusion cycle places each batch with (at its own acquisition stamp):
+  // the simulated robot's pose at every cycle stamp, or every DDS sample the fusion thread takes.
+  // 256 samples cover max_batch_age_s at any odometry rate up to 1 kHz.
+  PoseHistory odometry(256, kOdometryExtrapolationS);
   double time_sum_us = 0.0;
   double time_max_us = 0.0;
   std::uint64_t overruns = 0;
@@ -853,8 +859,6 @@ void Daemon::fusion_loop() {
             : 0U;
     overruns += missed;
     fallback_deadline_ns = now + period_ns;
-    // Real time since the previous cycle (the cycles are not evenly spaced any more).
-    const MonoTimeNs since_previous_ns = previous_start_ns != 0 ? now - previous_start_ns : 0;
     previous_start_ns = now;
     if (stall_after_s > 0.0 && 1e-9 * static_cast<double>(now - epoch_ns_) > stall_after_s) {
       // Fault injection: the loop keeps running but never beats again (and, with batches
@@ -909,44 +913,48 @@ void Daemon::fusion_loop() {
       });
     }
     // Everything this cycle fuses has been committed by now (a batch committed after `now` but
-    // before its ring was read is fused too, so the stamp is taken after the pass).
+    // before its ring was read is fused too, so the stamp is taken after the pass). It is the
+    // cycle's stamp: every batch stamp is at or before it (admit_stamp clamps to the clock), and
+    // the tracks, the occupied cells and the decision are predicted to it.
     latency.cycle_start_ns = mono_now_ns();
+    const MonoTimeNs cycle_ns = latency.cycle_start_ns;
 
-    // Robot motion since the last cycle, its current velocity and its pose in the odom frame.
-    Pose2D motion;
-    Pose2D robot_odom;
+    // The robot's odometry poses (into the history), its current velocity.
     Twist2D velocity;
     InputsSnapshot inputs;
     const double scenario_s = 1e-9 * static_cast<double>(now - epoch_ns_);
+    if (jump_after_s > 0.0 && !jumped && scenario_s > jump_after_s) {
+      jump.x_m = 5.0;  // fault injection: an odometry jump the tracker must reject
+      jumped = true;
+    }
     if (sim_odometry) {
-      robot_odom = world_->robot_pose(scenario_s);
-      if (have_pose) {
-        motion = relative_motion(last_pose, robot_odom);
-        const double dt = 1e-9 * static_cast<double>(since_previous_ns);
+      const Pose2D pose = world_->robot_pose(1e-9 * static_cast<double>(cycle_ns - epoch_ns_));
+      if (!odometry.empty()) {
+        const Pose2D motion = relative_motion(odometry.newest().pose, pose);
+        const double dt = 1e-9 * static_cast<double>(cycle_ns - odometry.newest().stamp_ns);
         if (dt > 0.0) velocity = {motion.x_m / dt, motion.y_m / dt, motion.yaw_rad / dt};
       }
-      last_pose = robot_odom;
-      have_pose = true;
+      (void)odometry.push(cycle_ns, compose(jump, pose));
       odometry_policy.stamp_ns = now;
     } else if (dds_odometry) {
       const bool new_odometry = odometry_in_->take();
       const OdometryInput& odo = odometry_in_->read();
+      const MonoTimeNs before = odometry_policy.stamp_ns;
       if (new_odometry && odo.stamp_ns != 0) admit_input(odometry_policy, odo.stamp_ns);
       inputs.odometry_age_ms = age_ms(odometry_policy.stamp_ns, now);
+      if (odometry_policy.stamp_ns != before) {
+        // The admitted stamp (a lead clamped to the clock): a refused one adds no pose.
+        (void)odometry.push(odometry_policy.stamp_ns, compose(jump, odo.pose_odom));
+      }
       if (odo.stamp_ns != 0) {
-        if (have_pose) motion = relative_motion(last_pose, odo.pose_odom);
-        last_pose = odo.pose_odom;
-        have_pose = true;
-        robot_odom = odo.pose_odom;
         velocity = odo.twist_base;  // not held when stale: see the policy's verdict below
       }
     }
-    if (jump_after_s > 0.0 && !jumped && scenario_s > jump_after_s) {
-      motion.x_m += 5.0;  // fault injection: an odometry jump the tracker must reject
-      jumped = true;
-    }
-    cycle.finish(now, motion);
+    cycle.finish(cycle_ns, odometry);
     latency.cycle_end_ns = mono_now_ns();  // grid, clustering and tracking done
+    // What the outputs refer to: the tracks' stamp and the robot's pose at it.
+    const MonoTimeNs out_ns = cycle.output_stamp_ns();
+    const Pose2D robot_odom = odometry.pose_at(out_ns).value_or(Pose2D{});
 
     if (joints_enabled) {
       const bool joints_changed = joints_to_fusion_->take();
@@ -959,10 +967,11 @@ void Daemon::fusion_loop() {
     SafetyInput safety_in;
     if (sim_plan) {
       // The simulated robot's scripted motion over the prediction horizon.
+      const double out_s = 1e-9 * static_cast<double>(out_ns - epoch_ns_);
       const std::size_t n = std::min(planned.size(), decision.swept_poses().size());
       for (std::size_t k = 0; k < n; ++k) {
         const double t = static_cast<double>(k) * step_s;
-        planned[k] = {t, relative_motion(robot_odom, world_->robot_pose(scenario_s + t))};
+        planned[k] = {t, relative_motion(robot_odom, compose(jump, world_->robot_pose(out_s + t)))};
       }
       safety_in.plan_available = true;
       safety_in.plan = {planned.data(), n};
@@ -979,7 +988,7 @@ void Daemon::fusion_loop() {
       inputs.plan_rejected = plan.received_ns != 0 && plan.rejected;
       inputs.plan_id = plan.plan_id;
       if (!inputs.plan_stale && !plan.rejected) {
-        const std::size_t n = plan_in_base_frame(plan, robot_odom, now, planned);
+        const std::size_t n = plan_in_base_frame(plan, robot_odom, out_ns, planned);
         safety_in.plan_available = true;
         safety_in.plan = {planned.data(), n};
         safety_in.plan_joints = {plan.joint_index.data(), plan.joint_count};
@@ -993,7 +1002,7 @@ void Daemon::fusion_loop() {
     plan_policy.conflict = plan_counters_.conflict.load(std::memory_order_relaxed);
 
     // Safety decision: predicted tracks against the robot's plan (or its velocity held).
-    predictor.predict(cycle.tracker());
+    predictor.predict(cycle);  // the tracks at out_ns
 
     // The safety policy: every fail-safe cause of this cycle, judged just before the decision
     // so that the data's age covers fusion, tracking and prediction.
@@ -1061,7 +1070,7 @@ void Daemon::fusion_loop() {
     const drivers::JointPositions& arm = joints_to_fusion_->read();
     safety_in.arm_positions = {arm.by_joint_index.data(), arm.count};
     safety_in.arm_stamp_ns = arm.stamp_ns;
-    safety_in.stamp_ns = now;
+    safety_in.stamp_ns = out_ns;
     safety_in.tracks = predictor.tracks();
     safety_in.occupied = cycle.occupied_discs();
     safety_in.fail_safe_causes = policy.causes;
@@ -1118,7 +1127,7 @@ void Daemon::fusion_loop() {
       // startup); once a required sensor is lost (stale, blind, faulted) it is silent: the
       // receiver's timeout stops the robot, and the status frame says why.
       ipc::dds::SafetyCommandData cmd;
-      cmd.stamp_ns = now;
+      cmd.stamp_ns = out_ns;
       cmd.command = safety.command;
       cmd.speed_scale = safety.speed_scale;
       cmd.reason = safety.reason;
@@ -1139,7 +1148,7 @@ void Daemon::fusion_loop() {
     }
     if (!slot.empty()) {
       SnapshotHeader h;
-      h.stamp_ns = now;
+      h.stamp_ns = out_ns;
       h.cycle = cycle.stats().cycle;
       h.sensor_count = static_cast<std::uint32_t>(sensors_.size());
       h.cycle_time_us = cycle_us;

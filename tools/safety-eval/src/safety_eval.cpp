@@ -192,7 +192,7 @@ Expected<SafetyReport, std::string> run_safety_scenario(std::string_view scenari
     }
     report.max_tracks = std::max<std::uint64_t>(report.max_tracks, cycle.tracks().size());
 
-    predictor.predict(cycle.tracker(), stationary);
+    predictor.predict(cycle, stationary);
     const Pose2D& now = c.true_pose;
     const double progress = world.robot_progress_s(t);  // t in open loop
     for (std::size_t i = 0; i < plan.size(); ++i) {

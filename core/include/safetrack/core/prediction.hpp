@@ -38,6 +38,7 @@
 namespace safetrack {
 
 class Tracker;
+class FusionCycle;
 
 struct PredictionParams {
   double horizon_s{2.0};           ///< how far ahead tracks are predicted [s]
@@ -117,6 +118,9 @@ class Predictor {
   bool add(const Track& track, std::span<const GridCell> footprint, bool assume_stationary = false);
   /// clear() and add() for every track of the tracker.
   void predict(const Tracker& tracker, bool assume_stationary = false);
+  /// clear() and add() for every output track of the cycle (at its output_stamp_ns(): the
+  /// tracker's states predicted to the cycle's stamp, fusion_cycle.hpp). What the daemon uses.
+  void predict(const FusionCycle& cycle, bool assume_stationary = false);
 
   std::span<const PredictedTrack> tracks() const { return tracks_; }
   /// Number of predicted positions per track, N + 1 (t = 0 included).
