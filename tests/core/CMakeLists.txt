@@ -1,6 +1,7 @@
 add_executable(core_tests
   fusion_grid_test.cpp
   clustering_test.cpp
+  pose_history_test.cpp
 )
 target_link_libraries(core_tests PRIVATE safetrack_core GTest::gtest_main)
 safetrack_target_defaults(core_tests)
