@@ -5,9 +5,11 @@
 // loopback. Every wait is bounded; nothing asserts a duration.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <fstream>
@@ -75,14 +77,18 @@ struct EmulatedLidarFixture : ::testing::Test {
   }
 
   /// Starts the emulator of `lidar` on `port` (0 = ephemeral) and returns the port it listens
-  /// on, from its first stdout line; 0 when it did not come up within 10 s.
-  int start_emulator(Lidar lidar, int port, const std::vector<std::string>& extra = {}) {
+  /// on, from its first stdout line; 0 when it did not come up within 10 s. `world`: scenario
+  /// and mount arguments (default: walk_around from the demo robot's corner of that lidar).
+  int start_emulator(Lidar lidar, int port, const std::vector<std::string>& extra = {},
+                     const std::vector<std::string>& world = {}) {
     const int i = static_cast<int>(lidar);
-    std::vector<std::string> args{"--port", std::to_string(port), "--scenario", "walk_around"};
-    if (lidar == Lidar::kSick) {
-      args.insert(args.end(), {"--mount", "0.4,0.3,0.2,45"});
+    std::vector<std::string> args{"--port", std::to_string(port)};
+    if (!world.empty()) {
+      args.insert(args.end(), world.begin(), world.end());
+    } else if (lidar == Lidar::kSick) {
+      args.insert(args.end(), {"--scenario", "walk_around", "--mount", "0.4,0.3,0.2,45"});
     } else {
-      args.insert(args.end(), {"--mount=-0.4,-0.3,0.2,-135"});
+      args.insert(args.end(), {"--scenario", "walk_around", "--mount=-0.4,-0.3,0.2,-135"});
     }
     args.insert(args.end(), extra.begin(), extra.end());
     const std::string label = std::string(lidar == Lidar::kSick ? "sick" : "hokuyo") + "-emu" +
@@ -534,6 +540,113 @@ TEST_F(EmulatedLidarFixture, CorruptedTelegramsAreCountedAndTrackingContinues) {
     ASSERT_TRUE(emu->wait_for_exit(10s).has_value());
     EXPECT_EQ(emu->stderr_text().find(" 0 corrupted"), std::string::npos) << emu->stderr_text();
   }
+}
+
+// Measurement time through the real SICK driver (issue 13): the emulator with a target walking
+// to and fro along the device's x axis at a known speed (its position evaluated at the host
+// CLOCK_MONOTONIC time of each scan's beam 0, which the SICK driver's clock model maps the
+// device's time stamp to; both processes share the host's monotonic clock, so the truth at any
+// stamp is known here), a real safetrackd reading it over TCP, and a real Cyclone DDS subscriber
+// (safetrack-echo) reading Tracks. The published position of the target's track is compared with
+// the truth at the published stamp_ns.
+//
+// The visible arc of the cylinder puts its measured centroid a constant distance short of the
+// centre (towards the sensor) in both directions of walking; a lag (the track showing where the
+// target was some time before stamp_ns) shifts it towards where the target came from: short of
+// the truth walking away, beyond it walking back. So half the difference of the mean errors of
+// the two directions is the lag's share alone (speed x lag), whatever the arc's offset; it is
+// held to a position bound. No timing is asserted; every wait is bounded.
+namespace walk {
+constexpr double kMountX = 0.3;  // the device at base (0.3, 0), yaw 0: base x = 0.3 + device x
+constexpr double kNear = 1.5;    // device x of the turning points; the static_only world's
+constexpr double kFar = 4.5;     // table is 2 m to the side of this line, nothing else near it
+constexpr double kSpeed = 1.5;   // [m/s]
+constexpr double kLegS = (kFar - kNear) / kSpeed;
+
+std::int64_t mono_now_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000LL + ts.tv_nsec;
+}
+
+/// Device x of the target's centre at host monotonic t (the emulator's triangle wave).
+double target_x(std::int64_t origin_ns, std::int64_t t_ns) {
+  const double length = kFar - kNear;
+  const double walked = kSpeed * 1e-9 * static_cast<double>(t_ns - origin_ns);
+  const double phase = std::fmod(std::fmod(walked, 2.0 * length) + 2.0 * length, 2.0 * length);
+  return kNear + (phase <= length ? phase : 2.0 * length - phase);
+}
+}  // namespace walk
+
+TEST_F(EmulatedLidarFixture, PublishedTrackIsOnTheTruthAtThePublishedStamp) {
+  using namespace walk;
+  const int domain = unique_domain(57);
+  const std::string robot = "it_emu_meastime_" + std::to_string(getpid());
+  const std::int64_t origin_ns = mono_now_ns();
+  ports[0] = start_emulator(
+      Lidar::kSick, 0,
+      {"--moving-target",
+       std::to_string(kNear) + ",0," + std::to_string(kFar) + ",0," + std::to_string(kSpeed),
+       "--moving-target-origin-ns", std::to_string(origin_ns)},
+      {"--scenario", "static_only", "--mount", "0.3,0,0.2,0"});
+  ASSERT_NE(ports[0], 0);
+  const auto config = dir / "config.yaml";
+  std::ofstream(config) << "robot_id: " << robot << "\n"
+                        << "dds: {domain_id: " << domain << "}\n"
+                        << "realtime: {lock_memory: false}\n"
+                        << "sensors:\n"
+                        << "  - name: front\n    type: sick\n    rate_hz: 15\n"
+                        << "    mount: {x_m: 0.3, y_m: 0.0, z_m: 0.2, yaw_deg: 0}\n"
+                        << "    sick: {host: 127.0.0.1, port: " << ports[0]
+                        << ", max_beams: 811, reconnect_max_s: 0.5}\n"
+                        << "robot: {mobile: false}\n"
+                        << "inputs: {odometry: {enabled: false}}\n";
+  daemon = std::make_unique<ChildProcess>(SAFETRACKD_PATH,
+                                          std::vector<std::string>{"--config", config.string()},
+                                          dds_env(), dir, "safetrackd");
+  // 150 samples: about 4 s of cycles (15 Hz batches, 20 Hz fallback), over two legs of the walk.
+  ChildProcess& tracks = start_echo("tracks", robot, domain, 150, 40);
+  const auto code = tracks.wait_for_exit(50s);
+  const std::string log = stop_daemon();
+  ASSERT_TRUE(code.has_value()) << "safetrack-echo did not finish";
+  ASSERT_EQ(*code, 0) << tracks.stderr_text() << log;
+
+  // Per direction: the along-track error of the track nearest the truth, in samples at least
+  // 0.8 s after a turn (the velocity has converged) and 0.15 s before the next.
+  double sum[2] = {0.0, 0.0};
+  int n[2] = {0, 0};
+  for (const json& s : json_lines(tracks.stdout_text())) {
+    const std::int64_t at = stamp(s);
+    const double since_origin = 1e-9 * static_cast<double>(at - origin_ns);
+    const double in_leg = std::fmod(since_origin, kLegS);
+    if (in_leg < 0.8 || in_leg > kLegS - 0.15) continue;
+    const int leg = static_cast<int>(std::fmod(since_origin, 2.0 * kLegS) / kLegS);  // 0: away
+    const double truth_x = kMountX + target_x(origin_ns, at);
+    const json* best = nullptr;
+    double best_d = 0.5;  // a track farther than this is not the target's
+    for (const json& t : s.at("tracks")) {
+      const double d = std::hypot(t.at("x_m").get<double>() - truth_x, t.at("y_m").get<double>());
+      if (d < best_d) {
+        best_d = d;
+        best = &t;
+      }
+    }
+    if (best == nullptr || best->at("state") == "tentative") continue;
+    sum[leg] += best->at("x_m").get<double>() - truth_x;
+    ++n[leg];
+  }
+  ASSERT_GE(n[0], 10) << "too few samples walking away";
+  ASSERT_GE(n[1], 10) << "too few samples walking back";
+  const double away = sum[0] / n[0];
+  const double back = sum[1] / n[1];
+  const double lag_share_m = 0.5 * (back - away);  // speed x lag
+  std::printf("mean along-track error: away %.3f m (%d), back %.3f m (%d); lag share %.3f m\n",
+              away, n[0], back, n[1], lag_share_m);
+  // At 1.5 m/s, 0.08 m is a lag of 53 ms. What remains with the defaults is about 35 ms: the
+  // update at a scan's stamp fuses that scan with the one before (aggregate_scans 2, 67 ms
+  // earlier at 15 Hz), whose centroid lies half-way between. Fusing each scan at the cycle's
+  // time, as before, lagged about 0.1 s.
+  EXPECT_LT(std::abs(lag_share_m), 0.08);
 }
 
 }  // namespace

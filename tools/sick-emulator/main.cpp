@@ -9,10 +9,12 @@
 //       [--device-status B [--device-status-first B]] [--duration-s S]
 #include <csignal>
 #include <cstdio>
+#include <ctime>
 #include <map>
 #include <numbers>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -76,6 +78,15 @@ int main(int argc, char** argv) {
   app.add_option("--device-status-first", status0, "first device status byte (1 = laser off)")
       ->check(CLI::Range(0, 255));
   app.add_option("--duration-s", o.duration_s, "exit after S seconds (0 = run until a signal)");
+  std::vector<double> target;
+  app.add_option("--moving-target", target,
+                 "X0,Y0,X1,Y1,SPEED: a 0.4 m cylinder walking from device (X0, Y0) to (X1, Y1) "
+                 "and back at SPEED m/s, at (X0, Y0) at --moving-target-origin-ns")
+      ->delimiter(',')
+      ->expected(5);
+  app.add_option(
+      "--moving-target-origin-ns", o.moving_target.origin_ns,
+      "host CLOCK_MONOTONIC ns at which the moving target is at (X0, Y0) (default: now)");
   CLI11_PARSE(app, argc, argv);
 
   if (port < 0 || port > 65535) {
@@ -96,6 +107,23 @@ int main(int argc, char** argv) {
     return 2;
   }
   o.model = m->second;
+  if (!target.empty()) {
+    if (!(target[4] > 0.0)) {
+      std::fprintf(stderr, "safetrack-sick-emulator: --moving-target needs SPEED > 0\n");
+      return 2;
+    }
+    o.moving_target.enabled = true;
+    o.moving_target.x0_m = target[0];
+    o.moving_target.y0_m = target[1];
+    o.moving_target.x1_m = target[2];
+    o.moving_target.y1_m = target[3];
+    o.moving_target.speed_mps = target[4];
+    if (o.moving_target.origin_ns == 0) {
+      timespec ts{};
+      clock_gettime(CLOCK_MONOTONIC, &ts);
+      o.moving_target.origin_ns = ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
+    }
+  }
   {
     std::stringstream ss(mount);
     double v[4] = {0, 0, 0, 0};

@@ -278,7 +278,14 @@ struct SickEmulator::Impl {
     const double t_s = 1e-9 * static_cast<double>(first_beam - t0);
     const std::size_t n = lidar->ranges(t_s, ranges);
     prepared_obstacle = obstacle.load();
-    if (prepared_obstacle) add_step_obstacle(n);
+    if (prepared_obstacle) {
+      const double r = 0.5 * opt.step_obstacle_diameter_m;
+      add_circle(n, opt.step_obstacle_distance_m + r, 0.0, r);
+    }
+    if (opt.moving_target.enabled) {
+      const auto [x, y] = moving_target_position(opt.moving_target, first_beam);
+      add_circle(n, x, y, 0.5 * opt.moving_target.diameter_m);
+    }
     const float mm_per_raw = opt.scale_factor;
     for (std::size_t i = 0; i < n; ++i) {
       const float r = ranges[i];
@@ -354,18 +361,16 @@ struct SickEmulator::Impl {
     }
   }
 
-  /// The step obstacle: a circle of the given diameter centred straight ahead (device x) at
-  /// distance + radius; each beam that hits it ends on its near side.
-  void add_step_obstacle(std::size_t n) {
-    const double r = 0.5 * opt.step_obstacle_diameter_m;
-    const double cx = opt.step_obstacle_distance_m + r;
+  /// A circle of radius r centred at (cx, cy) in the device frame (the step obstacle, the moving
+  /// target); each beam that hits it ends on its near side.
+  void add_circle(std::size_t n, double cx, double cy, double r) {
     const double fov = opt.fov_deg * M_PI / 180.0;
     const double step = n > 1 ? fov / static_cast<double>(n - 1) : 0.0;
     for (std::size_t i = 0; i < n; ++i) {
       const double a = -0.5 * fov + static_cast<double>(i) * step;  // 0 = straight ahead
-      // Ray p = s (cos a, sin a), s > 0, against |p - (cx, 0)| = r.
-      const double b = cx * std::cos(a);
-      const double disc = b * b - (cx * cx - r * r);
+      // Ray p = s (cos a, sin a), s > 0, against |p - (cx, cy)| = r.
+      const double b = cx * std::cos(a) + cy * std::sin(a);
+      const double disc = b * b - (cx * cx + cy * cy - r * r);
       if (disc < 0.0 || b <= 0.0) continue;
       const double s = b - std::sqrt(disc);
       if (s > 0.0 && (!std::isfinite(ranges[i]) || ranges[i] <= 0.0 || s < ranges[i])) {
@@ -450,6 +455,16 @@ struct SickEmulator::Impl {
     return std::min(now + 10'000'000, due);
   }
 };
+
+std::array<double, 2> moving_target_position(const MovingTarget& target, MonoTimeNs t_ns) {
+  const double length = std::hypot(target.x1_m - target.x0_m, target.y1_m - target.y0_m);
+  if (!(length > 0.0) || !(target.speed_mps > 0.0)) return {target.x0_m, target.y0_m};
+  const double walked = target.speed_mps * 1e-9 * static_cast<double>(t_ns - target.origin_ns);
+  const double phase = std::fmod(std::fmod(walked, 2.0 * length) + 2.0 * length, 2.0 * length);
+  const double f = (phase <= length ? phase : 2.0 * length - phase) / length;
+  return {target.x0_m + f * (target.x1_m - target.x0_m),
+          target.y0_m + f * (target.y1_m - target.y0_m)};
+}
 
 Expected<std::unique_ptr<SickEmulator>, std::string> SickEmulator::create(
     const SickEmulatorOptions& options) {

@@ -28,6 +28,25 @@ enum class EmulatedModel : std::uint8_t {
   kLms5xx,  ///< DIST1 + DIST2 + RSSI1 (16 bit)
 };
 
+/// A cylinder of `diameter_m` whose centre walks, in the device frame, from (x0_m, y0_m) to
+/// (x1_m, y1_m) and back at speed_mps (a triangle wave: at the start at origin_ns), evaluated at
+/// the host CLOCK_MONOTONIC time at which a scan's beam 0 is measured (the time the driver's stamp
+/// estimates): every process on the host can compute the truth at any stamp with
+/// moving_target_position().
+struct MovingTarget {
+  bool enabled{false};
+  double x0_m{2.0};
+  double y0_m{-1.5};
+  double x1_m{2.0};
+  double y1_m{1.5};
+  double speed_mps{1.0};
+  double diameter_m{0.4};
+  MonoTimeNs origin_ns{0};  ///< at (x0_m, y0_m), walking towards (x1_m, y1_m)
+};
+
+/// The target's centre (device frame x, y) at host monotonic `t_ns`.
+std::array<double, 2> moving_target_position(const MovingTarget& target, MonoTimeNs t_ns);
+
 struct SickEmulatorOptions {
   std::uint16_t port{0};  ///< 0 = ephemeral
   drivers::sick::Encoding encoding{drivers::sick::Encoding::kColaB};
@@ -68,6 +87,10 @@ struct SickEmulatorOptions {
   // ray-cast world. Whether a scan shows it is decided when the scan's sweep starts.
   double step_obstacle_distance_m{0.6};
   double step_obstacle_diameter_m{0.4};
+
+  // Moving-target mode (tests of measurement time): a person-sized cylinder that walks to and fro
+  // at a known speed, added to the ray-cast world. See moving_target_position().
+  MovingTarget moving_target;
 };
 
 struct SickEmulatorStats {
