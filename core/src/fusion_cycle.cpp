@@ -114,22 +114,9 @@ void FusionCycle::finish(MonoTimeNs stamp_ns, const PoseHistory& odometry) {
     const std::size_t group = end - k;
     k = end;
     if (have_update_ && s <= last_update_ns_) {
-      if (last_update_ns_ - s <= max_age_ns) {
-        stats_.late_batches += group;
-        continue;  // held: fused into later updates at its own stamp
-      }
-      // Far behind: a clock that went back. The tracker's stamp check skips it, and after
-      // max_skipped_stamps in a row takes it as the new time base.
-      const std::uint64_t resyncs = tracker_.counters().stamp_resyncs;
-      build_grid(s, odometry);
-      clustering_.run(grid_);
-      tracker_.update(clustering_, s, Pose2D{}, &grid_);
-      if (tracker_.counters().stamp_resyncs != resyncs) {
-        last_update_ns_ = s;
-        const std::optional<Pose2D> pose = odometry.pose_at(s);
-        last_update_pose_ = pose.value_or(Pose2D{});
-        last_update_pose_known_ = pose.has_value();
-      }
+      // Late: held, and fused into later updates at its own stamp while younger than
+      // max_batch_age_s there (one further behind is never fused).
+      stats_.late_batches += group;
       continue;
     }
     update_at(at, odometry);

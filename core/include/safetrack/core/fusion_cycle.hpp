@@ -9,7 +9,9 @@
 //   cycle.finish(stamp_ns, odometry);  // odometry: a PoseHistory of T_odom_base samples
 //   cycle.tracks()                     // the tracks at output_stamp_ns()
 // A caller without odometry passes an empty PoseHistory (the robot stands); one that only knows
-// the motion since the last cycle calls finish(stamp_ns, T_prev_curr).
+// the motion since the last cycle calls finish(stamp_ns, T_prev_curr). Stamps must not go back
+// by more than max_batch_age_s (such batches are never fused): a caller whose clock restarts
+// (a replayed recording played again) starts a new FusionCycle.
 //
 // Measurement time. Every batch updates the tracks at its own acquisition time
 // (BatchHeader::stamp_ns), in time order across sensors:
@@ -25,9 +27,9 @@
 //   - A late batch (stamp at or before the tracker's last update: it arrived after a newer batch
 //     of another sensor was used) cannot update the past: it is not an update of its own; it stays
 //     held and is fused into later updates' grids, placed by odometry at its own stamp (counted,
-//     FusionCycleStats::late_batches). A batch more than max_batch_age_s behind the last update
-//     is not late but from a clock that went back: it goes to the tracker, whose stamp check
-//     skips it and, after max_skipped_stamps in a row, takes it as the new time base.
+//     FusionCycleStats::late_batches); one more than max_batch_age_s behind the last update is
+//     never fused (the daemon's clock is monotonic and refuses stamps ahead of it: stamps that
+//     went back are a sensor whose data is too old, which the safety policy judges stale).
 //   - A cycle without a new batch (the fallback deadline) runs no tracker update: held batches
 //     are never used again as if they were current.
 //   - More than kPendingSlots batches of one sensor between two finish() calls: the oldest

@@ -202,8 +202,9 @@ struct FusionConfig {
     a.nested("grid", grid);
     a.nested("clustering", clustering);
     a("aggregate_scans", aggregate_scans, Bounds{1, 16},
-      "each sensor's last this many batches are fused together, each corrected by the odometry "
-      "since it was taken (holds intermittently seen feet steady) [batches]");
+      "each tracker update (one per sensor batch, at the batch's acquisition stamp) fuses every "
+      "sensor's last this many batches taken at or before that stamp, each moved by odometry "
+      "into the base frame at it (holds intermittently seen feet steady) [batches]");
     a("max_batch_age_s", max_batch_age_s, Bounds{0.0, 10.0, Bounds::kOpenMin},
       "a held batch older than this is no longer fused [s]");
     a.nested("tracking", tracking);

@@ -9,7 +9,9 @@
 //  - pipeline.begin(); every lidar scan due by t, in sensor order, each stamped at its own
 //    scenario time (first scan at the lidar's phase, then every 1 / rate_hz) into add_batch;
 //  - the odometry pose at t (the true pose without odometry noise), and its motion since the last
-//    cycle (identity at the first) as ego-motion: pipeline.finish(stamp(t), motion);
+//    cycle (identity at the first) as ego-motion: pipeline.finish(stamp(t), motion) (FusionCycle
+//    takes that motion as uniform over the cycle to place each batch at its own stamp, and runs
+//    one tracker update per batch; its tracks are at stamp(t));
 //  - on_cycle(SimCycle).
 // Lidar i's noise is seeded with seed + i, the odometry's with seed * 7919 + 17: the same seed
 // gives the same run.
