@@ -48,13 +48,14 @@ fusion:
     max_clusters: 2048    # clusters kept per cycle; more are counted as overflow, [1, 65535]
   # Lidar feet are seen intermittently: fuse each sensor's last batches, odometry-corrected.
   aggregate_scans: 2      # batches per sensor fused together, [1, 16]
+  aggregate_window_s: 0.1  # older batches of a sensor fused only within this of its newest, [0, 10] s
   max_batch_age_s: 0.25   # older held batches are not fused, (0, 10] s
   # The full method (docs/ARCHITECTURE.md); the baseline of docs/EVALUATION.md is
   # tracking.hypotheses.{composite,split}_enabled and alignment.enabled set to false.
   tracking:
     max_tracks: 1024 # most tracks kept, [1, 65535]
-    confirm_hits: 3  # consecutive hits to confirm a track, [1, 100]
-    tentative_max_misses: 1  # consecutive misses after which a tentative track is deleted, [1, 100]
+    confirm_hits: 2  # consecutive hits (scans) to confirm a track, [1, 100]
+    tentative_max_misses: 2  # consecutive misses after which a tentative track is deleted, [1, 100]
     coast_max_s: 1  # a confirmed track not measured for this long is deleted, (0, 60] s
     max_position_sigma_m: 1.5  # a coasting track whose position standard deviation ..., (0, 100] m
     moving_enter_mps: 0.3  # speed above which a track is classified as moving, [0, 10] m/s

@@ -139,10 +139,22 @@ void FusionCycle::build_grid(MonoTimeNs s, const PoseHistory& odometry) {
     // the sensors not updating was tried: a static object seen by two sensors then changed its
     // shape from one update to the next, the shape aligner took that for motion, and static
     // objects were classified moving: walk_around, table_stop in the simulator's evaluation.)
+    const double window_ns = params_.aggregate_window_s * 1e9;
     const auto keep = static_cast<std::size_t>(params_.aggregate_scans);
     const auto eligible = [&](const HeldBatch& h) {
       return h.valid && !h.pending && h.stamp_ns <= s && s - h.stamp_ns <= max_age_ns;
     };
+    // The window counts from the sensor's own newest batch, not from s: the batches a sensor
+    // contributes then stay the same between its updates and the other sensors' (a shape that
+    // changed with whose update it was looked like motion to the shape aligner).
+    MonoTimeNs newest_ns = 0;
+    bool any = false;
+    for (std::size_t j = 0; j < slots_; ++j) {
+      const HeldBatch& held = held_[i * slots_ + j];
+      if (!eligible(held)) continue;
+      newest_ns = any ? std::max(newest_ns, held.stamp_ns) : held.stamp_ns;
+      any = true;
+    }
     for (std::size_t j = 0; j < slots_; ++j) {
       const HeldBatch& held = held_[i * slots_ + j];
       if (!eligible(held)) continue;
@@ -155,6 +167,7 @@ void FusionCycle::build_grid(MonoTimeNs s, const PoseHistory& odometry) {
         }
       }
       if (newer >= keep) continue;
+      if (newer > 0 && static_cast<double>(newest_ns - held.stamp_ns) > window_ns) continue;
       std::span<const ObstaclePoint> points = held.points;
       if (held.stamp_ns != s && pose_s) {
         // Into the base frame at s: T_s_b = T_odom_s^-1 T_odom_b.

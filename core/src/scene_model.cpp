@@ -21,25 +21,14 @@ struct Extent {
 
 Extent extent_of(std::span<const GridCell> cells, const GridGeometry& g) {
   if (cells.empty()) return {};
-  double sx = 0.0;
-  double sy = 0.0;
-  for (const GridCell& c : cells) {
-    sx += g.center_x(c.ix);
-    sy += g.center_y(c.iy);
-  }
-  const auto n = static_cast<double>(cells.size());
-  const double mx = sx / n;
-  const double my = sy / n;
-  double sxx = 0.0;
-  double sxy = 0.0;
-  double syy = 0.0;
-  for (const GridCell& c : cells) {
-    const double dx = g.center_x(c.ix) - mx;
-    const double dy = g.center_y(c.iy) - my;
-    sxx += dx * dx;
-    sxy += dx * dy;
-    syy += dy * dy;
-  }
+  Eigen::Vector2d mean;
+  Eigen::Matrix2d spread;
+  g.centroid_and_spread(cells, mean, spread);
+  const double mx = mean.x();
+  const double my = mean.y();
+  const double sxx = spread(0, 0);
+  const double sxy = spread(0, 1);
+  const double syy = spread(1, 1);
   const double angle = 0.5 * std::atan2(2.0 * sxy, sxx - syy);  // major axis
   const double ux = std::cos(angle);
   const double uy = std::sin(angle);

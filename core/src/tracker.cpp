@@ -747,25 +747,7 @@ void Tracker::classify(Track& t, Internal& in, MonoTimeNs stamp_ns) const {
 
 void Tracker::centroid_and_spread(std::span<const GridCell> cells, Eigen::Vector2d& mean,
                                   Eigen::Matrix2d& spread) const {
-  double sx = 0.0;
-  double sy = 0.0;
-  for (const GridCell& c : cells) {
-    sx += geometry_.center_x(c.ix);
-    sy += geometry_.center_y(c.iy);
-  }
-  const auto n = static_cast<double>(cells.size());
-  mean = Eigen::Vector2d(sx / n, sy / n);
-  double sxx = 0.0;
-  double sxy = 0.0;
-  double syy = 0.0;
-  for (const GridCell& c : cells) {
-    const double dx = geometry_.center_x(c.ix) - mean.x();
-    const double dy = geometry_.center_y(c.iy) - mean.y();
-    sxx += dx * dx;
-    sxy += dx * dy;
-    syy += dy * dy;
-  }
-  spread << sxx / n, sxy / n, sxy / n, syy / n;
+  geometry_.centroid_and_spread(cells, mean, spread);
 }
 
 }  // namespace safetrack

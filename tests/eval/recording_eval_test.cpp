@@ -76,8 +76,12 @@ TEST(RecordingEval, ATrackIsMovedBackToTheFrameTimeAndIntoTheLaserFrame) {
   EXPECT_NEAR(p.y_m, 3.0, 1e-9);
 }
 
-TrackFrame frame(std::int64_t stamp, std::vector<LoggedTrack> tracks) {
-  return {stamp, std::move(tracks)};
+TrackFrame frame(std::int64_t stamp, std::vector<LoggedTrack> tracks, std::int64_t acquired = 0) {
+  TrackFrame f;
+  f.stamp_ns = stamp;
+  f.acquired_ns = acquired;
+  f.tracks = std::move(tracks);
+  return f;
 }
 
 LoggedTrack track(std::uint64_t id, double x, double y, bool moving = false) {
@@ -88,6 +92,29 @@ LoggedTrack track(std::uint64_t id, double x, double y, bool moving = false) {
   t.is_moving = moving;
   t.state = TrackState::kConfirmed;
   return t;
+}
+
+// An output after the scan's stamp that has not seen the scan yet (a fallback cycle: its newest
+// batch is the previous scan, latency.acquired_ns) is passed over for the first one that has:
+// the tracker's error at the scan, not the time the scan took to arrive.
+TEST(RecordingEval, ScoresEachScanWithTheFirstOutputThatSawIt) {
+  const std::vector<RecordedScan> scans{{164 * kMs, 100 * kMs}};
+  const std::vector<RecordedLabel> labels{{230 * kMs, 7, 2.0, 0.0}};
+  const std::vector<TrackFrame> frames{
+      frame(110 * kMs, {track(1, 1.5, 0.0)}, 0),           // before the scan was committed
+      frame(150 * kMs, {track(1, 2.05, 0.0)}, 100 * kMs),  // the scan's own cycle
+  };
+  RecordingEvalParams p;
+  auto r = evaluate_recording(scans, labels, frames, {}, still, p);
+  ASSERT_TRUE(r) << r.error();
+  EXPECT_EQ(r->summary.all.matches, 1U);
+  EXPECT_NEAR(r->summary.all.motp_m(), 0.5, 1e-9) << "an output that does not say is taken";
+  std::vector<TrackFrame> stamped = frames;
+  stamped[0].acquired_ns = 1;  // it names an older batch than the scan
+  r = evaluate_recording(scans, labels, stamped, {}, still, p);
+  ASSERT_TRUE(r) << r.error();
+  EXPECT_EQ(r->summary.all.matches, 1U);
+  EXPECT_NEAR(r->summary.all.motp_m(), 0.05, 1e-9);
 }
 
 // Three scans; labels on the first two. The first output at or after each scan's stamp is used,

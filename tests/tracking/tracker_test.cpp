@@ -368,8 +368,9 @@ TEST_F(TrackerFixture, EgoMotionKeepsAStaticObjectStatic) {
   }
 }
 
-// Life cycle: tentative, confirmed after confirm_hits, coasting when missed, deleted after
-// coast_max_s; a tentative track missed once is deleted. Ids increase and are never reused.
+// Life cycle: tentative, confirmed after confirm_hits (2), coasting when missed, deleted after
+// coast_max_s; a tentative track missed tentative_max_misses (2) times in a row is deleted. Ids
+// increase and are never reused.
 TEST_F(TrackerFixture, LifeCycleAndIdsNeverReused) {
   std::set<std::uint64_t> ids;
   std::uint64_t last = 0;
@@ -382,8 +383,8 @@ TEST_F(TrackerFixture, LifeCycleAndIdsNeverReused) {
     EXPECT_TRUE(ids.insert(id).second);
     last = id;
     cycle({{20, 20, 21, 21}});
-    cycle({{20, 20, 21, 21}});
     EXPECT_EQ(tracker_->tracks()[0].state, TrackState::kConfirmed);
+    cycle({{20, 20, 21, 21}});
     cycle({});
     EXPECT_EQ(tracker_->tracks()[0].state, TrackState::kCoasting);
     for (int k = 0; k < 19; ++k) cycle({});  // 1.0 s after the last measurement
@@ -393,7 +394,10 @@ TEST_F(TrackerFixture, LifeCycleAndIdsNeverReused) {
   }
   cycle({{20, 20, 21, 21}});
   cycle({});
-  EXPECT_TRUE(tracker_->tracks().empty()) << "a tentative track missed once is deleted";
+  ASSERT_EQ(tracker_->tracks().size(), 1U) << "a tentative track survives one miss";
+  EXPECT_EQ(tracker_->tracks()[0].state, TrackState::kTentative);
+  cycle({});
+  EXPECT_TRUE(tracker_->tracks().empty()) << "a tentative track missed twice is deleted";
   EXPECT_EQ(tracker_->counters().created, 4U);
   EXPECT_EQ(tracker_->counters().deleted, 4U);
 }
@@ -529,6 +533,7 @@ std::uint32_t overflow_causes(const TrackerCounters& before, const TrackerCounte
 TEST_F(TrackerFixture, OverflowIsCountedNeverACrash) {
   TrackerParams p;
   p.max_tracks = 3;
+  p.tentative_max_misses = 1;  // the unassociated tentative tracks free their slots each cycle
   p.hypotheses.max_extra_hypotheses = 0;
   p.association.max_candidates = 1;
   reset(p);

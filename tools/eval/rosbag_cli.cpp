@@ -62,7 +62,10 @@ int run_rosbag_eval(const RosbagEvalOptions& opt) {
     auto map = read_time_map(in);
     if (!map) return fail(opt.time_map + ": " + map.error());
     if (map->empty()) return fail(opt.time_map + ": no pairs");
-    for (TrackFrame& f : log->frames) f.stamp_ns = map->to_bag(f.stamp_ns);
+    for (TrackFrame& f : log->frames) {
+      f.stamp_ns = map->to_bag(f.stamp_ns);
+      if (f.acquired_ns != 0) f.acquired_ns = map->to_bag(f.acquired_ns);
+    }
   }
   std::stable_sort(
       log->frames.begin(), log->frames.end(),

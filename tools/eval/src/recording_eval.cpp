@@ -47,6 +47,12 @@ void TimeMap::add(std::int64_t host_ns, std::int64_t bag_ns) {
   pairs_.insert(std::upper_bound(pairs_.begin(), pairs_.end(), p), p);
 }
 
+namespace {
+// A daemon's acquisition stamps come from its driver's clock model and the time map pairs the
+// served scans' times: a few milliseconds apart at most, against 100 ms and more between scans.
+constexpr std::int64_t kAcquiredToleranceNs = 5'000'000;
+}  // namespace
+
 std::int64_t TimeMap::to_bag(std::int64_t host_ns) const {
   if (pairs_.empty()) return host_ns;
   auto it = std::lower_bound(pairs_.begin(), pairs_.end(), std::pair{host_ns, INT64_MIN});
@@ -130,9 +136,17 @@ Expected<RecordingEvalResult, std::string> evaluate_recording(std::span<const Re
     const std::int64_t t = scans[i].stamp_ns;
     if (!gt[i].empty()) ++r.labelled_frames;
     hyps.clear();
-    const auto it = std::lower_bound(
+    // The first output at or after the scan that has seen it (its newest batch is this scan or
+    // a later one): an output in between, predicted from the previous scan, says what the
+    // tracker knew before the scan arrived, which is the latency, not the tracking error. An
+    // output that does not name its newest batch counts from its stamp alone.
+    auto it = std::lower_bound(
         frames.begin(), frames.end(), t,
         [](const TrackFrame& f, std::int64_t stamp) { return f.stamp_ns < stamp; });
+    while (it != frames.end() && it->acquired_ns != 0 &&
+           it->acquired_ns < t - kAcquiredToleranceNs) {
+      ++it;
+    }
     if (it == frames.end()) {
       ++r.frames_without_output;
     } else {

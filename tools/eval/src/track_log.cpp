@@ -69,6 +69,9 @@ Expected<TrackLog, std::string> read_track_log(std::istream& in) {
     try {
       TrackFrame f;
       f.stamp_ns = j.at("stamp_ns").get<MonoTimeNs>();
+      if (const auto l = j.find("latency"); l != j.end() && l->is_object()) {
+        f.acquired_ns = l->value("acquired_ns", MonoTimeNs{0});
+      }
       for (const json& t : j.at("tracks")) {
         LoggedTrack lt;
         lt.id = t.at("id").get<std::uint64_t>();

@@ -101,7 +101,9 @@ std::span<const ObstaclePoint> ScanConverter::convert(const LaserScanMsg& scan) 
 
 namespace {
 constexpr std::size_t kMaxFootprintCells = 16384;  // the daemon's kMaxSnapshotCells
-}
+// Odometry poses kept for the fusion cycle: 10 s of a 100 Hz odometry, far beyond max_batch_age_s.
+constexpr std::size_t kOdometryHistory = 1024;
+}  // namespace
 
 ReplayPipeline::ReplayPipeline(const ReplaySetup& setup, std::size_t max_points)
     : cycle_(setup.fusion, std::span<const std::size_t>(&max_points, 1)),
@@ -110,10 +112,11 @@ ReplayPipeline::ReplayPipeline(const ReplaySetup& setup, std::size_t max_points)
       cells_(kMaxFootprintCells) {}
 
 void ReplayPipeline::run_cycle(std::int64_t now_ns, std::span<const Batch> batches,
-                               const Pose2D& motion, ipc::dds::TracksSample& out) {
+                               const PoseHistory& odometry, ipc::dds::TracksSample& out) {
   // As the daemon's fusion loop: every pending batch, then one finish at the cycle's start.
   cycle_.begin();
-  ipc::dds::LatencyStampsData latency;
+  // As the daemon's: the stages of the newest batch so far (a cycle without one keeps them).
+  ipc::dds::LatencyStampsData& latency = latency_;
   for (const Batch& b : batches) {
     cycle_.add_batch(b.header, b.points);
     if (b.header.stamp_ns >= latency.acquired_ns) {
@@ -123,12 +126,13 @@ void ReplayPipeline::run_cycle(std::int64_t now_ns, std::span<const Batch> batch
       latency.committed_ns = b.header.committed_ns;
     }
   }
-  cycle_.finish(now_ns, motion);
+  cycle_.finish(now_ns, odometry);
   ++cycles_;
+  const std::int64_t stamp_ns = cycle_.output_stamp_ns();
   // As the daemon's publisher: the snapshot's tracks as the tracks topic carries them.
   latency.cycle_start_ns = latency.cycle_end_ns = latency.decided_ns = now_ns;
   out.clear();
-  out.set_stamp(now_ns, cycles_);
+  out.set_stamp(stamp_ns, cycles_);
   const double origin = -0.5 * cycle_.grid().cells_per_side() * cell_size_m_;
   out.set_grid({cell_size_m_, origin, origin});
   out.set_latency(latency);
@@ -140,7 +144,7 @@ void ReplayPipeline::run_cycle(std::int64_t now_ns, std::span<const Batch> batch
     const std::size_t n = std::min(fp.size(), cells_.size() - cells_used);
     for (std::size_t k = 0; k < n; ++k) cells_[k] = {fp[k].ix, fp[k].iy};
     cells_used += n;
-    if (!out.add_track(daemon::to_track_data(t, now_ns), {cells_.data(), n})) break;
+    if (!out.add_track(daemon::to_track_data(t, stamp_ns), {cells_.data(), n})) break;
   }
 }
 
@@ -165,7 +169,6 @@ Expected<ReplayStats, std::string> replay_fast(const BagContents& bag, const Rep
   std::stable_sort(commits.begin(), commits.end(),
                    [](const auto& a, const auto& b) { return a.first < b.first; });
 
-  const OdometryTimeline odometry(bag.odometry);
   ScanConverter converter(setup.preprocess, setup.mount);
   ReplayPipeline pipeline(setup, max_beams);
   ipc::dds::TracksSample sample(pipeline.max_tracks(), kMaxFootprintCells);
@@ -181,7 +184,8 @@ Expected<ReplayStats, std::string> replay_fast(const BagContents& bag, const Rep
   std::int64_t previous_ns = 0;
   bool first = true;
   std::int64_t fallback_deadline_ns = commits.front().first;
-  Pose2D previous_pose;
+  PoseHistory history(kOdometryHistory);
+  std::size_t next_odometry = 0;
   while (next < commits.size()) {
     std::int64_t now = std::min(commits[next].first, fallback_deadline_ns);
     if (!first) now = std::max(now, previous_ns + spacing_ns);
@@ -205,12 +209,16 @@ Expected<ReplayStats, std::string> replay_fast(const BagContents& bag, const Rep
     }
     for (std::size_t k = 0; k < batches.size(); ++k) batches[k].points = points[k];
     if (batches.empty()) ++stats.fallback_cycles;
-    const Pose2D pose = odometry.pose_at(now);
-    const Pose2D motion = first ? Pose2D{} : relative_motion(previous_pose, pose);
-    pipeline.run_cycle(now, batches, motion, sample);
+    // The odometry the daemon would have received by now (its input thread hands every sample
+    // on; the fusion thread keeps them in a PoseHistory).
+    while (next_odometry < bag.odometry.size() &&
+           bag.odometry[next_odometry].msg.header.stamp_ns <= now) {
+      const OdometryMsg& o = bag.odometry[next_odometry++].msg;
+      (void)history.push(o.header.stamp_ns, Pose2D{o.x_m, o.y_m, o.yaw_rad});
+    }
+    pipeline.run_cycle(now, batches, history, sample);
     on_output(sample);
     ++stats.cycles;
-    previous_pose = pose;
     previous_ns = now;
     first = false;
     fallback_deadline_ns = now + period_ns;

@@ -61,10 +61,16 @@ struct FusionParams {
   ClusteringParams clustering;
   TrackerParams tracking;
   TrackAlignmentParams alignment;
-  /// Each update fuses the updating sensor's last K batches, each moved into the frame of the
-  /// update's stamp by the odometry since it was taken: the feet of a walking person are seen
-  /// intermittently, and the aggregate holds them steady (step 2 of the method).
+  /// Each update fuses every sensor's last K batches, each moved into the frame of the update's
+  /// stamp by the odometry since it was taken (step 2 of the method): more scans of a static
+  /// object give it a steadier shape (two 15 Hz lidars in the simulator: with only the newest
+  /// scan of each, static objects were classified moving in 113 frames of walk_around).
   int aggregate_scans{2};
+  /// ... but a sensor's older batches only while at most this much older than its newest: an
+  /// older scan of a walking person lies where the person was (1.6 m/s: 0.16 m per 0.1 s). On
+  /// the real leg_tracker recording (7.5 Hz, 0.133 s between scans) fusing the previous scan put
+  /// walkers behind: MOTP 0.175 m against 0.122 m with the scan alone [s].
+  double aggregate_window_s{0.1};
   double max_batch_age_s{0.25};  ///< a held batch is fused until it is this old [s]
 
   /// The baseline of the evaluation: the same pipeline without composite/split hypotheses and

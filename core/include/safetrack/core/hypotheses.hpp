@@ -64,6 +64,29 @@ struct GridGeometry {
     out = GridCell{static_cast<std::int16_t>(fx), static_cast<std::int16_t>(fy)};
     return true;
   }
+  /// Mean and covariance of the centres of `cells` (not empty) [m, m^2].
+  void centroid_and_spread(std::span<const GridCell> cells, Eigen::Vector2d& mean,
+                           Eigen::Matrix2d& spread) const {
+    double sx = 0.0;
+    double sy = 0.0;
+    for (const GridCell& c : cells) {
+      sx += center_x(c.ix);
+      sy += center_y(c.iy);
+    }
+    const auto n = static_cast<double>(cells.size());
+    mean = Eigen::Vector2d(sx / n, sy / n);
+    double sxx = 0.0;
+    double sxy = 0.0;
+    double syy = 0.0;
+    for (const GridCell& c : cells) {
+      const double dx = center_x(c.ix) - mean.x();
+      const double dy = center_y(c.iy) - mean.y();
+      sxx += dx * dx;
+      sxy += dx * dy;
+      syy += dy * dy;
+    }
+    spread << sxx / n, sxy / n, sxy / n, syy / n;
+  }
 };
 
 /// What a hypothesis or a track looks like to the sensors (the features of d_G and d_S).

@@ -93,8 +93,8 @@ namespace safetrack {
 
 struct TrackerParams {
   int max_tracks{1024};              ///< tracks beyond this are not started; counted as overflow
-  int confirm_hits{3};               ///< consecutive hits to confirm a tentative track
-  int tentative_max_misses{1};       ///< consecutive misses that delete a tentative track
+  int confirm_hits{2};               ///< consecutive hits to confirm a tentative track
+  int tentative_max_misses{2};       ///< consecutive misses that delete a tentative track
   double coast_max_s{1.0};           ///< a track not measured for this long is deleted [s]
   double max_position_sigma_m{1.5};  ///< a coasting track more uncertain than this is deleted [m]
   double moving_enter_mps{0.30};     ///< speed above which a track becomes moving [m/s]
@@ -123,9 +123,14 @@ struct TrackerParams {
   template <typename Archive>
   void serialize(Archive& a) {
     a("max_tracks", max_tracks, Bounds{1, 65535}, "most tracks kept; more are counted as overflow");
-    a("confirm_hits", confirm_hits, Bounds{1, 100}, "consecutive hits to confirm a track");
+    a("confirm_hits", confirm_hits, Bounds{1, 100},
+      "consecutive updates with a measurement (one per scan) that confirm a track: 2 scans, "
+      "so one spurious return is never confirmed and a person seen by a 7.5 Hz lidar is "
+      "confirmed 0.13 s after it is first seen");
     a("tentative_max_misses", tentative_max_misses, Bounds{1, 100},
-      "consecutive misses after which a tentative track is deleted");
+      "consecutive updates without a measurement after which a tentative track is deleted: 2, "
+      "because a walker's legs cross about twice a second and one hides the other for about a "
+      "scan");
     a("coast_max_s", coast_max_s, Bounds{0.0, 60.0, Bounds::kOpenMin},
       "a confirmed track not measured for this long is deleted [s]");
     a("max_position_sigma_m", max_position_sigma_m, Bounds{0.0, 100.0, Bounds::kOpenMin},

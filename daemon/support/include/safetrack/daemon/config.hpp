@@ -168,6 +168,7 @@ struct FusionConfig {
   TrackAlignmentParams alignment;
   int aggregate_scans{FusionParams{}.aggregate_scans};
   double max_batch_age_s{FusionParams{}.max_batch_age_s};
+  double aggregate_window_s{FusionParams{}.aggregate_window_s};
 
   /// The core parameters of one FusionCycle.
   FusionParams fusion_params() const {
@@ -178,6 +179,7 @@ struct FusionConfig {
     p.alignment = alignment;
     p.aggregate_scans = aggregate_scans;
     p.max_batch_age_s = max_batch_age_s;
+    p.aggregate_window_s = aggregate_window_s;
     return p;
   }
 
@@ -204,7 +206,11 @@ struct FusionConfig {
     a("aggregate_scans", aggregate_scans, Bounds{1, 16},
       "each tracker update (one per sensor batch, at the batch's acquisition stamp) fuses every "
       "sensor's last this many batches taken at or before that stamp, each moved by odometry "
-      "into the base frame at it (holds intermittently seen feet steady) [batches]");
+      "into the base frame at it: a steadier shape of static objects [batches]");
+    a("aggregate_window_s", aggregate_window_s, Bounds{0.0, 10.0},
+      "a sensor's batches older than its newest are fused only while they are at most this much "
+      "older than that newest batch: an older scan of a walker lies where the walker was (1.6 m/s: "
+      "0.16 m per 0.1 s); with a 7.5 Hz lidar each update fuses its scan alone [s]");
     a("max_batch_age_s", max_batch_age_s, Bounds{0.0, 10.0, Bounds::kOpenMin},
       "a held batch older than this is no longer fused [s]");
     a.nested("tracking", tracking);

@@ -79,7 +79,7 @@ struct RecordingEvalResult {
   std::uint64_t labels_in_sector{0};       ///< of which scored
   std::uint64_t labels_before_scans{0};    ///< recorded before the first scan: not scored
   std::uint64_t duplicate_labels{0};       ///< a second label of one id on one scan: not scored
-  std::uint64_t frames_without_output{0};  ///< no tracks output at or after the scan's stamp
+  std::uint64_t frames_without_output{0};  ///< no tracks output at or after the scan that saw it
   /// For kDynamicCandidate: no track of the log carries the field (nothing can be scored).
   bool filter_field_missing{false};
 };

@@ -31,6 +31,9 @@ struct LoggedTrack {
 
 struct TrackFrame {
   MonoTimeNs stamp_ns{0};
+  /// The acquisition stamp of the newest batch behind this output (latency.acquired_ns); 0 when
+  /// the line does not say.
+  MonoTimeNs acquired_ns{0};
   std::vector<LoggedTrack> tracks;
 };
 

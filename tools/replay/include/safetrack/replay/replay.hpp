@@ -25,6 +25,7 @@
 #include "safetrack/core/expected.hpp"
 #include "safetrack/core/fusion_cycle.hpp"
 #include "safetrack/core/pose2d.hpp"
+#include "safetrack/core/pose_history.hpp"
 #include "safetrack/daemon/config.hpp"
 #include "safetrack/drivers/lidar_scan.hpp"
 #include "safetrack/ipc/dds/messages.hpp"
@@ -91,9 +92,10 @@ class ReplayPipeline {
     BatchHeader header;
     std::span<const ObstaclePoint> points;
   };
-  /// One fusion cycle at `now_ns` with the batches committed since the previous one and the base
-  /// motion since then; fills `out` with its tracks output as the daemon's publisher would.
-  void run_cycle(std::int64_t now_ns, std::span<const Batch> batches, const Pose2D& motion,
+  /// One fusion cycle at `now_ns` with the batches committed since the previous one and the
+  /// odometry received so far; fills `out` with its tracks output (stamped with the cycle's
+  /// output stamp) as the daemon's publisher would.
+  void run_cycle(std::int64_t now_ns, std::span<const Batch> batches, const PoseHistory& odometry,
                  ipc::dds::TracksSample& out);
   std::size_t max_tracks() const { return max_tracks_; }
   const FusionCycle& cycle() const { return cycle_; }
@@ -104,6 +106,7 @@ class ReplayPipeline {
   double cell_size_m_;
   std::vector<ipc::dds::FootprintCell> cells_;
   std::uint64_t cycles_{0};
+  ipc::dds::LatencyStampsData latency_;
 };
 
 struct ReplayStats {
