@@ -55,6 +55,7 @@ fusion:
   tracking:
     max_tracks: 1024 # most tracks kept, [1, 65535]
     confirm_hits: 2  # consecutive hits (scans) to confirm a track, [1, 100]
+    confirm_min_age_s: 0.1  # ... and seen at least this long, [0, 10] s
     tentative_max_misses: 2  # consecutive misses after which a tentative track is deleted, [1, 100]
     coast_max_s: 1  # a confirmed track not measured for this long is deleted, (0, 60] s
     max_position_sigma_m: 1.5  # a coasting track whose position standard deviation ..., (0, 100] m

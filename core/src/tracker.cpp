@@ -218,7 +218,8 @@ void Tracker::update(const Clustering& clustering, MonoTimeNs stamp_ns, const Po
     ++t.hits;
     t.misses = 0;
     if (t.state == TrackState::kCoasting ||
-        t.hits >= static_cast<std::uint32_t>(params_.confirm_hits)) {
+        (t.hits >= static_cast<std::uint32_t>(params_.confirm_hits) &&
+         1e-9 * static_cast<double>(stamp_ns - t.first_seen_ns) >= params_.confirm_min_age_s)) {
       t.state = TrackState::kConfirmed;
     }
     t.last_seen_ns = stamp_ns;
@@ -662,7 +663,9 @@ void Tracker::start_track(std::span<const GridCell> cells, const ObjectFeatures&
   in.previous_position = mean;
   Track t;
   t.id = next_id_++;
-  t.state = params_.confirm_hits <= 1 ? TrackState::kConfirmed : TrackState::kTentative;
+  t.state = params_.confirm_hits <= 1 && !(params_.confirm_min_age_s > 0.0)
+                ? TrackState::kConfirmed
+                : TrackState::kTentative;
   t.first_seen_ns = stamp_ns;
   t.last_seen_ns = stamp_ns;
   t.hits = 1;

@@ -368,7 +368,8 @@ TEST_F(TrackerFixture, EgoMotionKeepsAStaticObjectStatic) {
   }
 }
 
-// Life cycle: tentative, confirmed after confirm_hits (2), coasting when missed, deleted after
+// Life cycle: tentative, confirmed after confirm_hits (2) once seen for confirm_min_age_s (0.1 s:
+// three 20 Hz cycles here), coasting when missed, deleted after
 // coast_max_s; a tentative track missed tentative_max_misses (2) times in a row is deleted. Ids
 // increase and are never reused.
 TEST_F(TrackerFixture, LifeCycleAndIdsNeverReused) {
@@ -383,8 +384,9 @@ TEST_F(TrackerFixture, LifeCycleAndIdsNeverReused) {
     EXPECT_TRUE(ids.insert(id).second);
     last = id;
     cycle({{20, 20, 21, 21}});
-    EXPECT_EQ(tracker_->tracks()[0].state, TrackState::kConfirmed);
+    EXPECT_EQ(tracker_->tracks()[0].state, TrackState::kTentative) << "two hits in 0.05 s";
     cycle({{20, 20, 21, 21}});
+    EXPECT_EQ(tracker_->tracks()[0].state, TrackState::kConfirmed);
     cycle({});
     EXPECT_EQ(tracker_->tracks()[0].state, TrackState::kCoasting);
     for (int k = 0; k < 19; ++k) cycle({});  // 1.0 s after the last measurement
@@ -807,7 +809,7 @@ TEST(TrackerParams, DefaultsLieWithinTheirBounds) {
   TrackerParams p;
   p.serialize(checker);
   EXPECT_EQ(checker.nested_structs, 4);
-  EXPECT_EQ(checker.fields, 52);
+  EXPECT_EQ(checker.fields, 53);
   EXPECT_TRUE(checker.outside.empty()) << (checker.outside.empty() ? "" : checker.outside[0]);
 }
 

@@ -95,6 +95,7 @@ struct TrackerParams {
   int max_tracks{1024};              ///< tracks beyond this are not started; counted as overflow
   int confirm_hits{2};               ///< consecutive hits to confirm a tentative track
   int tentative_max_misses{2};       ///< consecutive misses that delete a tentative track
+  double confirm_min_age_s{0.1};     ///< ... and seen for at least this long [s]
   double coast_max_s{1.0};           ///< a track not measured for this long is deleted [s]
   double max_position_sigma_m{1.5};  ///< a coasting track more uncertain than this is deleted [m]
   double moving_enter_mps{0.30};     ///< speed above which a track becomes moving [m/s]
@@ -127,6 +128,10 @@ struct TrackerParams {
       "consecutive updates with a measurement (one per scan) that confirm a track: 2 scans, "
       "so one spurious return is never confirmed and a person seen by a 7.5 Hz lidar is "
       "confirmed 0.13 s after it is first seen");
+    a("confirm_min_age_s", confirm_min_age_s, Bounds{0.0, 10.0},
+      "a track is confirmed only once it has also been seen this long: updates come per batch, "
+      "so with two 15 Hz lidars confirm_hits alone would confirm a 33 ms flicker; 0.1 s is one "
+      "scan period of a 10 Hz lidar (a 7.5 Hz lidar's second scan confirms) [s]");
     a("tentative_max_misses", tentative_max_misses, Bounds{1, 100},
       "consecutive updates without a measurement after which a tentative track is deleted: 2, "
       "because a walker's legs cross about twice a second and one hides the other for about a "
