@@ -241,12 +241,10 @@ void FusionCycle::predict_output(const PoseHistory& odometry) {
     if (output_stamp_ns_ - t.last_seen_ns > coast_max_ns) continue;
     CvState kf = tracker_.filter_state(i);
     if (dt > 0.0 && cv_is_finite(kf)) {
-      const bool walking =
-          t.velocity_converged && kf.x.tail<2>().norm() > params_.tracking.moving_enter_mps;
       const double q = params_.tracking.filter.accel_psd_m2ps3;
       const CvState before = kf;
-      const KalmanStatus st =
-          t.is_moving || walking ? cv_predict(kf, dt, q) : cv_predict_standing(kf, dt, q);
+      const KalmanStatus st = tracker_.predicts_on_velocity(t, kf) ? cv_predict(kf, dt, q)
+                                                                   : cv_predict_standing(kf, dt, q);
       if (st != KalmanStatus::kOk) kf = before;  // the update's state, unpredicted
     }
     const Eigen::Vector2d displacement(kf.x(0) - t.x_m, kf.x(1) - t.y_m);  // update frame

@@ -84,10 +84,8 @@ SceneModel::SceneModel(const SceneParams& params, const GridGeometry& geometry, 
 }
 
 std::int32_t SceneModel::map_cell_of_point(double x_m, double y_m) const {
-  const double c = std::cos(T_odom_curr_.yaw_rad);
-  const double s = std::sin(T_odom_curr_.yaw_rad);
-  const double ox = T_odom_curr_.x_m + c * x_m - s * y_m;
-  const double oy = T_odom_curr_.y_m + s * x_m + c * y_m;
+  const double ox = T_odom_curr_.x_m + cos_yaw_ * x_m - sin_yaw_ * y_m;
+  const double oy = T_odom_curr_.y_m + sin_yaw_ * x_m + cos_yaw_ * y_m;
   const double fx = std::floor((ox - origin_.x()) / geometry_.resolution_m);
   const double fy = std::floor((oy - origin_.y()) / geometry_.resolution_m);
   if (!(fx >= 0.0 && fy >= 0.0 && fx < side_ && fy < side_)) return -1;
@@ -177,6 +175,8 @@ void SceneModel::update(std::span<Track> tracks, std::span<const GridCell> shape
     ++counters_.map_resets;
   } else {
     T_odom_curr_ = compose(T_odom_curr_, T_prev_curr);
+    cos_yaw_ = std::cos(T_odom_curr_.yaw_rad);  // once per update, not per cell
+    sin_yaw_ = std::sin(T_odom_curr_.yaw_rad);
   }
   follow_robot();
 
@@ -191,8 +191,8 @@ void SceneModel::update(std::span<Track> tracks, std::span<const GridCell> shape
   label_objects(occupied);
 
   // 3. Per track.
-  const double c = std::cos(T_odom_curr_.yaw_rad);
-  const double s = std::sin(T_odom_curr_.yaw_rad);
+  const double c = cos_yaw_;
+  const double s = sin_yaw_;
   next_memory_.clear();
   counters_.background = 0;
   counters_.candidates = 0;

@@ -339,9 +339,7 @@ void Tracker::predict_tracks(double dt_s, const Pose2D& motion, bool odometry_re
       // it; the decision's human speed floor covers an obstacle that starts to walk). A measured
       // track is always predicted with constant velocity: its measurements tell.
       const Track& t = tracks_[i];
-      const bool walking =
-          t.velocity_converged && in.kf.x.tail<2>().norm() > params_.moving_enter_mps;
-      const bool standing = t.state == TrackState::kCoasting && !t.is_moving && !walking;
+      const bool standing = t.state == TrackState::kCoasting && !predicts_on_velocity(t, in.kf);
       const KalmanStatus st = standing
                                   ? cv_predict_standing(in.kf, dt_s, params_.filter.accel_psd_m2ps3)
                                   : cv_predict(in.kf, dt_s, params_.filter.accel_psd_m2ps3);

@@ -203,6 +203,8 @@ class SceneModel {
   std::vector<Cell> shifted_;                        ///< scratch of the same size for a shift
   Eigen::Vector2d origin_{Eigen::Vector2d::Zero()};  ///< odometry frame: corner of map cell (0,0)
   Pose2D T_odom_curr_;
+  double cos_yaw_{1.0};  ///< of T_odom_curr_.yaw_rad
+  double sin_yaw_{0.0};
   MonoTimeNs now_ns_{0};
   MonoTimeNs forget_before_ns_{0};        ///< cells last seen before this are unknown (reset)
   std::vector<TrackMemory> memory_;       ///< last update's, in its tracks' order

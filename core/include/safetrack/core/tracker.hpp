@@ -302,6 +302,12 @@ class Tracker {
 
   /// Filter state of track i (same order as tracks()).
   const CvState& filter_state(std::size_t i) const { return internal_[i].kf; }
+  /// Whether an unmeasured track is predicted on its velocity (constant velocity) rather than
+  /// held in place: it moves, or its velocity is a converged walk (above moving_enter_mps).
+  bool predicts_on_velocity(const Track& t, const CvState& kf) const {
+    return t.is_moving ||
+           (t.velocity_converged && kf.x.tail<2>().norm() > params_.moving_enter_mps);
+  }
   /// This cycle's hypotheses and association, for tests and diagnostics.
   const HypothesisGenerator& hypotheses() const { return generator_; }
   const Associator& associator() const { return associator_; }
