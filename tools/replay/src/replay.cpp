@@ -59,8 +59,7 @@ Pose2D OdometryTimeline::pose_at(std::int64_t t_ns) const {
   const Pose2D& b = poses_[k];
   const double f =
       static_cast<double>(t_ns - stamps_[k - 1]) / static_cast<double>(stamps_[k] - stamps_[k - 1]);
-  return {a.x_m + f * (b.x_m - a.x_m), a.y_m + f * (b.y_m - a.y_m),
-          wrap_angle(a.yaw_rad + f * wrap_angle(b.yaw_rad - a.yaw_rad))};
+  return interpolate_pose(a, b, f);
 }
 
 std::int64_t commit_time_ns(const LaserScanMsg& scan) {
