@@ -1,6 +1,7 @@
 #include "safetrack/ipc/shm_ring.hpp"
 
 #include <fcntl.h>
+#include <grp.h>
 #include <linux/futex.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
@@ -16,6 +17,7 @@
 #include <cstdio>
 #include <cstring>
 #include <new>
+#include <optional>
 #include <string>
 #include <system_error>
 #include <utility>
@@ -59,6 +61,10 @@ std::string_view to_string(RingErrc code) noexcept {
       return "permission denied";
     case RingErrc::kSystemError:
       return "system error";
+    case RingErrc::kForeignOwner:
+      return "foreign owner";
+    case RingErrc::kUnsafePermissions:
+      return "unsafe permissions";
   }
   return "unknown ring error";
 }
@@ -204,6 +210,21 @@ Status<RingError> validate_header(std::string_view name, const SegmentHeader& he
   return {};
 }
 
+/// Where glibc keeps a POSIX shm name (for messages and for lstat of files we cannot open).
+std::string shm_path(std::string_view name) {
+  return "/dev/shm" + std::string(name);
+}
+
+std::string octal_mode(mode_t mode) {
+  char buffer[8];
+  std::snprintf(buffer, sizeof(buffer), "0%03o", static_cast<unsigned>(mode & 07777));
+  return buffer;
+}
+
+std::string user_text(uid_t uid) {
+  return "uid " + std::to_string(uid);
+}
+
 /// An open, fstat-ed segment whose header is mapped and validated.
 struct ValidatedSegment {
   int fd{-1};
@@ -222,7 +243,10 @@ void close_segment(ValidatedSegment& segment) {
   }
 }
 
-Expected<ValidatedSegment, RingError> open_validated(std::string_view name, bool writable) {
+/// `trusted_uid`: the user the file must belong to, and it must not be writable by group or
+/// others; nullptr: no such check (the read-only monitor, which only reads counters).
+Expected<ValidatedSegment, RingError> open_validated(std::string_view name, bool writable,
+                                                     const uid_t* trusted_uid = nullptr) {
   const std::string path(name);
   ValidatedSegment segment;
   segment.fd = ::shm_open(path.c_str(), writable ? O_RDWR : O_RDONLY, 0);
@@ -238,6 +262,23 @@ Expected<ValidatedSegment, RingError> open_validated(std::string_view name, bool
     const int err = errno;
     close_segment(segment);
     return fail_errno(name, "fstat", err);
+  }
+  if (trusted_uid != nullptr) {
+    const struct stat& f = segment.file;
+    if (f.st_uid != *trusted_uid) {
+      close_segment(segment);
+      return fail(RingErrc::kForeignOwner,
+                  label(name) + ": refused: " + shm_path(name) + " belongs to " +
+                      user_text(f.st_uid) + ", expected " + user_text(*trusted_uid) +
+                      " (a segment another user made is not ours to read)");
+    }
+    if ((f.st_mode & (S_IWGRP | S_IWOTH)) != 0 || !S_ISREG(f.st_mode)) {
+      close_segment(segment);
+      return fail(RingErrc::kUnsafePermissions,
+                  label(name) + ": refused: " + shm_path(name) + " has mode " +
+                      octal_mode(f.st_mode) +
+                      ": writable by group or others (only its owner may write a ring)");
+    }
   }
   const auto file_bytes = static_cast<std::uint64_t>(segment.file.st_size);
   if (file_bytes < sizeof(SegmentHeader)) {
@@ -303,15 +344,55 @@ bool has_consumer(Role role) {
   return role == Role::kConsumer || role == Role::kProducerConsumer;
 }
 
-/// Looks at an existing segment that blocks create(). Returns why it is stale, an empty string if
-/// it vanished meanwhile, or kOwnerAlive / a system error.
-Expected<std::string, RingError> judge_existing(std::string_view name) {
+/// A segment of another user blocks our name: we remove it if we may (then it is replaced like a
+/// stale one), else a clear error naming the path and the owner.
+Expected<std::string, RingError> remove_foreign(std::string_view name, uid_t file_uid) {
   const std::string path(name);
-  const int fd = ::shm_open(path.c_str(), O_RDWR, 0);
+  if (::shm_unlink(path.c_str()) == 0 || errno == ENOENT) {
+    return "it belonged to " + user_text(file_uid) + ", not to this process's " +
+           user_text(::geteuid()) + " (removed, not trusted)";
+  }
+  const int err = errno;
+  return fail(RingErrc::kForeignOwner,
+              label(name) + ": " + shm_path(name) + " exists and belongs to " +
+                  user_text(file_uid) + ", not to this process's " + user_text(::geteuid()) +
+                  "; it cannot be removed by us (" + std::generic_category().message(err) +
+                  "): remove it as root or as its owner, then start again",
+              err);
+}
+
+/// The user a live process runs as (owner of /proc/<pid>), if it can be read.
+std::optional<uid_t> process_uid(pid_t pid) {
+  struct stat proc {};
+  const std::string path = "/proc/" + std::to_string(pid);
+  if (::stat(path.c_str(), &proc) != 0) {
+    return std::nullopt;
+  }
+  return proc.st_uid;
+}
+
+/// Looks at an existing segment that blocks create(). Returns why it is stale, an empty string if
+/// it vanished meanwhile, or kOwnerAlive / kForeignOwner / a system error. The file is judged
+/// before its content: another user's file, or one others may write, is never believed.
+Expected<std::string, RingError> judge_existing(std::string_view name,
+                                                const CreateOptions& options) {
+  const std::string path(name);
+  int fd = ::shm_open(path.c_str(), O_RDONLY, 0);
   if (fd < 0) {
     const int err = errno;
     if (err == ENOENT) {
       return std::string{};
+    }
+    // Not even readable to us (or a symlink: shm_open does not follow them): whose is it?
+    struct stat link {};
+    if (::lstat(shm_path(name).c_str(), &link) == 0 && link.st_uid != ::geteuid()) {
+      return remove_foreign(name, link.st_uid);
+    }
+    if (err == ELOOP) {
+      return std::string("it is a symbolic link, not a segment");
+    }
+    if (err == EACCES) {
+      return "its mode " + octal_mode(link.st_mode) + " does not let us read it";
     }
     return fail_errno(name, "shm_open of the existing segment", err);
   }
@@ -320,6 +401,31 @@ Expected<std::string, RingError> judge_existing(std::string_view name) {
     const int err = errno;
     ::close(fd);
     return fail_errno(name, "fstat of the existing segment", err);
+  }
+  if (file.st_uid != ::geteuid()) {
+    ::close(fd);
+    return remove_foreign(name, file.st_uid);
+  }
+  if (!S_ISREG(file.st_mode)) {
+    ::close(fd);
+    return std::string("it is not a regular file");
+  }
+  if ((file.st_mode & (S_IWGRP | S_IWOTH)) != 0) {
+    ::close(fd);
+    return "its mode " + octal_mode(file.st_mode) +
+           " lets group or others write it (its content cannot be trusted)";
+  }
+  ::close(fd);
+  fd = ::shm_open(path.c_str(), O_RDWR, 0);
+  if (fd < 0) {
+    const int err = errno;
+    if (err == ENOENT) {
+      return std::string{};
+    }
+    if (err == EACCES) {
+      return "its mode " + octal_mode(file.st_mode) + " does not let us write it";
+    }
+    return fail_errno(name, "shm_open of the existing segment", err);
   }
   const auto file_bytes = static_cast<std::uint64_t>(file.st_size);
   if (file_bytes < detail::kIdentityPrefixBytes) {
@@ -335,6 +441,7 @@ Expected<std::string, RingError> judge_existing(std::string_view name) {
     return fail_errno(name, "mmap of the existing segment", map_err);
   }
   auto* header = static_cast<SegmentHeader*>(base);
+  const bool full_header = map_bytes == sizeof(SegmentHeader);
   std::string reason;
   const std::uint64_t magic = header->magic.load(std::memory_order_acquire);
   if (magic != detail::kSegmentMagic) {
@@ -345,11 +452,7 @@ Expected<std::string, RingError> judge_existing(std::string_view name) {
     const std::uint64_t started = header->owner_start_time;
     switch (detail::probe_process(owner, started)) {
       case detail::Liveness::kAlive:
-        ::munmap(base, map_bytes);
-        return fail(RingErrc::kOwnerAlive,
-                    label(name) + ": exists and its owner, pid " + std::to_string(owner) +
-                        ", is alive; refusing to replace it (stop that process or use another "
-                        "name)");
+        break;
       case detail::Liveness::kDead:
         reason = "its owner pid " + std::to_string(owner) + " is dead";
         break;
@@ -359,7 +462,42 @@ Expected<std::string, RingError> judge_existing(std::string_view name) {
                  std::to_string(started) + ")";
         break;
     }
-    if (map_bytes == sizeof(SegmentHeader)) {
+    if (reason.empty()) {
+      // The header says a live process owns it. A pid and its start time are public (anyone
+      // can copy pid 1's), so the claim must also fit the file and keep beating.
+      const std::optional<uid_t> runs_as = process_uid(owner);
+      const MonoTimeNs now = monotonic_now();
+      MonoTimeNs newest = 0;
+      if (full_header) {
+        newest = std::max({header->created_ns, header->last_pushed_ns.load(),
+                           header->producer_heartbeat_ns.load()});
+      }
+      // A genuine creator writes a beat in the near past; a clock a second ahead is forged.
+      constexpr MonoTimeNs kFutureSlackNs = 1'000'000'000;
+      if (runs_as && *runs_as != file.st_uid) {
+        reason = "its header names pid " + std::to_string(owner) +
+                 " as owner, but that process runs as " + user_text(*runs_as) +
+                 ", not as the segment's " + user_text(file.st_uid) + " (a forged or stale claim)";
+      } else if (options.stale_after_ns > 0 && !full_header) {
+        reason = "it is shorter than a header (" + std::to_string(file_bytes) + " bytes)";
+      } else if (options.stale_after_ns > 0 && newest > now + kFutureSlackNs) {
+        reason = "its owner pid " + std::to_string(owner) +
+                 " seems alive, but its newest sign of life lies " +
+                 std::to_string((newest - now) / 1'000'000) + " ms in the future (forged)";
+      } else if (options.stale_after_ns > 0 && now - newest > options.stale_after_ns) {
+        reason = "its owner pid " + std::to_string(owner) +
+                 " seems alive, but its newest sign of life (heartbeat, commit or creation) is " +
+                 std::to_string((now - newest) / 1'000'000) + " ms old, above the bound of " +
+                 std::to_string(options.stale_after_ns / 1'000'000) + " ms";
+      } else {
+        ::munmap(base, map_bytes);
+        return fail(RingErrc::kOwnerAlive,
+                    label(name) + ": exists and its owner, pid " + std::to_string(owner) +
+                        ", is alive and beating; refusing to replace it (stop that process or "
+                        "use another name)");
+      }
+    }
+    if (full_header) {
       // Tell producers/consumers still attached to the old segment to re-attach.
       header->state.store(static_cast<std::uint32_t>(SegmentState::kRetired),
                           std::memory_order_release);
@@ -392,6 +530,8 @@ RingStatus read_status(const SegmentHeader& header) noexcept {
   status.dropped_full = header.dropped_full.load(std::memory_order_relaxed);
   status.dropped_oversize = header.dropped_oversize.load(std::memory_order_relaxed);
   status.corrupt_slots = header.corrupt_slots.load(std::memory_order_relaxed);
+  status.producer_resyncs = header.producer_resyncs.load(std::memory_order_relaxed);
+  status.consumer_resyncs = header.consumer_resyncs.load(std::memory_order_relaxed);
   status.last_pushed_ns = header.last_pushed_ns.load(std::memory_order_relaxed);
   status.last_popped_ns = header.last_popped_ns.load(std::memory_order_relaxed);
   status.producer_heartbeat_ns = header.producer_heartbeat_ns.load(std::memory_order_relaxed);
@@ -413,6 +553,34 @@ bool owner_alive_of(const SegmentHeader& header) {
          detail::Liveness::kAlive;
 }
 
+/// Initialises a fresh zero-filled mapping as a ring segment and publishes its magic.
+SegmentHeader* init_header(void* base, std::uint64_t slot_bytes, std::uint64_t capacity,
+                           const detail::ProcessIdentity& self, std::uint64_t claim, Role role) {
+  // Start the lifetime of the header's atomics; the pages are zero, so every index, counter and
+  // claim starts at 0.
+  auto* header = ::new (base) SegmentHeader{};
+  header->layout_version = detail::kLayoutVersion;
+  header->header_bytes = sizeof(SegmentHeader);
+  header->owner_pid = self.pid;
+  header->owner_start_time = self.start_time;
+  header->slot_bytes = slot_bytes;
+  header->slot_stride = detail::slot_stride_for(slot_bytes);
+  header->capacity = capacity;
+  header->segment_bytes = detail::segment_bytes_for(slot_bytes, capacity);
+  header->created_ns = monotonic_now();
+  header->state.store(static_cast<std::uint32_t>(SegmentState::kReady), std::memory_order_relaxed);
+  if (has_producer(role)) {
+    header->producer_claim.store(claim, std::memory_order_relaxed);
+  }
+  if (has_consumer(role)) {
+    header->consumer_claim.store(claim, std::memory_order_relaxed);
+  }
+  // Release: publishes every field above to an attacher whose acquire load sees the magic.
+  header->magic.store(detail::kSegmentMagic, std::memory_order_release);
+
+  return header;
+}
+
 }  // namespace
 
 // ---- ShmRing -------------------------------------------------------------------------------
@@ -428,13 +596,19 @@ Expected<ShmRing, RingError> ShmRing::create(std::string_view name, std::size_t 
   if (auto ok = validate_geometry(name, slot_bytes, capacity, "requested"); !ok) {
     return Unexpected<RingError>{ok.error()};
   }
+  if ((options.mode & (S_IWGRP | S_IWOTH)) != 0 || (options.mode & ~mode_t{0777}) != 0) {
+    return fail(RingErrc::kUnsafePermissions,
+                label(name) + ": mode " + octal_mode(options.mode) +
+                    " refused: only the owner may write a ring (consumers refuse anything else)");
+  }
   const std::string path(name);
   const detail::ProcessIdentity self = detail::self_identity();
 
   std::string stale_reason;
   int fd = -1;
   for (int attempt = 0;; ++attempt) {
-    fd = ::shm_open(path.c_str(), O_RDWR | O_CREAT | O_EXCL, options.mode);
+    // 0600 until the group is right: nobody else may open it before its mode is final.
+    fd = ::shm_open(path.c_str(), O_RDWR | O_CREAT | O_EXCL, 0600);
     if (fd >= 0) {
       break;
     }
@@ -447,7 +621,7 @@ Expected<ShmRing, RingError> ShmRing::create(std::string_view name, std::size_t 
                       ": keeps reappearing while being replaced (another process is "
                       "creating it at the same time)");
     }
-    auto verdict = judge_existing(name);
+    auto verdict = judge_existing(name, options);
     if (!verdict) {
       return Unexpected<RingError>{verdict.error()};
     }
@@ -468,6 +642,32 @@ Expected<ShmRing, RingError> ShmRing::create(std::string_view name, std::size_t 
     ::shm_unlink(path.c_str());
     return fail_errno(name, what, err);
   };
+  std::string access_note = "mode " + octal_mode(options.mode);
+  if (!options.group.empty()) {
+    group grp{};
+    group* found = nullptr;
+    std::vector<char> buffer(16384);
+    const int err = ::getgrnam_r(options.group.c_str(), &grp, buffer.data(), buffer.size(), &found);
+    if (found == nullptr) {
+      access_note += ", group gid " + std::to_string(::getegid()) + " of the creator: no group '" +
+                     options.group + "'" +
+                     (err != 0 ? " (" + std::generic_category().message(err) + ")" : "");
+    } else if (::fchown(fd, static_cast<uid_t>(-1), grp.gr_gid) != 0) {
+      access_note += ", group gid " + std::to_string(::getegid()) +
+                     " of the creator: giving it group '" + options.group + "' (gid " +
+                     std::to_string(grp.gr_gid) +
+                     ") failed: " + std::generic_category().message(errno);
+    } else {
+      access_note += ", group '" + options.group + "' (gid " + std::to_string(grp.gr_gid) + ")";
+    }
+  } else {
+    access_note += ", group gid " + std::to_string(::getegid()) + " of the creator";
+  }
+  // fchmod, not the shm_open mode: the umask must not change what readers may do.
+  if (::fchmod(fd, options.mode) != 0) {
+    const int err = errno;
+    return abandon("fchmod to " + octal_mode(options.mode), err);
+  }
   if (::ftruncate(fd, static_cast<off_t>(segment_bytes)) != 0) {
     const int err = errno;
     return abandon("ftruncate to " + std::to_string(segment_bytes) + " bytes", err);
@@ -491,49 +691,48 @@ Expected<ShmRing, RingError> ShmRing::create(std::string_view name, std::size_t 
   }
   ::close(fd);
 
-  // Start the lifetime of the header's atomics; the pages are zero, so every index, counter and
-  // claim starts at 0.
-  auto* header = ::new (base) SegmentHeader{};
-  header->layout_version = detail::kLayoutVersion;
-  header->header_bytes = sizeof(SegmentHeader);
-  header->owner_pid = self.pid;
-  header->owner_start_time = self.start_time;
-  header->slot_bytes = slot_bytes;
-  header->slot_stride = detail::slot_stride_for(slot_bytes);
-  header->capacity = capacity;
-  header->segment_bytes = segment_bytes;
-  header->created_ns = monotonic_now();
-  header->state.store(static_cast<std::uint32_t>(SegmentState::kReady), std::memory_order_relaxed);
   const std::uint64_t claim = detail::claim_word(self.pid, self.start_time);
-  if (has_producer(options.role)) {
-    header->producer_claim.store(claim, std::memory_order_relaxed);
-  }
-  if (has_consumer(options.role)) {
-    header->consumer_claim.store(claim, std::memory_order_relaxed);
-  }
-  // Release: publishes every field above to an attacher whose acquire load sees the magic.
-  header->magic.store(detail::kSegmentMagic, std::memory_order_release);
+  SegmentHeader* header = init_header(base, slot_bytes, capacity, self, claim, options.role);
 
   ShmRing ring;
-  ring.header_ = header;
-  ring.slots_ = static_cast<std::byte*>(base) + sizeof(SegmentHeader);
-  ring.mask_ = capacity - 1;
-  ring.stride_ = header->slot_stride;
-  ring.slot_bytes_ = slot_bytes;
-  ring.capacity_ = capacity;
-  ring.can_produce_ = has_producer(options.role);
-  ring.can_consume_ = has_consumer(options.role);
-  ring.role_ = options.role;
+  ring.adopt(header, slot_bytes, capacity, options.role, segment_bytes, self.pid, claim);
   ring.owner_ = true;
   ring.unlink_on_destroy_ = options.unlink_on_destroy;
-  ring.mapped_bytes_ = segment_bytes;
-  ring.handle_pid_ = self.pid;
-  ring.claim_ = claim;
   ring.device_ = file.st_dev;
   ring.inode_ = file.st_ino;
   ring.name_ = path;
   ring.stale_reason_ = std::move(stale_reason);
+  ring.access_note_ = std::move(access_note);
   ring.memory_locked_ = options.lock_memory && ::mlock(base, segment_bytes) == 0;
+  return ring;
+}
+
+Expected<ShmRing, RingError> ShmRing::create_private(std::string_view label_text,
+                                                     std::size_t slot_bytes, std::size_t capacity,
+                                                     bool lock_memory) {
+  const std::string name = "(process-private) " + std::string(label_text);
+  if (auto ok = validate_geometry(name, slot_bytes, capacity, "requested"); !ok) {
+    return Unexpected<RingError>{ok.error()};
+  }
+  const std::uint64_t segment_bytes = detail::segment_bytes_for(slot_bytes, capacity);
+  // Anonymous and private to this process (MAP_SHARED only so that the doorbell's futex works
+  // as in a named segment; a fork()ed child would share it, nobody else can reach it).
+  void* base = ::mmap(nullptr, segment_bytes, PROT_READ | PROT_WRITE,
+                      MAP_SHARED | MAP_ANONYMOUS | MAP_POPULATE, -1, 0);
+  if (base == MAP_FAILED) {
+    return fail_errno(name, "anonymous mmap of " + std::to_string(segment_bytes) + " bytes", errno);
+  }
+  const detail::ProcessIdentity self = detail::self_identity();
+  const std::uint64_t claim = detail::claim_word(self.pid, self.start_time);
+  SegmentHeader* header =
+      init_header(base, slot_bytes, capacity, self, claim, Role::kProducerConsumer);
+  ShmRing ring;
+  ring.adopt(header, slot_bytes, capacity, Role::kProducerConsumer, segment_bytes, self.pid, claim);
+  ring.owner_ = true;
+  ring.unlink_on_destroy_ = false;  // there is no name
+  ring.name_ = name;
+  ring.access_note_ = "process-private anonymous memory";
+  ring.memory_locked_ = lock_memory && ::mlock(base, segment_bytes) == 0;
   return ring;
 }
 
@@ -549,7 +748,9 @@ Expected<ShmRing, RingError> ShmRing::attach(std::string_view name, Role role,
   if (auto ok = validate_geometry(name, slot_bytes, capacity, "requested"); !ok) {
     return Unexpected<RingError>{ok.error()};
   }
-  auto opened = open_validated(name, /*writable=*/true);
+  const uid_t trusted_uid =
+      options.expected_uid == static_cast<uid_t>(-1) ? ::geteuid() : options.expected_uid;
+  auto opened = open_validated(name, /*writable=*/true, &trusted_uid);
   if (!opened) {
     return Unexpected<RingError>{opened.error()};
   }
@@ -608,20 +809,7 @@ Expected<ShmRing, RingError> ShmRing::attach(std::string_view name, Role role,
   }
 
   ShmRing ring;
-  ring.header_ = header;
-  ring.slots_ = static_cast<std::byte*>(base) + sizeof(SegmentHeader);
-  ring.mask_ = capacity - 1;
-  ring.stride_ = header->slot_stride;
-  ring.slot_bytes_ = slot_bytes;
-  ring.capacity_ = capacity;
-  ring.can_produce_ = has_producer(role);
-  ring.can_consume_ = has_consumer(role);
-  ring.role_ = role;
-  ring.owner_ = false;
-  ring.unlink_on_destroy_ = false;
-  ring.mapped_bytes_ = segment_bytes;
-  ring.handle_pid_ = self.pid;
-  ring.claim_ = claim;
+  ring.adopt(header, slot_bytes, capacity, role, segment_bytes, self.pid, claim);
   ring.device_ = file.st_dev;
   ring.inode_ = file.st_ino;
   ring.name_ = std::string(name);
@@ -637,6 +825,23 @@ Expected<ShmRing, RingError> ShmRing::attach(std::string_view name, Role role,
   }
   ring.memory_locked_ = options.lock_memory && ::mlock(base, segment_bytes) == 0;
   return ring;
+}
+
+void ShmRing::adopt(SegmentHeader* header, std::size_t slot_bytes, std::size_t capacity, Role role,
+                    std::size_t mapped_bytes, pid_t pid, std::uint64_t claim) noexcept {
+  // Geometry from the caller's validated values, never re-read from the (writable) header.
+  header_ = header;
+  slots_ = reinterpret_cast<std::byte*>(header) + sizeof(SegmentHeader);
+  mask_ = capacity - 1;
+  stride_ = detail::slot_stride_for(slot_bytes);
+  slot_bytes_ = slot_bytes;
+  capacity_ = capacity;
+  can_produce_ = has_producer(role);
+  can_consume_ = has_consumer(role);
+  role_ = role;
+  mapped_bytes_ = mapped_bytes;
+  handle_pid_ = pid;
+  claim_ = claim;
 }
 
 ShmRing::ShmRing(ShmRing&& other) noexcept {
@@ -675,6 +880,7 @@ void ShmRing::steal(ShmRing& other) noexcept {
   inode_ = other.inode_;
   name_ = std::move(other.name_);
   stale_reason_ = std::move(other.stale_reason_);
+  access_note_ = std::move(other.access_note_);
   producer_ = other.producer_;
   consumer_ = other.consumer_;
   other.producer_ = {};
@@ -738,6 +944,39 @@ bool ShmRing::pending_for_consumer() const noexcept {
   }
   // seq_cst: this read follows the announcement in the single total order (RingWaitSet).
   return header_->head.load(std::memory_order_seq_cst) != consumer_.tail;
+}
+
+void ShmRing::resync_producer() noexcept {
+  bump(header_->producer_resyncs);
+  // Release, as a commit: every slot below our head is written. The consumer compares this with
+  // its own tail and resynchronises; the bell wakes it if it sleeps.
+  header_->head.store(producer_.head, std::memory_order_release);
+  header_->bell.fetch_add(1, std::memory_order_seq_cst);
+  if (header_->consumer_waiting.load(std::memory_order_seq_cst) != 0) {
+    wake_consumer();
+  }
+}
+
+void ShmRing::resync_consumer(std::uint64_t head) noexcept {
+  // Everything between our tail and a head we cannot believe is skipped (its slots may be stale
+  // or overwritten); if the head itself was forged, the producer's next commit or resync
+  // re-publishes its real one and this runs once more.
+  ++consumer_.resyncs;
+  bump(header_->consumer_resyncs);
+  consumer_.tail = head;
+  consumer_.head_cache = head;
+  header_->tail.store(head, std::memory_order_release);
+}
+
+void ShmRing::repair_tail() noexcept {
+  ++consumer_.resyncs;
+  bump(header_->consumer_resyncs);
+  header_->tail.store(consumer_.tail, std::memory_order_release);
+}
+
+void ShmRing::count_corrupt_slot() noexcept {
+  ++consumer_.corrupt;
+  bump(header_->corrupt_slots);
 }
 
 // ---- RingWaitSet ----------------------------------------------------------------------------

@@ -57,12 +57,27 @@ struct CreateOptions {
   Role role{Role::kConsumer};    ///< side(s) the creator plays (the daemon usually consumes)
   bool unlink_on_destroy{true};  ///< unlink the name (and retire the segment) on destruction
   bool lock_memory{false};       ///< mlock the mapping; failure is reported, not fatal
-  mode_t mode{0600};             ///< permission bits of the new segment
+  /// Permission bits of the new segment, set exactly (fchmod: the umask does not apply). Write
+  /// bits for group or others are refused (kUnsafePermissions): attach refuses such segments.
+  mode_t mode{0640};
+  /// Group given to the new segment when a group of this name exists and this process may give
+  /// it (a member, or root); otherwise the creator's group stays. Empty: the creator's group.
+  /// access_note() says which.
+  std::string group{"safetrack"};
+  /// An existing segment whose owner process looks alive is still stale when its newest sign of
+  /// life (producer heartbeat, last commit, creation) is older than this, or lies in the future:
+  /// a header may claim any live pid (pid 1), but it cannot keep beating. 0: judge by the pid
+  /// (and its start time and user) only.
+  MonoTimeNs stale_after_ns{5'000'000'000};
 };
 
 /// Options of ShmRing::attach.
 struct AttachOptions {
   bool lock_memory{false};  ///< mlock the mapping; failure is reported, not fatal
+  /// The user the segment must belong to; (uid_t)-1: this process's effective uid. A segment of
+  /// another user, or one writable by group or others, is refused (kForeignOwner,
+  /// kUnsafePermissions): whoever else can write it controls what the consumer reads.
+  uid_t expected_uid{static_cast<uid_t>(-1)};
 };
 
 /// Counters and stamps of a ring, as a monitor sees them. Read field by field without a lock:
@@ -73,7 +88,9 @@ struct RingStatus {
   std::uint64_t depth{0};               ///< pushed - popped: items waiting
   std::uint64_t dropped_full{0};        ///< pushes/claims refused because the ring was full
   std::uint64_t dropped_oversize{0};    ///< pushes/commits refused: payload > slot_bytes
-  std::uint64_t corrupt_slots{0};       ///< slots whose size field exceeded slot_bytes (clamped)
+  std::uint64_t corrupt_slots{0};       ///< slots skipped: size > slot_bytes or wrong sequence
+  std::uint64_t producer_resyncs{0};    ///< impossible shared tail seen by the producer
+  std::uint64_t consumer_resyncs{0};    ///< impossible shared head (or foreign tail) seen
   MonoTimeNs last_pushed_ns{0};         ///< stamp of the newest committed item, 0 if none
   MonoTimeNs last_popped_ns{0};         ///< stamp of the newest released item, 0 if none
   MonoTimeNs producer_heartbeat_ns{0};  ///< last ShmRing::heartbeat() stamp, 0 if never
@@ -117,6 +134,14 @@ class ShmRing {
   static Expected<ShmRing, RingError> attach(std::string_view name, Role role,
                                              std::size_t slot_bytes, std::size_t capacity,
                                              const AttachOptions& options = {});
+
+  /// A ring in process-private memory (an anonymous mapping, no name in /dev/shm) for a producer
+  /// and a consumer thread of this process: nothing outside the process can open, corrupt or
+  /// squat it. Always Role::kProducerConsumer; `label` only names it in messages.
+  /// @return kInvalidSlotSize, kInvalidCapacity or kSystemError on failure.
+  static Expected<ShmRing, RingError> create_private(std::string_view label, std::size_t slot_bytes,
+                                                     std::size_t capacity,
+                                                     bool lock_memory = false);
 
   ShmRing(ShmRing&& other) noexcept;
   ShmRing& operator=(ShmRing&& other) noexcept;
@@ -188,6 +213,17 @@ class ShmRing {
   /// @concurrent any thread.
   [[nodiscard]] bool owner_alive() const;
 
+  /// Slots this consumer skipped as garbage (size above slot_bytes, or not written for the item
+  /// it expected), counted in this handle: the segment's own counter (RingStatus) can be
+  /// overwritten by whoever else writes the segment, this one cannot.
+  /// @concurrent consumer only.
+  [[nodiscard]] std::uint64_t corrupt_slots_seen() const noexcept { return consumer_.corrupt; }
+  /// Times this consumer found the shared indices impossible and resynchronised (head behind its
+  /// tail or more than capacity ahead: everything pending is skipped; a tail that is not its
+  /// own: rewritten), counted in this handle.
+  /// @concurrent consumer only.
+  [[nodiscard]] std::uint64_t index_resyncs_seen() const noexcept { return consumer_.resyncs; }
+
   /// @concurrent any thread (immutable after create/attach).
   [[nodiscard]] const std::string& name() const noexcept { return name_; }
   /// @concurrent any thread (immutable after create/attach).
@@ -206,6 +242,11 @@ class ShmRing {
   /// if nothing was replaced.
   /// @concurrent any thread (immutable after create/attach).
   [[nodiscard]] const std::string& stale_reason() const noexcept { return stale_reason_; }
+  /// create(): the new segment's mode and group, and why the asked-for group was not given
+  /// (e.g. "mode 0640, group 'safetrack' (gid 990)" or "mode 0640, group gid 1000 of the
+  /// creator: no group 'safetrack'"), for the log.
+  /// @concurrent any thread (immutable after create/attach).
+  [[nodiscard]] const std::string& access_note() const noexcept { return access_note_; }
   /// Whether lock_memory was asked for and mlock succeeded.
   /// @concurrent any thread (immutable after create/attach).
   [[nodiscard]] bool memory_locked() const noexcept { return memory_locked_; }
@@ -214,6 +255,9 @@ class ShmRing {
   ShmRing() = default;
   void reset() noexcept;
   void steal(ShmRing& other) noexcept;
+  /// Takes a mapped, validated segment (mapped whole at `header`) as this handle's.
+  void adopt(detail::SegmentHeader* header, std::size_t slot_bytes, std::size_t capacity, Role role,
+             std::size_t mapped_bytes, pid_t pid, std::uint64_t claim) noexcept;
   [[nodiscard]] std::byte* slot_at(std::uint64_t sequence) const noexcept {
     return slots_ + (sequence & mask_) * stride_;
   }
@@ -223,6 +267,11 @@ class ShmRing {
   void wake_consumer() noexcept;
   /// Whether items are committed that this consumer has not released (reads the shared head).
   [[nodiscard]] bool pending_for_consumer() const noexcept;
+  /// Untrusted-index handling, out of line (never on a sound ring's path).
+  void resync_producer() noexcept;
+  void resync_consumer(std::uint64_t head) noexcept;
+  void repair_tail() noexcept;
+  void count_corrupt_slot() noexcept;
   friend class RingWaitSet;
   static void bump(std::atomic<std::uint64_t>& counter) noexcept;
 
@@ -248,6 +297,7 @@ class ShmRing {
   ino_t inode_{0};
   std::string name_;
   std::string stale_reason_;
+  std::string access_note_;
 
   // ---- producer-private, on its own line pair: the producer's index and its cached copy of the
   // consumer index (refreshed only when the cache says full) ----
@@ -262,6 +312,8 @@ class ShmRing {
   struct alignas(detail::kGroupAlignBytes) ConsumerSide {
     std::uint64_t tail{0};
     std::uint64_t head_cache{0};
+    std::uint64_t corrupt{0};  ///< private count of skipped garbage slots
+    std::uint64_t resyncs{0};  ///< private count of index resynchronisations
   } consumer_;
 };
 

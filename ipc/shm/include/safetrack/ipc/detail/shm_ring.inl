@@ -32,7 +32,14 @@ inline std::byte* ShmRing::claim_slot() noexcept {
     // release store of tail, so its reads of the slot we are about to overwrite happen-before our
     // writes to it.
     producer_.tail_cache = header_->tail.load(std::memory_order_acquire);
-    if (head - producer_.tail_cache >= capacity_) {
+    const std::uint64_t used = head - producer_.tail_cache;
+    if (used >= capacity_) {
+      if (used > capacity_) [[unlikely]] {
+        // Impossible: the consumer never passes head nor falls more than capacity behind. The
+        // shared indices were written by someone else; re-publish ours so that the consumer
+        // resynchronises to it (and its tail becomes sane again), and drop this item.
+        resync_producer();
+      }
       bump(header_->dropped_full);
       return nullptr;
     }
@@ -41,7 +48,8 @@ inline std::byte* ShmRing::claim_slot() noexcept {
 }
 
 inline void ShmRing::publish(std::byte* slot, std::size_t bytes, MonoTimeNs stamp) noexcept {
-  const detail::SlotHeader slot_header{static_cast<std::uint32_t>(bytes), 0, stamp};
+  const detail::SlotHeader slot_header{static_cast<std::uint32_t>(bytes),
+                                       static_cast<std::uint32_t>(producer_.head), stamp};
   std::memcpy(slot, &slot_header, sizeof(slot_header));
   const std::uint64_t next = producer_.head + 1;
   // Release: the slot header and payload written above are visible to a consumer whose acquire
@@ -124,14 +132,23 @@ std::size_t ShmRing::consume_all(F&& f, std::size_t max_items) {
   if (available < max_items) {
     // The cache has fewer items than asked for: read the real producer index once. Acquire pairs
     // with the producer's release store of head, so every slot below it is fully written.
-    consumer_.head_cache = header_->head.load(std::memory_order_acquire);
-    available = consumer_.head_cache - tail;
-    // More than capacity pending only if the producer corrupted head; masking keeps every access
-    // in bounds, the clamp keeps this call bounded.
-    available = std::min<std::uint64_t>(available, capacity_);
+    const std::uint64_t head = header_->head.load(std::memory_order_acquire);
+    if (head - tail > capacity_) [[unlikely]] {
+      // Impossible for a sound producer (head behind our tail, or more than capacity ahead):
+      // the index was written by someone else. Resynchronise instead of wedging.
+      resync_consumer(head);
+      return 0;
+    }
+    consumer_.head_cache = head;
+    available = head - tail;
   }
   const std::uint64_t count = std::min<std::uint64_t>(available, max_items);
   if (count == 0) {
+    // Only this side writes tail: a different value there is damage that would make the
+    // producer see a full (or impossible) ring forever. One load of our own line.
+    if (header_->tail.load(std::memory_order_relaxed) != tail) [[unlikely]] {
+      repair_tail();
+    }
     return 0;
   }
   MonoTimeNs last_stamp = 0;
@@ -139,12 +156,14 @@ std::size_t ShmRing::consume_all(F&& f, std::size_t max_items) {
     const std::byte* slot = slot_at(tail + i);
     detail::SlotHeader slot_header;
     std::memcpy(&slot_header, slot, sizeof(slot_header));
-    std::size_t size = slot_header.size;
-    if (size > slot_bytes_) [[unlikely]] {
-      size = slot_bytes_;  // never hand out bytes beyond the slot, whatever the producer wrote
-      bump(header_->corrupt_slots);
+    if (slot_header.size > slot_bytes_ ||
+        slot_header.sequence_low != static_cast<std::uint32_t>(tail + i)) [[unlikely]] {
+      // A size beyond the slot, or a slot of another lap (not written for this item): garbage.
+      // Skipped and counted, never handed out.
+      count_corrupt_slot();
+      continue;
     }
-    const Payload payload(slot + detail::kSlotHeaderBytes, size);
+    const Payload payload(slot + detail::kSlotHeaderBytes, slot_header.size);
     if constexpr (kWithStamp) {
       f(payload, slot_header.stamp_ns);
     } else {
@@ -157,7 +176,9 @@ std::size_t ShmRing::consume_all(F&& f, std::size_t max_items) {
   // that is still being read.
   header_->tail.store(tail + count, std::memory_order_release);
   consumer_.tail = tail + count;
-  header_->last_popped_ns.store(last_stamp, std::memory_order_relaxed);
+  if (last_stamp != 0) {
+    header_->last_popped_ns.store(last_stamp, std::memory_order_relaxed);
+  }
   return static_cast<std::size_t>(count);
 }
 

@@ -12,7 +12,7 @@
 //
 //   slot i (at header_bytes + (seq & (capacity - 1)) * slot_stride):
 //   +------------+----------------+-----------------+-----------------------------+---------+
-//   | u32 size   | u32 reserved   | i64 stamp_ns    | payload (size <= slot_bytes)| padding |
+//   | u32 size   | u32 seq_low    | i64 stamp_ns    | payload (size <= slot_bytes)| padding |
 //   +------------+----------------+-----------------+-----------------------------+---------+
 //   0            4                8                 16             slot_stride = 64-multiple
 #include <atomic>
@@ -36,7 +36,8 @@ inline constexpr std::size_t kGroupAlignBytes = 128;
 inline constexpr std::uint64_t kSegmentMagic = 0x31474E5252545353ULL;
 /// Bumped on any change of this file's layout; attach refuses other versions.
 /// 2: the doorbell (SegmentHeader::bell, SegmentHeader::consumer_waiting).
-inline constexpr std::uint32_t kLayoutVersion = 2;
+/// 3: SlotHeader::sequence_low (was reserved, 0), the index_resyncs counters.
+inline constexpr std::uint32_t kLayoutVersion = 3;
 
 /// Lifecycle of a segment (SegmentHeader::state).
 enum class SegmentState : std::uint32_t {
@@ -46,9 +47,11 @@ enum class SegmentState : std::uint32_t {
 
 /// Start of every slot. The producer writes it before publishing the slot.
 struct SlotHeader {
-  std::uint32_t size;      ///< payload bytes, <= slot_bytes
-  std::uint32_t reserved;  ///< zero
-  MonoTimeNs stamp_ns;     ///< stamp given to push/commit
+  std::uint32_t size;  ///< payload bytes, <= slot_bytes
+  /// Low 32 bits of the item's sequence number (the head before its commit): the consumer skips
+  /// a slot whose number is not the one it expects (a stale slot behind a forged head).
+  std::uint32_t sequence_low;
+  MonoTimeNs stamp_ns;  ///< stamp given to push/commit
 };
 inline constexpr std::size_t kSlotHeaderBytes = sizeof(SlotHeader);
 /// Payloads start at this alignment (the slot is line-aligned, the header 16 bytes).
@@ -97,10 +100,16 @@ struct SegmentHeader {
   std::atomic<std::uint64_t> dropped_oversize;
   std::atomic<MonoTimeNs> last_pushed_ns;
   std::atomic<MonoTimeNs> producer_heartbeat_ns;
+  /// Times the producer found the shared tail impossible (ahead of its head, or more than
+  /// capacity behind) and re-published its head instead of trusting it.
+  std::atomic<std::uint64_t> producer_resyncs;
 
   // ---- group 5: consumer status, written by the consumer only, read by monitors.
   alignas(kGroupAlignBytes) std::atomic<MonoTimeNs> last_popped_ns;
-  std::atomic<std::uint64_t> corrupt_slots;
+  std::atomic<std::uint64_t> corrupt_slots;  ///< slots skipped: size or sequence impossible
+  /// Times the consumer found the shared head impossible (behind its tail, or more than capacity
+  /// ahead) and resynchronised to it, or repaired a shared tail that was not its own.
+  std::atomic<std::uint64_t> consumer_resyncs;
 
   // ---- group 6: the consumer's announcement, written by the consumer only (when it starts and
   // ends a wait), read by the producer on every commit: its own line, so that a busy consumer's

@@ -1,0 +1,1 @@
+// Segment ownership and permission rules (filled in the next commit).
