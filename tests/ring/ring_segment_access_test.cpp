@@ -243,7 +243,9 @@ TEST(RingSegmentAccessTest, ForgedLivePidOneClaimDoesNotBlockAStart) {
     ASSERT_TRUE(ring) << ring.error().message;
     EXPECT_TRUE(ring->replaced_stale());
     if (::geteuid() == 0) {
-      EXPECT_NE(ring->stale_reason().find("30000 ms old"), std::string::npos)
+      EXPECT_NE(
+          ring->stale_reason().find("newest sign of life (heartbeat, commit or creation) is 30"),
+          std::string::npos)
           << ring->stale_reason();
     } else {
       EXPECT_NE(ring->stale_reason().find("runs as uid 0"), std::string::npos)
