@@ -267,6 +267,8 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
       d->log_->warn("sensor '{}': replaced a stale ring segment {} ({})", sc.name, ring->name(),
                     ring->stale_reason());
     }
+    d->log_->info("sensor '{}': ring {} ({})", sc.name, ring->name(), ring->access_note());
+    sensor->batch_copy.resize(sc.ring.slot_bytes);
     sensor->ring.emplace(std::move(*ring));
     d->sensors_.push_back(std::move(sensor));
   }
@@ -276,9 +278,10 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
   d->fusion_.emplace(config.fusion.fusion_params(), max_points);
 
   const std::size_t max_tracks = static_cast<std::size_t>(config.fusion.tracking.max_tracks);
-  auto out = ipc::ShmRing::create(ring_name(config.robot_id, "snapshots"),
-                                  snapshot_bytes(d->sensors_.size(), max_tracks, kMaxSnapshotCells),
-                                  4, ipc::CreateOptions{.role = ipc::Role::kProducerConsumer});
+  // Fusion -> publisher never leaves the process: private memory, no name anyone could open.
+  auto out = ipc::ShmRing::create_private(
+      "snapshots", snapshot_bytes(d->sensors_.size(), max_tracks, kMaxSnapshotCells), 4,
+      config.realtime.lock_memory);
   if (!out) return Unexpected{"snapshot ring: " + out.error().message};
   d->snapshots_.emplace(std::move(*out));
 
@@ -863,17 +866,25 @@ void Daemon::fusion_loop() {
                                     now >= future_from_ns && now < future_until_ns;
       const MonoTimeNs late_ns =
           s.config.name == fi.late_sensor ? static_cast<MonoTimeNs>(fi.late_sensor_s * 1e9) : 0;
-      s.ring->consume_all([&](std::span<const std::byte> bytes) {
+      const BatchExpectation expected{
+          s.index, s.driver->kind(),
+          (s.ring->slot_bytes() - sizeof(BatchHeader)) / sizeof(ObstaclePoint), 0};
+      s.ring->consume_all([&](std::span<const std::byte> slot_bytes) {
+        // The slot is untrusted (another process may write the segment): copy, then check
+        // the copy, then use only the copy.
+        const std::size_t n = std::min(slot_bytes.size(), s.batch_copy.size());
+        std::memcpy(s.batch_copy.data(), slot_bytes.data(), n);
+        const std::span<const std::byte> bytes(s.batch_copy.data(), n);
         BatchHeader h;
-        if (bytes.size() < sizeof h) {
+        BatchExpectation e = expected;
+        e.last_sequence = s.last_sequence;
+        if (const BatchDefect defect = check_batch(bytes, e, h); defect != BatchDefect::kNone) {
           ++s.malformed;
+          ++s.defects[static_cast<std::size_t>(defect)];
+          s.last_defect = defect;
           return;
         }
-        std::memcpy(&h, bytes.data(), sizeof h);
-        if (bytes.size() != batch_bytes(h.point_count) || h.sensor_index != s.index) {
-          ++s.malformed;
-          return;
-        }
+        s.last_sequence = h.sequence;
         if (stamps_run_ahead) h.stamp_ns += future_lead_ns;  // fault injection: a clock jump
         h.stamp_ns -= late_ns;                               // fault injection: a slow pipeline
         const std::optional<MonoTimeNs> kept = admit_stamp(h.stamp_ns, mono_now_ns(), lead_ns);
@@ -1176,6 +1187,9 @@ void Daemon::fusion_loop() {
         const ipc::RingStatus rs = s.ring->status();
         ss.ring_drops = rs.dropped_full + rs.dropped_oversize;
         ss.malformed = s.malformed;
+        ss.last_defect = s.last_defect;
+        ss.ring_corrupt_slots = s.ring->corrupt_slots_seen();
+        ss.ring_resyncs = s.ring->index_resyncs_seen();
         ss.driver_faults = s.counters.driver_faults.load(std::memory_order_relaxed);
         ss.stamps_refused = s.stamps_refused;
         ss.status = verdicts[i];
@@ -1220,6 +1234,8 @@ void Daemon::publisher_loop() {
   ipc::dds::TracksSample tracks(max_tracks, kMaxSnapshotCells);
   ipc::dds::HealthSample health;
   std::vector<ipc::dds::FootprintCell> cells(kMaxSnapshotCells);
+  // Bounds of everything decode_snapshot hands out: `cells` and `tracks` are sized by them.
+  const SnapshotLimits snapshot_limits{sensors_.size(), max_tracks, kMaxSnapshotCells};
   std::uint64_t seen = 0;
   // Repeated faults: the first occurrence at once, then one line per 5 s with the count.
   RateLimitedLog faults(log_, std::chrono::seconds(5));
@@ -1267,7 +1283,7 @@ void Daemon::publisher_loop() {
     bool have = false;
     // Only the newest snapshot matters; older ones are released unread.
     snapshots_->consume_all([&](std::span<const std::byte> bytes) {
-      have = decode_snapshot(bytes, latest);
+      have = decode_snapshot(bytes, snapshot_limits, latest);
       if (!have) return;
       tracks.clear();
       tracks.set_stamp(latest.header.stamp_ns, latest.header.cycle);
@@ -1295,7 +1311,17 @@ void Daemon::publisher_loop() {
         }
         if (now_s.malformed > was.malformed) {
           faults.log(spdlog::level::warn, name + ".malformed",
-                     fmt::format("sensor '{}': malformed batch rejected", name), h.stamp_ns);
+                     fmt::format("sensor '{}': malformed batch rejected ({}; {} since start)", name,
+                                 to_string(now_s.last_defect), now_s.malformed),
+                     h.stamp_ns);
+        }
+        if (now_s.ring_corrupt_slots > was.ring_corrupt_slots ||
+            now_s.ring_resyncs > was.ring_resyncs) {
+          faults.log(spdlog::level::err, name + ".ring",
+                     fmt::format("sensor '{}': ring damaged: {} garbage slots skipped, {} index "
+                                 "resynchronisations since start",
+                                 name, now_s.ring_corrupt_slots, now_s.ring_resyncs),
+                     h.stamp_ns);
         }
         const std::uint64_t telegrams =
             sensors_[i]->counters.driver_malformed.load(std::memory_order_relaxed);
@@ -1367,7 +1393,8 @@ void Daemon::publisher_loop() {
           sd.batches = s.batches;
           sd.drops = s.ring_drops;
           const SensorThreadCounters& tc = sensors_[i]->counters;
-          sd.malformed = s.malformed + tc.driver_malformed.load(std::memory_order_relaxed);
+          sd.malformed = s.malformed + s.ring_corrupt_slots +
+                         tc.driver_malformed.load(std::memory_order_relaxed);
           sd.reconnects = tc.driver_reconnects.load(std::memory_order_relaxed);
           // Every scan the driver received ends in one of: fused, superseded in the driver, no
           // ring slot, stamp refused (or still on its way: in the ring, not yet fused).
@@ -1773,10 +1800,12 @@ void Daemon::stop() {
     log_->info(
         "final: sensor '{}': {} batches fused, {} dropped by the ring, {} malformed, {} driver "
         "faults, {} malformed telegrams, {} reconnects; {} scan telegrams received, {} "
-        "superseded in the driver, {} without a ring slot, {} stamps refused",
+        "superseded in the driver, {} without a ring slot, {} stamps refused; ring: {} garbage "
+        "slots skipped, {} index resynchronisations",
         s->config.name, s->batches, rs.dropped_full + rs.dropped_oversize, s->malformed,
         s->counters.driver_faults.load(), dc.malformed, dc.reconnects, dc.telegrams,
-        dc.dropped_superseded, s->counters.dropped_ring_full.load(), s->stamps_refused);
+        dc.dropped_superseded, s->counters.dropped_ring_full.load(), s->stamps_refused,
+        s->ring->corrupt_slots_seen(), s->ring->index_resyncs_seen());
   }
   const auto& stats = fusion_->stats();
   const auto& tc = fusion_->tracker().counters();

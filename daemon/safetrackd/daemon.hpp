@@ -4,7 +4,9 @@
 // runs; start() spawns the threads; the hot loops only move data.
 #include <spdlog/logger.h>
 
+#include <array>
 #include <atomic>
+#include <cstddef>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -12,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "batch_check.hpp"
 #include "inputs.hpp"
 #include "safetrack/core/expected.hpp"
 #include "safetrack/core/fusion_cycle.hpp"
@@ -96,9 +99,16 @@ class Daemon {
     std::unique_ptr<drivers::SensorDriver> driver;
     std::optional<ipc::ShmRing> ring;
     SensorThreadCounters counters;
-    std::uint64_t malformed{0};  ///< fusion thread only
-    std::uint64_t batches{0};    ///< fusion thread only
-    bool seen{false};            ///< a batch was admitted since start (fusion thread only)
+    std::uint64_t malformed{0};  ///< batches refused by check_batch (fusion thread only)
+    /// Refused batches per BatchDefect, and the last defect (fusion thread only).
+    std::array<std::uint64_t, kBatchDefectCount> defects{};
+    BatchDefect last_defect{BatchDefect::kNone};
+    std::uint64_t last_sequence{0};  ///< of the last accepted batch (fusion thread only)
+    /// The slot's bytes are copied here before they are checked, so that a writer of the
+    /// segment cannot change them between the check and the use. Sized once (slot_bytes).
+    std::vector<std::byte> batch_copy;
+    std::uint64_t batches{0};  ///< fusion thread only
+    bool seen{false};          ///< a batch was admitted since start (fusion thread only)
     /// Batches refused for a stamp ahead of the clock (fusion thread only).
     std::uint64_t stamps_refused{0};
     MonoTimeNs last_stamp_ns{0};  ///< newest admitted batch, clamped to its arrival (fusion)

@@ -4,18 +4,33 @@
 
 namespace safetrack::daemon {
 
-bool decode_snapshot(std::span<const std::byte> bytes, SnapshotView& out) {
+bool decode_snapshot(std::span<const std::byte> bytes, const SnapshotLimits& limits,
+                     SnapshotView& out) {
   if (bytes.size() < sizeof(SnapshotHeader)) return false;
-  std::memcpy(&out.header, bytes.data(), sizeof(SnapshotHeader));
-  const SnapshotHeader& h = out.header;
+  SnapshotHeader h;
+  std::memcpy(&h, bytes.data(), sizeof(SnapshotHeader));
+  if (h.sensor_count != limits.sensors || h.track_count > limits.max_tracks ||
+      h.cell_count > limits.max_cells) {
+    return false;
+  }
+  // The counts are bounded above, so this product cannot overflow.
   if (bytes.size() != snapshot_bytes(h.sensor_count, h.track_count, h.cell_count)) return false;
   const std::byte* p = bytes.data() + sizeof(SnapshotHeader);
   // The ring hands out 16-byte aligned slots and every part is a multiple of its alignment.
-  out.sensors = {reinterpret_cast<const SensorSnapshot*>(p), h.sensor_count};
+  const std::span<const SensorSnapshot> sensors{reinterpret_cast<const SensorSnapshot*>(p),
+                                                h.sensor_count};
   p += h.sensor_count * sizeof(SensorSnapshot);
-  out.tracks = {reinterpret_cast<const Track*>(p), h.track_count};
+  const std::span<const Track> tracks{reinterpret_cast<const Track*>(p), h.track_count};
   p += h.track_count * sizeof(Track);
-  out.cells = {reinterpret_cast<const GridCell*>(p), h.cell_count};
+  const std::span<const GridCell> cells{reinterpret_cast<const GridCell*>(p), h.cell_count};
+  for (const Track& t : tracks) {
+    // 64-bit sum: two u32 fields cannot wrap it.
+    if (std::uint64_t{t.footprint_first} + t.footprint_count > h.cell_count) return false;
+  }
+  out.header = h;
+  out.sensors = sensors;
+  out.tracks = tracks;
+  out.cells = cells;
   return true;
 }
 

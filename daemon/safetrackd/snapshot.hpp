@@ -9,6 +9,7 @@
 #include <span>
 #include <type_traits>
 
+#include "batch_check.hpp"
 #include "safetrack/core/clustering.hpp"
 #include "safetrack/core/safety_decision.hpp"
 #include "safetrack/core/safety_policy.hpp"
@@ -22,7 +23,10 @@ struct SensorSnapshot {
   MonoTimeNs last_stamp_ns{0};  ///< newest batch, 0 if none yet
   std::uint64_t batches{0};     ///< batches fused since start
   std::uint64_t ring_drops{0};  ///< batches the ring refused (full or oversize)
-  std::uint64_t malformed{0};   ///< batches the fusion thread rejected
+  std::uint64_t malformed{0};   ///< batches the fusion thread rejected (check_batch)
+  BatchDefect last_defect{BatchDefect::kNone};  ///< why the last one was
+  std::uint64_t ring_corrupt_slots{0};          ///< garbage slots the ring skipped (size, sequence)
+  std::uint64_t ring_resyncs{0};                ///< impossible ring indices resynchronised
   std::uint64_t driver_faults{0};
   std::uint64_t stamps_refused{0};  ///< batches refused for a stamp ahead of the clock
   SensorVerdict status{SensorVerdict::kWaiting};  ///< the safety policy's verdict this cycle
@@ -128,8 +132,18 @@ struct SnapshotView {
   std::span<const GridCell> cells;
 };
 
-/// Checks the sizes in the header against the byte count before handing out views.
-bool decode_snapshot(std::span<const std::byte> bytes, SnapshotView& out);
+/// What a sound snapshot can hold: the reader's buffers are sized by these.
+struct SnapshotLimits {
+  std::size_t sensors{0};     ///< the configured sensor count (exactly this many)
+  std::size_t max_tracks{0};  ///< fusion.tracking.max_tracks
+  std::size_t max_cells{0};   ///< footprint cells, all tracks together
+};
+
+/// Checks every count and index in the snapshot before handing out views: the byte count
+/// against the header's counts, each count against `limits`, and every track's footprint range
+/// (footprint_first + footprint_count) against the cells carried. false: nothing to use.
+bool decode_snapshot(std::span<const std::byte> bytes, const SnapshotLimits& limits,
+                     SnapshotView& out);
 
 /// A track as the tracks topic carries it (footprint cells apart), at output stamp `stamp_ns`.
 /// The publisher and safetrack-replay both use it, so the two outputs cannot drift apart.

@@ -61,4 +61,10 @@ if(TARGET safetrack_daemon)
   target_compile_definitions(inputs_test PRIVATE SAFETRACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   safetrack_target_defaults(inputs_test)
   gtest_discover_tests(inputs_test PROPERTIES LABELS daemon)
+
+  # What the fusion and publisher threads accept from their rings (untrusted bytes).
+  add_executable(ring_input_check_test ring_input_check_test.cpp)
+  target_link_libraries(ring_input_check_test PRIVATE safetrack_daemon GTest::gtest_main)
+  safetrack_target_defaults(ring_input_check_test)
+  gtest_discover_tests(ring_input_check_test PROPERTIES LABELS ring)
 endif()
