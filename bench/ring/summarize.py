@@ -34,7 +34,7 @@ def main(path):
             continue
         cpu = min(med.get("producer_cpu", 0.0), med.get("consumer_cpu", 0.0))
         cv = agg.get("cv", {})
-        if name.startswith("Throughput"):
+        if "Throughput" in name.split("/")[0]:
             value = med["items_per_second"]
             text = (f"{value / 1e6:9.1f} M/s {lo['items_per_second'] / 1e6:8.1f}  "
                     f"{hi['items_per_second'] / 1e6:8.1f}  "
@@ -51,7 +51,7 @@ def main(path):
             continue
         other = name[: -len("ShmRing")] + "boost_spsc"
         if other in results:
-            if name.startswith("Throughput"):
+            if "Throughput" in name.split("/")[0]:
                 ratio = value / results[other]
             else:
                 ratio = results[other] / value
