@@ -1275,6 +1275,8 @@ void Daemon::publisher_loop() {
   std::vector<DepthSeen> depth_seen(sensors_.size());
   // Batches refused for a stamp ahead: named in health for 5 s after the last one.
   std::vector<MonoTimeNs> stamps_ahead_until(sensors_.size(), 0);
+  // Refused batches and ring damage (garbage slots, resyncs): named in health for 5 s.
+  std::vector<MonoTimeNs> ring_input_until(sensors_.size(), 0);
 
   while (!stop_requested_.load(std::memory_order_relaxed)) {
     snapshots_published_.wait(seen, std::memory_order_acquire);
@@ -1308,6 +1310,10 @@ void Daemon::publisher_loop() {
           faults.log(spdlog::level::warn, name + ".drops",
                      fmt::format("sensor '{}': ring full, batch dropped (fusion too slow?)", name),
                      h.stamp_ns);
+        }
+        if (now_s.malformed > was.malformed || now_s.ring_corrupt_slots > was.ring_corrupt_slots ||
+            now_s.ring_resyncs > was.ring_resyncs) {
+          ring_input_until[i] = h.stamp_ns + kEventHoldNs;
         }
         if (now_s.malformed > was.malformed) {
           faults.log(spdlog::level::warn, name + ".malformed",
@@ -1411,6 +1417,13 @@ void Daemon::publisher_loop() {
           }
           if (stamps_ahead_until[i] > h.stamp_ns) {
             (void)health.add_message(stamps_ahead_message(i, s));
+          }
+          if (ring_input_until[i] > h.stamp_ns) {
+            (void)health.add_message(fmt::format(
+                "sensor '{}' ring input refused: {} malformed batches (last: {}), {} garbage "
+                "slots skipped, {} index resynchronisations since start",
+                config_.sensors[i].name, s.malformed, to_string(s.last_defect),
+                s.ring_corrupt_slots, s.ring_resyncs));
           }
         }
         add_cause_messages(latest, health);

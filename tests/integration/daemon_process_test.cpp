@@ -1,15 +1,20 @@
 // The daemon as a newcomer and systemd see it: a real safetrackd process on the simulated robot,
 // read by a real safetrack-echo process over DDS on loopback; systemd played through
 // NOTIFY_SOCKET; configuration errors as printed to the terminal.
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -684,6 +689,68 @@ TEST_F(DaemonFixture, StopsCleanlyOnSignalWithFinalCounters) {
     std::printf("signal %d: stopped in %.0f ms\n", sig,
                 std::chrono::duration<double, std::milli>(took).count());
   }
+}
+
+// The sensor ring is untrusted input: random bytes written into the live daemon's segment (slots,
+// and head and tail: random indices) from another process. The daemon does not crash, names the
+// refused input in health, and the sensor delivers again once the writes stop.
+TEST_F(DaemonFixture, GarbageWrittenIntoALiveRingIsSkippedNamedAndRecoveredFrom) {
+  const int domain = unique_domain(17);
+  const std::string robot = "it_garbage_" + std::to_string(getpid());
+  const auto config = write_config(robot, domain);
+  ChildProcess daemon(SAFETRACKD_PATH, {"--config", config.string()}, dds_env(), dir, "safetrackd");
+  ChildProcess echo(SAFETRACK_ECHO_PATH,
+                    {"--topic", "health", "--robot-id", robot, "--domain", std::to_string(domain),
+                     "--count", "16", "--timeout-s", "40"},
+                    dds_env(), dir, "echo");
+  const std::string segment = "/safetrack." + robot + ".rear_right";
+  int fd = -1;
+  for (int i = 0; i < 200 && fd < 0; ++i) {
+    fd = ::shm_open(segment.c_str(), O_RDWR, 0);
+    if (fd < 0) std::this_thread::sleep_for(50ms);
+  }
+  ASSERT_GE(fd, 0) << "the daemon never created " << segment;
+  struct stat file {};
+  ASSERT_EQ(::fstat(fd, &file), 0);
+  EXPECT_EQ(file.st_mode & 0777, 0640U);
+  const auto bytes = static_cast<std::size_t>(file.st_size);
+  void* base = ::mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+  ::close(fd);
+  ASSERT_NE(base, MAP_FAILED);
+  auto* raw = static_cast<unsigned char*>(base);
+  std::this_thread::sleep_for(1s);  // healthy first
+  std::mt19937_64 random(99);
+  // Header groups 2 and 3 hold head and tail (ipc/README.md, segment layout); slots from 896.
+  constexpr std::size_t kHeadAt = 256;
+  constexpr std::size_t kTailAt = 384;
+  constexpr std::size_t kSlotsAt = 896;
+  for (int i = 0; i < 4000; ++i) {
+    const std::uint64_t value = random();
+    const std::uint64_t choice = random() % 8;
+    const std::size_t offset = choice == 0   ? kHeadAt
+                               : choice == 1 ? kTailAt
+                                             : kSlotsAt + random() % (bytes - kSlotsAt - 8);
+    std::memcpy(raw + offset, &value, sizeof value);
+    if (i % 8 == 0) std::this_thread::sleep_for(2ms);
+  }
+  ::munmap(base, bytes);
+  ASSERT_TRUE(echo.wait_for_exit(50s).has_value());
+  ASSERT_TRUE(daemon.running()) << daemon.stderr_text();
+  daemon.send_signal(SIGTERM);
+  const auto code = daemon.wait_for_exit(10s);
+  ASSERT_TRUE(code.has_value());
+  EXPECT_EQ(*code, 0);
+  const auto samples = json_lines(echo.stdout_text());
+  ASSERT_EQ(samples.size(), 16U) << echo.stderr_text();
+  const bool named = std::any_of(samples.begin(), samples.end(), [](const auto& s) {
+    return s.at("messages").dump().find("sensor 'rear_right' ring input refused") !=
+           std::string::npos;
+  });
+  EXPECT_TRUE(named) << "the refused ring input was never named in health";
+  EXPECT_EQ(samples.back().at("sensors")[1].at("state"), "ok")
+      << "the sensor did not deliver again after the writes stopped: " << samples.back().dump();
+  const std::string log = daemon.stdout_text() + daemon.stderr_text();
+  EXPECT_NE(log.find("final: sensor 'rear_right'"), std::string::npos) << log;
 }
 
 // A bad configuration names every problem by its key path and exits with code 2 before
