@@ -114,23 +114,32 @@ class ShmRing {
   static constexpr std::size_t kAllPending = std::numeric_limits<std::size_t>::max();
 
   /// Creates the segment `name` ("/name") with `capacity` slots of up to `slot_bytes` payload
-  /// bytes. An existing segment of that name is stale if its header is garbage (short, wrong
-  /// magic) or its owner process is dead or its pid was reused: it is retired, unlinked and
-  /// replaced, and replaced_stale()/stale_reason() say so. If its owner lives, create refuses.
+  /// bytes, mode CreateOptions::mode (0640) and group CreateOptions::group (`safetrack`) when it
+  /// exists. An existing segment of that name is judged by its file first: another user's file is
+  /// removed if this process may (else kForeignOwner, naming the path); our own file that group or
+  /// others may write is stale. Then by its header: garbage (short, wrong magic), an owner
+  /// process that is dead, has another start time, runs as another user than the file's, or
+  /// whose segment shows no sign of life within CreateOptions::stale_after_ns, is stale. A stale
+  /// segment is retired, unlinked and replaced, and replaced_stale()/stale_reason() say so. An
+  /// owner that lives and beats makes create refuse (kOwnerAlive).
   /// @concurrent not concurrent with another create() of the same name (the loser of such a race
   ///             may take the winner's half-initialised segment for garbage).
-  /// @return kInvalidName, kInvalidSlotSize, kInvalidCapacity, kOwnerAlive (message names the
-  ///         pid), kPermissionDenied or kSystemError on failure. The daemon must treat any error
-  ///         as "this input is not available".
+  /// @return kInvalidName, kInvalidSlotSize, kInvalidCapacity, kUnsafePermissions (a mode others
+  ///         may write), kOwnerAlive (message names the pid), kForeignOwner, kPermissionDenied or
+  ///         kSystemError on failure. The daemon must treat any error as "this input is not
+  ///         available".
   static Expected<ShmRing, RingError> create(std::string_view name, std::size_t slot_bytes,
                                              std::size_t capacity,
                                              const CreateOptions& options = {});
 
   /// Attaches to an existing segment as `role`, checking it against what the caller expects.
   /// @concurrent any thread, any time; safe against a concurrent producer and consumer.
+  /// A segment of another user than AttachOptions::expected_uid, or one that group or others
+  /// may write, is refused before its header is read.
   /// @return kInvalidName, kInvalidSlotSize, kInvalidCapacity (arguments or header), kNotFound,
-  ///         kTruncated, kBadMagic, kBadVersion, kCorruptHeader, kSlotSizeMismatch,
-  ///         kCapacityMismatch, kRetired, kRoleTaken, kPermissionDenied or kSystemError.
+  ///         kForeignOwner, kUnsafePermissions, kTruncated, kBadMagic, kBadVersion,
+  ///         kCorruptHeader, kSlotSizeMismatch, kCapacityMismatch, kRetired, kRoleTaken,
+  ///         kPermissionDenied or kSystemError.
   static Expected<ShmRing, RingError> attach(std::string_view name, Role role,
                                              std::size_t slot_bytes, std::size_t capacity,
                                              const AttachOptions& options = {});
@@ -184,13 +193,18 @@ class ShmRing {
   /// span is valid only during the call. If f throws, no item of this call is released (they are
   /// handed again next time). f must not call back into this ring. Never allocates.
   /// @concurrent consumer only.
-  /// @return the number of items handed to f (0 if the ring was empty).
+  /// A slot whose size exceeds slot_bytes, or that was not written for the item expected there,
+  /// is released without calling f and counted (corrupt_slots_seen()). Impossible shared indices
+  /// make the call resynchronise (index_resyncs_seen()) and return 0.
+  /// @return the number of items released: handed to f, or skipped as garbage (0 if the ring was
+  ///         empty).
   template <class F>
   std::size_t consume_all(F&& f, std::size_t max_items = kAllPending);
 
   /// Hands the oldest pending item to `f` (same signatures as consume_all) and releases it.
   /// @concurrent consumer only.
-  /// @return false if the ring was empty.
+  /// @return false if the ring was empty; true if an item was released (f is not called for a
+  ///         garbage slot).
   template <class F>
   [[nodiscard]] bool try_pop(F&& f);
 
