@@ -137,12 +137,13 @@ sensors:
     rate_hz: 15           # expected batch rate, (0, 100] Hz
     deadline_ms: 200      # no valid batch for this long = stale; must exceed 1000/rate_hz
     required: true        # a stale required sensor makes the safety output fail-safe
+    process: in_daemon    # in_daemon (a thread of safetrackd) | separate (safetrack-driver@front)
     mount:                # sensor pose in the robot base frame
       x_m: 0              # forward, [-20, 20] m
       y_m: 0              # left, [-20, 20] m
       z_m: 0.2            # height above the floor, [-5, 5] m
       yaw_deg: 0          # heading, counter-clockwise from forward, [-360, 360] deg
-    ring:                 # shared-memory ring from the sensor thread to the fusion thread
+    ring:                 # shared-memory ring from the sensor's driver to the fusion thread
       capacity: 16        # slots, a power of two in [2, 1024]
       slot_bytes: 32768   # bytes per slot, [256, 1048576]; must hold the sensor's largest batch
     thread:               # scheduling of this sensor's thread (as fusion.thread)

@@ -1,7 +1,6 @@
 #include "daemon.hpp"
 
 #include <fmt/format.h>
-#include <poll.h>
 #include <pthread.h>
 #include <signal.h>
 
@@ -32,7 +31,6 @@
 namespace safetrack::daemon {
 namespace {
 
-constexpr double kDegToRad = std::numbers::pi / 180.0;
 /// Footprint cells a snapshot carries at most, all tracks together.
 constexpr std::size_t kMaxSnapshotCells = 16384;
 /// How far past the newest odometry sample its pose is extrapolated (with the last velocity) to a
@@ -40,10 +38,6 @@ constexpr std::size_t kMaxSnapshotCells = 16384;
 constexpr double kOdometryExtrapolationS = 0.1;
 /// Health is published at this period, and at once when the state changes.
 constexpr MonoTimeNs kHealthPeriodNs = 500'000'000;
-
-std::string ring_name(std::string_view robot_id, std::string_view channel) {
-  return fmt::format("/safetrack.{}.{}", robot_id, channel);
-}
 
 ipc::dds::SensorState to_dds(SensorVerdict v) {
   switch (v) {
@@ -152,14 +146,6 @@ PipelineCounters pipeline_counters(const FusionCycle& cycle) {
   return c;
 }
 
-/// std::visit over lambdas.
-template <typename... F>
-struct Overloaded : F... {
-  using F::operator()...;
-};
-template <typename... F>
-Overloaded(F...) -> Overloaded<F...>;
-
 }  // namespace
 
 Daemon::Daemon(const Config& config, std::shared_ptr<spdlog::logger> logger)
@@ -173,7 +159,9 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
     const Config& config, std::shared_ptr<spdlog::logger> logger,
     std::optional<robot::RobotModel> robot_model) {
   std::unique_ptr<Daemon> d(new Daemon(config, std::move(logger)));
-  d->epoch_ns_ = mono_now_ns();
+  // Scenario time 0: the daemon's start, or the clock's origin when a simulated sensor runs in
+  // its own process (which must simulate the same instant).
+  d->epoch_ns_ = scenario_epoch_ns(config, mono_now_ns());
   d->assumptions_ = assumptions(config);
 
   if (config.simulation) {
@@ -188,86 +176,49 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
   // Loaded once: the Kinect drivers get copies, the input thread and the decision use it.
   d->use_robot_model(std::move(robot_model));
 
-  std::uint64_t seed = config.simulation ? config.simulation->seed : 1;
+  DriverResources resources;
+  resources.world = d->world_ ? &*d->world_ : nullptr;
+  resources.robot_model = d->robot_model_ ? &*d->robot_model_ : nullptr;
+  resources.epoch_ns = d->epoch_ns_;
+  if (config.inputs.joint_states.enabled) {
+    // The self-filter and the close-range distance follow the arm (from the home pose).
+    resources.joint_input = [&d](std::uint32_t joint_count) {
+      drivers::JointPositions home;
+      home.count = joint_count;
+      d->joints_to_cameras_.push_back(std::make_unique<drivers::JointPositionsInput>(home));
+      return d->joints_to_cameras_.back().get();
+    };
+  }
   for (std::size_t i = 0; i < config.sensors.size(); ++i) {
     const SensorConfig& sc = config.sensors[i];
     auto sensor = std::make_unique<Sensor>();
     sensor->config = sc;
     sensor->index = static_cast<std::uint16_t>(i);
-    const std::size_t needed = batch_bytes(sc.max_points_per_batch());
-    if (needed > sc.ring.slot_bytes) {
-      return Unexpected{fmt::format(
-          "sensors[{}].ring.slot_bytes: {} bytes cannot hold one batch of sensor '{}' ({} points "
-          "need {} bytes)",
-          i, sc.ring.slot_bytes, sc.name, sc.max_points_per_batch(), needed)};
+    if (auto fits = check_slot_size(config, i); !fits) return Unexpected{fits.error()};
+    if (sensor->separate()) {
+      // Its own process creates the ring; the fusion thread attaches (and re-attaches) to it.
+      sensor->link.state.store(LinkState::kNotAttached);
+      d->log_->info("sensor '{}': {} in its own process (safetrack-driver), ring {}", sc.name,
+                    sc.type_name(), ring_name(config.robot_id, sc.name));
+      d->sensors_.push_back(std::move(sensor));
+      continue;
     }
-    const drivers::SensorMount mount{sc.mount.x_m, sc.mount.y_m, sc.mount.z_m,
-                                     sc.mount.yaw_deg * kDegToRad};
-    std::string driver_error;
-    sensor->driver = std::visit(
-        Overloaded{
-            [&](const SimLidarConfig& lidar) -> std::unique_ptr<drivers::SensorDriver> {
-              sim::SimLidarParams params{lidar.fov_deg * kDegToRad, lidar.beams, lidar.max_range_m,
-                                         lidar.range_noise_m};
-              return std::make_unique<sim::SimLidar>(
-                  *d->world_, sim::LidarMount{mount.x_m, mount.y_m, mount.z_m, mount.yaw_rad},
-                  params, d->epoch_ns_, seed + i);
-            },
-            // Real drivers: nothing connects here (the first acquire() does); a SICK host name
-            // is resolved now, not in the sensor thread.
-            [&](const SickConfig& sick) -> std::unique_ptr<drivers::SensorDriver> {
-              return std::make_unique<drivers::sick::SickDriver>(sick, mount);
-            },
-            [&](const HokuyoConfig& hokuyo) -> std::unique_ptr<drivers::SensorDriver> {
-              return std::make_unique<drivers::hokuyo::HokuyoDriver>(hokuyo, mount);
-            },
-            // Loads the robot model (self-filter at the home pose); the camera or the replay
-            // pump is opened by the first acquire().
-            [&](const KinectConfig& kinect) -> std::unique_ptr<drivers::SensorDriver> {
-              auto driver = d->robot_model_ ? drivers::kinect::KinectDriver::create(
-                                                  kinect, mount, *d->robot_model_, sc.rate_hz)
-                                            : drivers::kinect::KinectDriver::create(
-                                                  kinect, mount, config.urdf, sc.rate_hz);
-              if (!driver) {
-                driver_error = driver.error();
-                return nullptr;
-              }
-              if (config.inputs.joint_states.enabled) {
-                // The self-filter and the close-range distance follow the arm.
-                drivers::JointPositions home;
-                home.count = static_cast<std::uint32_t>((*driver)->model().joint_count());
-                d->joints_to_cameras_.push_back(
-                    std::make_unique<drivers::JointPositionsInput>(home));
-                (*driver)->set_joint_input(d->joints_to_cameras_.back().get());
-              }
-              sensor->kinect = driver->get();
-              return std::move(*driver);
-            },
-        },
-        sc.driver);
-    if (!sensor->driver) return Unexpected{fmt::format("sensor '{}': {}", sc.name, driver_error)};
-    const std::string device =
-        std::visit(Overloaded{[](const SimLidarConfig&) { return std::string(); },
-                              [](const KinectConfig& k) {
-                                return !k.replay_path.empty() ? "replay " + k.replay_path
-                                       : !k.serial.empty()    ? "serial " + k.serial
-                                                              : fmt::format("index {}", k.index);
-                              },
-                              [](const auto& p) { return fmt::format("{}:{}", p.host, p.port); }},
-                   sc.driver);
-    if (!device.empty()) d->log_->info("sensor '{}': {} at {}", sc.name, sc.type_name(), device);
-    ipc::CreateOptions ring_options;
-    ring_options.role = ipc::Role::kProducerConsumer;
-    ring_options.lock_memory = config.realtime.lock_memory;
-    auto ring = ipc::ShmRing::create(ring_name(config.robot_id, sc.name), sc.ring.slot_bytes,
-                                     sc.ring.capacity, ring_options);
-    if (!ring)
-      return Unexpected{fmt::format("sensor '{}': ring: {}", sc.name, ring.error().message)};
-    if (ring->replaced_stale()) {
-      d->log_->warn("sensor '{}': replaced a stale ring segment {} ({})", sc.name, ring->name(),
-                    ring->stale_reason());
+    auto built = build_sensor_driver(config, i, resources);
+    if (!built) return Unexpected{built.error()};
+    sensor->driver = std::move(built->driver);
+    if (!built->device.empty()) {
+      d->log_->info("sensor '{}': {} at {}", sc.name, sc.type_name(), built->device);
     }
+    auto ring = create_sensor_ring(config, i, ipc::Role::kProducerConsumer, false, *d->log_);
+    if (!ring) return Unexpected{ring.error()};
     sensor->ring.emplace(std::move(*ring));
+    SensorHost::Options host_options;
+    host_options.index = sensor->index;
+    host_options.epoch_ns = d->epoch_ns_;
+    host_options.fault_injection = config.fault_injection;
+    sensor->host =
+        std::make_unique<SensorHost>(sensor->config, host_options, *sensor->driver, built->kinect,
+                                     *sensor->ring, sensor->counters, d->log_);
     d->sensors_.push_back(std::move(sensor));
   }
 
@@ -553,8 +504,9 @@ Status<std::string> Daemon::start() {
   try {
     for (auto& sensor : sensors_) {
       Sensor& s = *sensor;
+      if (!s.host) continue;  // a separate process
       creating = "sensor '" + s.config.name + "'";
-      s.thread = std::thread([this, &s] { sensor_loop(s); });
+      s.thread = std::thread([this, &s] { s.host->run(stop_requested_); });
     }
     creating = "CAN sender";
     if (can_link_) {
@@ -581,154 +533,100 @@ Status<std::string> Daemon::start() {
 }
 
 namespace {
-
-/// Time from a batch's socket receive to its ring commit (the sensor stage), as a histogram the
-/// sensor thread fills without allocating: 1 us bins below 1 ms, 100 us bins up to 100 ms.
-class StageLatency {
- public:
-  void add(MonoTimeNs ns) {
-    ++count_;
-    max_ns_ = std::max(max_ns_, ns);
-    const MonoTimeNs us = std::max<MonoTimeNs>(ns, 0) / 1000;
-    const std::size_t bin = us < 1000 ? static_cast<std::size_t>(us)
-                                      : 1000 + static_cast<std::size_t>((us - 1000) / 100);
-    ++bins_[std::min(bin, bins_.size() - 1)];
-  }
-  std::uint64_t count() const { return count_; }
-  MonoTimeNs max_ns() const { return max_ns_; }
-  /// Upper edge of the bin holding quantile q [ns].
-  MonoTimeNs quantile_ns(double q) const {
-    const auto rank = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(count_)));
-    std::uint64_t seen = 0;
-    for (std::size_t b = 0; b < bins_.size(); ++b) {
-      seen += bins_[b];
-      if (seen >= std::max<std::uint64_t>(rank, 1)) {
-        const MonoTimeNs upper_us = b < 1000 ? static_cast<MonoTimeNs>(b + 1)
-                                             : 1000 + static_cast<MonoTimeNs>(b - 999) * 100;
-        return std::min(upper_us * 1000, max_ns_);
-      }
-    }
-    return max_ns_;
-  }
-
- private:
-  std::array<std::uint32_t, 1000 + 990> bins_{};
-  std::uint64_t count_{0};
-  MonoTimeNs max_ns_{0};
-};
-
+/// How often the fusion thread looks for a separate driver's ring and at its producer (a /proc
+/// lookup): a restarted driver is attached at most this late.
+constexpr MonoTimeNs kAttachPeriodNs = 50'000'000;
 }  // namespace
 
-void Daemon::sensor_loop(Sensor& sensor) {
-  log_warnings(*log_, apply_thread_policy(sensor.config.thread, "st-" + sensor.config.name));
-  // rate_hz is the deadline the sensor is held to, not a poll period: a driver with a socket is
-  // called as soon as its bytes arrive (and at once again while it has a complete telegram
-  // buffered), and at the latest once per period so its timeouts run; a driver without one
-  // (simulated lidar, depth camera) is called once per period.
-  const auto period_ns = static_cast<MonoTimeNs>(1e9 / sensor.config.rate_hz);
-  PeriodicTimer timer{std::chrono::nanoseconds(period_ns)};
-  MonoTimeNs next_deadline = timer.next_deadline_ns();
-  ipc::ShmRing& ring = *sensor.ring;
-  drivers::SensorDriver& driver = *sensor.driver;
-  SensorThreadCounters& counters = sensor.counters;
-  // Where a batch goes when the ring has no free slot: the driver still takes its scan (the next
-  // one is then not read late), and the scan is counted as dropped_ring_full. Allocated once.
-  const std::size_t slot_points = (ring.slot_bytes() - sizeof(BatchHeader)) / sizeof(ObstaclePoint);
-  std::vector<ObstaclePoint> overflow(slot_points);
-  auto stage = std::make_unique<StageLatency>();  // receive -> commit, logged when stopping
-  std::uint64_t sequence = 0;
-  const bool will_go_silent = config_.fault_injection.silence_sensor == sensor.config.name;
-  const auto silent_from_ns =
-      epoch_ns_ + static_cast<MonoTimeNs>(config_.fault_injection.silence_sensor_after_s * 1e9);
-  while (!stop_requested_.load(std::memory_order_relaxed)) {
-    if (!driver.has_buffered_scan()) {
-      const int fd = driver.wait_fd();
-      if (fd < 0) {
-        (void)timer.wait_next();
-        next_deadline = timer.next_deadline_ns();
-      } else {
-        // The one bounded wait: the device's next bytes, or the deadline.
-        const MonoTimeNs wait_ns = next_deadline - mono_now_ns();
-        if (wait_ns > 0) {
-          pollfd p{fd, POLLIN, 0};
-          const timespec ts{static_cast<time_t>(wait_ns / 1'000'000'000),
-                            static_cast<long>(wait_ns % 1'000'000'000)};
-          (void)::ppoll(&p, 1, &ts, nullptr);
-        }
+bool Daemon::watch_separate_rings(MonoTimeNs now) {
+  bool changed = false;
+  for (auto& sensor_ptr : sensors_) {
+    Sensor& s = *sensor_ptr;
+    if (!s.separate()) continue;
+    SensorLink& link = s.link;
+    if (s.ring && s.ring->retired()) {
+      // A new producer replaced the segment (the old one is unlinked): attach to the new one.
+      log_->warn("sensor '{}': ring {} was replaced by a new producer; attaching again",
+                 s.config.name, s.ring->name());
+      s.ring.reset();
+      s.status_ring.reset();
+      link.state.store(LinkState::kNotAttached);
+      link.error.store(ipc::RingErrc::kRetired);
+      changed = true;
+      s.next_attach_ns = 0;
+    }
+    if (now < s.next_attach_ns) continue;
+    s.next_attach_ns = now + kAttachPeriodNs;
+    if (s.ring) {
+      const ipc::RingStatus rs = s.ring->status();
+      link.producer_pid.store(rs.owner_pid, std::memory_order_relaxed);
+      link.producer_heartbeat_ns.store(rs.producer_heartbeat_ns, std::memory_order_relaxed);
+      const bool alive = s.ring->owner_alive();
+      const LinkState was = link.state.load();
+      if (!alive && was != LinkState::kProducerGone) {
+        log_->error("sensor '{}': producer gone: pid {} of ring {} is not running", s.config.name,
+                    rs.owner_pid, s.ring->name());
+        link.state.store(LinkState::kProducerGone);
+      } else if (alive && was == LinkState::kProducerGone) {
+        link.state.store(LinkState::kAttached);  // a pid that was only slow to show (/proc)
       }
-    }
-    const MonoTimeNs now = mono_now_ns();
-    if (now >= next_deadline) {
-      next_deadline += period_ns * ((now - next_deadline) / period_ns + 1);
-    }
-    if (will_go_silent && now >= silent_from_ns) {
-      // Fault injection: a lost sensor (nothing read, no heartbeat), one look per period.
-      std::this_thread::sleep_for(std::chrono::nanoseconds(period_ns));
       continue;
     }
-    ring.heartbeat(now);
-    const std::span<std::byte> slot = ring.try_claim();
-    const bool ring_full = slot.empty();
-    const std::span<ObstaclePoint> points =
-        ring_full
-            ? std::span<ObstaclePoint>(overflow)
-            : std::span<ObstaclePoint>(
-                  reinterpret_cast<ObstaclePoint*>(slot.data() + sizeof(BatchHeader)), slot_points);
-    const drivers::AcquireResult r = driver.acquire(now, points);
-    const drivers::DriverCounters dc = driver.counters();
-    // The driver's own count: a fault in a call that also delivered a batch (a connection drop
-    // right after a scan) returns kBatch, and counting kFault results missed it.
-    counters.driver_faults.store(dc.faults, std::memory_order_relaxed);
-    counters.fault_detail.store(r.fault_detail, std::memory_order_relaxed);
-    counters.fault.store(static_cast<std::uint8_t>(r.fault), std::memory_order_relaxed);
-    counters.condition.store(static_cast<std::uint8_t>(r.condition), std::memory_order_relaxed);
-    counters.driver_malformed.store(dc.malformed, std::memory_order_relaxed);
-    counters.driver_reconnects.store(dc.reconnects, std::memory_order_relaxed);
-    counters.telegrams.store(dc.telegrams, std::memory_order_relaxed);
-    counters.dropped_superseded.store(dc.dropped_superseded, std::memory_order_relaxed);
-    if (sensor.kinect != nullptr) {
-      const drivers::kinect::KinectDriverCounters& kc = sensor.kinect->kinect_counters();
-      SensorThreadCounters& c = counters;
-      c.depth_stuck.store(kc.stuck, std::memory_order_relaxed);
-      c.depth_all_invalid.store(kc.all_invalid, std::memory_order_relaxed);
-      c.depth_wrong_size.store(kc.wrong_size, std::memory_order_relaxed);
-      c.depth_lost.store(kc.lost, std::memory_order_relaxed);
-      c.depth_joint_rejected.store(kc.joint_updates_rejected, std::memory_order_relaxed);
-      c.depth_frame_cost_ns.store(kc.last_cost_ns, std::memory_order_relaxed);
-      c.depth_close_range_cost_ns.store(kc.last_close_range_cost_ns, std::memory_order_relaxed);
-    }
-    if (r.status == drivers::AcquireResult::Status::kFault) continue;
-    if (r.status == drivers::AcquireResult::Status::kNoData) {
-      counters.no_data.fetch_add(1, std::memory_order_relaxed);
-      continue;  // the claim stays open for the next call
-    }
-    if (ring_full) {
-      counters.dropped_ring_full.fetch_add(1, std::memory_order_relaxed);
+    auto ring =
+        ipc::ShmRing::attach(ring_name(config_.robot_id, s.config.name), ipc::Role::kConsumer,
+                             s.config.ring.slot_bytes, s.config.ring.capacity);
+    if (!ring) {
+      const ipc::RingErrc was = link.error.exchange(ring.error().code);
+      if (was != ring.error().code || link.attaches.load() == 0) {
+        log_->warn("sensor '{}': {} (waiting for safetrack-driver --sensor {})", s.config.name,
+                   ring.error().message, s.config.name);
+      }
       continue;
     }
-    if (r.truncated) counters.truncated.fetch_add(1, std::memory_order_relaxed);
-    BatchHeader header;
-    header.sequence = ++sequence;
-    header.stamp_ns = r.stamp_ns;
-    header.point_count = r.point_count;
-    header.sensor_index = sensor.index;
-    header.kind = driver.kind();
-    header.close_range_m = r.close_range_min_distance_m;
-    header.received_ns = r.received_ns;
-    header.committed_ns = mono_now_ns();
-    std::memcpy(slot.data(), &header, sizeof header);
-    ring.commit(batch_bytes(r.point_count), r.stamp_ns);
-    if (r.received_ns != 0) stage->add(header.committed_ns - r.received_ns);
+    auto status =
+        ipc::ShmRing::attach(ring_name(config_.robot_id, status_channel(s.config.name)),
+                             ipc::Role::kConsumer, kStatusRingSlotBytes, kStatusRingCapacity);
+    if (!status) {
+      // Batches without the driver's counters would hide its condition: wait for both.
+      link.error.store(status.error().code);
+      log_->warn("sensor '{}': status ring: {}", s.config.name, status.error().message);
+      continue;
+    }
+    s.ring.emplace(std::move(*ring));
+    s.status_ring.emplace(std::move(*status));
+    const ipc::RingStatus rs = s.ring->status();
+    link.producer_pid.store(rs.owner_pid, std::memory_order_relaxed);
+    link.producer_heartbeat_ns.store(rs.producer_heartbeat_ns, std::memory_order_relaxed);
+    const bool alive = s.ring->owner_alive();
+    link.state.store(alive ? LinkState::kAttached : LinkState::kProducerGone);
+    link.attaches.fetch_add(1);
+    log_->info("sensor '{}': attached to ring {} of producer pid {}{} ({} batches waiting)",
+               s.config.name, s.ring->name(), rs.owner_pid, alive ? "" : " (not running)",
+               rs.depth);
+    changed = true;
   }
-  if (stage->count() > 0) {
-    log_->info(
-        "sensor '{}': socket receive -> ring commit over {} batches: p50 {:.3f} ms, p99 {:.3f} "
-        "ms, p99.9 {:.3f} ms, max {:.3f} ms",
-        sensor.config.name, stage->count(), 1e-6 * static_cast<double>(stage->quantile_ns(0.5)),
-        1e-6 * static_cast<double>(stage->quantile_ns(0.99)),
-        1e-6 * static_cast<double>(stage->quantile_ns(0.999)),
-        1e-6 * static_cast<double>(stage->max_ns()));
+  return changed;
+}
+
+std::string Daemon::link_cause(std::size_t sensor, MonoTimeNs now_ns) const {
+  const Sensor& s = *sensors_[sensor];
+  const SensorLink& link = s.link;
+  const MonoTimeNs beat = link.producer_heartbeat_ns.load(std::memory_order_relaxed);
+  const std::string heartbeat = beat == 0
+                                    ? std::string("no heartbeat")
+                                    : fmt::format("heartbeat {:.0f} ms old", age_ms(beat, now_ns));
+  switch (link.state.load()) {
+    case LinkState::kInDaemon:
+    case LinkState::kAttached:
+      return {};
+    case LinkState::kProducerGone:
+      return fmt::format("producer gone: safetrack-driver pid {} is not running, {}",
+                         link.producer_pid.load(std::memory_order_relaxed), heartbeat);
+    case LinkState::kNotAttached:
+      return fmt::format("no ring from safetrack-driver --sensor {} ({})", s.config.name,
+                         ipc::to_string(link.error.load()));
   }
+  return {};
 }
 
 void Daemon::fusion_loop() {
@@ -742,8 +640,17 @@ void Daemon::fusion_loop() {
   const MonoTimeNs period_ns = period.count();
   const auto spacing_ns =
       static_cast<MonoTimeNs>(std::llround(config_.fusion.min_cycle_spacing_ms * 1e6));
-  ipc::RingWaitSet waits(ipc::WaitSetOptions{.fallback_poll_ns = spacing_ns});
-  for (auto& s : sensors_) (void)waits.add(*s->ring);  // at most 8 sensors: never refused
+  const ipc::WaitSetOptions wait_options{.fallback_poll_ns = spacing_ns};
+  // The doorbells of every attached ring; rebuilt when a separate driver's ring comes or goes.
+  const auto wait_set = [&] {
+    ipc::RingWaitSet set(wait_options);
+    for (auto& s : sensors_) {
+      if (s->ring) (void)set.add(*s->ring);  // at most 8 sensors: never refused
+    }
+    return set;
+  };
+  (void)watch_separate_rings(mono_now_ns());
+  ipc::RingWaitSet waits = wait_set();
   if (waits.uses_futex()) {
     log_->info(
         "fusion: cycles on sensor commits ({}), at least {} ms apart, at the latest every "
@@ -828,7 +735,7 @@ void Daemon::fusion_loop() {
   // Tracks these sensors saw may get the depth camera's smaller intrusion distance.
   std::uint32_t depth_sensor_mask = 0;
   for (const auto& s : sensors_) {
-    if (s->driver->kind() == SensorKind::kDepth3D) depth_sensor_mask |= 1U << s->index;
+    if (s->config.kind() == SensorKind::kDepth3D) depth_sensor_mask |= 1U << s->index;
   }
 
   while (!stop_requested_.load(std::memory_order_relaxed)) {
@@ -848,6 +755,9 @@ void Daemon::fusion_loop() {
     overruns += missed;
     fallback_deadline_ns = now + period_ns;
     previous_start_ns = now;
+    // A separate driver's ring that appeared, was replaced or went away: its doorbell joins or
+    // leaves the wait set (rare: allocates).
+    if (watch_separate_rings(now)) waits = wait_set();
     if (stall_after_s > 0.0 && 1e-9 * static_cast<double>(now - epoch_ns_) > stall_after_s) {
       // Fault injection: the loop keeps running but never beats again (and, with batches
       // pending, must not spin: one fallback period per round).
@@ -863,6 +773,15 @@ void Daemon::fusion_loop() {
                                     now >= future_from_ns && now < future_until_ns;
       const MonoTimeNs late_ns =
           s.config.name == fi.late_sensor ? static_cast<MonoTimeNs>(fi.late_sensor_s * 1e9) : 0;
+      if (s.status_ring) {
+        // A separate driver's condition and counters: the newest valid record counts.
+        s.status_ring->consume_all([&](std::span<const std::byte> bytes) {
+          if (!apply_status_record(bytes, s.index, s.counters)) {
+            s.link.status_malformed.fetch_add(1, std::memory_order_relaxed);
+          }
+        });
+      }
+      if (!s.ring) continue;  // a separate driver not (or no longer) attached: it goes stale
       s.ring->consume_all([&](std::span<const std::byte> bytes) {
         BatchHeader h;
         if (bytes.size() < sizeof h) {
@@ -1173,8 +1092,10 @@ void Daemon::fusion_loop() {
         SensorSnapshot ss;
         ss.last_stamp_ns = s.last_stamp_ns;
         ss.batches = s.batches;
-        const ipc::RingStatus rs = s.ring->status();
-        ss.ring_drops = rs.dropped_full + rs.dropped_oversize;
+        if (s.ring) {
+          const ipc::RingStatus rs = s.ring->status();
+          ss.ring_drops = rs.dropped_full + rs.dropped_oversize;
+        }
         ss.malformed = s.malformed;
         ss.driver_faults = s.counters.driver_faults.load(std::memory_order_relaxed);
         ss.stamps_refused = s.stamps_refused;
@@ -1312,7 +1233,7 @@ void Daemon::publisher_loop() {
           faults.log(spdlog::level::warn, name + ".fault",
                      fmt::format("sensor '{}': driver fault: {}", name, cause), h.stamp_ns);
         }
-        if (sensors_[i]->kinect != nullptr) {
+        if (sensors_[i]->config.kind() == SensorKind::kDepth3D) {
           const SensorThreadCounters& c = sensors_[i]->counters;
           const std::uint64_t bad = c.depth_stuck.load(std::memory_order_relaxed) +
                                     c.depth_all_invalid.load(std::memory_order_relaxed) +
@@ -1461,6 +1382,11 @@ std::string Daemon::sensor_state_text(std::size_t sensor, const SensorSnapshot& 
                                       MonoTimeNs now_ns) const {
   // The driver's cause, when it named one: "blind: too few valid returns", "stale: no batch for
   // 812 ms (deadline 200 ms): connection refused".
+  // A separate driver whose process is gone (or whose ring is not there): that is the cause.
+  if (s.status != SensorVerdict::kOk) {
+    const std::string link = link_cause(sensor, now_ns);
+    if (!link.empty()) return sensor_state_plain(sensor, s, now_ns) + ": " + link;
+  }
   const SensorReport report = sensor_report(sensor);
   if (report.fault != drivers::SensorFault::kNone) {
     const std::string cause = sensor_cause(config_.sensors[sensor], report);
@@ -1768,8 +1694,17 @@ void Daemon::stop() {
   snapshots_published_.notify_all();
   if (publisher_thread_.joinable()) publisher_thread_.join();
   for (const auto& s : sensors_) {
-    const ipc::RingStatus rs = s->ring->status();
-    const drivers::DriverCounters dc = s->driver->counters();  // sensor thread joined
+    const ipc::RingStatus rs = s->ring ? s->ring->status() : ipc::RingStatus{};
+    // Sensor thread joined (a separate driver: its last status record).
+    drivers::DriverCounters dc;
+    if (s->driver) {
+      dc = s->driver->counters();
+    } else {
+      dc.malformed = s->counters.driver_malformed.load();
+      dc.reconnects = s->counters.driver_reconnects.load();
+      dc.telegrams = s->counters.telegrams.load();
+      dc.dropped_superseded = s->counters.dropped_superseded.load();
+    }
     log_->info(
         "final: sensor '{}': {} batches fused, {} dropped by the ring, {} malformed, {} driver "
         "faults, {} malformed telegrams, {} reconnects; {} scan telegrams received, {} "

@@ -27,39 +27,11 @@
 #include "safetrack/ipc/dds/dds.hpp"
 #include "safetrack/ipc/latest_value.hpp"
 #include "safetrack/ipc/shm_ring.hpp"
+#include "sensor_host.hpp"
 #include "sensor_report.hpp"
 #include "snapshot.hpp"
 
 namespace safetrack::daemon {
-
-/// Counters a sensor thread shares with the fusion thread (relaxed atomics: statistics only).
-struct SensorThreadCounters {
-  std::atomic<std::uint64_t> driver_faults{0};  ///< DriverCounters::faults (every fault event)
-  // The driver's condition after its last acquire(): drivers::SensorCondition and SensorFault
-  // as numbers, and the fault's detail (sFA code, status bytes). The fail-safe policy reads the
-  // condition; health and the log name all three.
-  std::atomic<std::uint8_t> condition{0};
-  std::atomic<std::uint8_t> fault{0};
-  std::atomic<std::uint32_t> fault_detail{0};
-  std::atomic<std::uint64_t> truncated{0};
-  /// acquire() calls without a batch (also the wake-ups on a partial telegram).
-  std::atomic<std::uint64_t> no_data{0};
-  std::atomic<std::uint64_t> driver_malformed{0};    ///< DriverCounters::malformed (telegrams)
-  std::atomic<std::uint64_t> driver_reconnects{0};   ///< DriverCounters::reconnects
-  std::atomic<std::uint64_t> telegrams{0};           ///< DriverCounters::telegrams
-  std::atomic<std::uint64_t> dropped_superseded{0};  ///< DriverCounters::dropped_superseded
-  /// Batches the driver delivered while the ring had no free slot (lost; the ring's own
-  /// dropped_full counts refused claims, also those of calls that delivered nothing).
-  std::atomic<std::uint64_t> dropped_ring_full{0};
-  // Depth cameras only (KinectDriverCounters).
-  std::atomic<std::uint64_t> depth_stuck{0};           ///< frames identical to the previous one
-  std::atomic<std::uint64_t> depth_all_invalid{0};     ///< frames without a valid pixel
-  std::atomic<std::uint64_t> depth_wrong_size{0};      ///< frames of another size
-  std::atomic<std::uint64_t> depth_lost{0};            ///< cameras lost (unplug, replay end)
-  std::atomic<std::uint64_t> depth_joint_rejected{0};  ///< joint updates the driver ignored
-  std::atomic<std::uint64_t> depth_frame_cost_ns{0};   ///< self-filter + reduction, last frame
-  std::atomic<std::uint64_t> depth_close_range_cost_ns{0};  ///< close range, last frame
-};
 
 /// The robot model of config.urdf with its meshes (nothing without a urdf), checked for what the
 /// daemon handles. A failure is a configuration error: `--check-config` runs it too.
@@ -90,11 +62,34 @@ class Daemon {
   void stop();
 
  private:
+  /// How the fusion thread sees a separate driver's ring (SensorLink::state).
+  enum class LinkState : std::uint8_t {
+    kInDaemon,     ///< the daemon's own thread produces (no link to watch)
+    kNotAttached,  ///< no usable segment yet (SensorLink::error says why)
+    kAttached,     ///< attached, producer alive
+    kProducerGone  ///< attached, the segment's producer process is not running
+  };
+  /// The fusion thread's view of a separate driver process, for health (publisher thread).
+  struct SensorLink {
+    std::atomic<LinkState> state{LinkState::kInDaemon};
+    std::atomic<ipc::RingErrc> error{ipc::RingErrc::kNotFound};  ///< kNotAttached: why
+    std::atomic<std::int32_t> producer_pid{0};                   ///< of the attached segment
+    std::atomic<MonoTimeNs> producer_heartbeat_ns{0};            ///< of the attached segment
+    std::atomic<std::uint64_t> attaches{0};                      ///< successful (re-)attaches
+    std::atomic<std::uint64_t> status_malformed{0};              ///< status records refused
+  };
   struct Sensor {
     SensorConfig config;
     std::uint16_t index{0};  ///< position in the configured sensor list
+    /// In-daemon sensors: the driver and its host (the sensor thread); null for a separate one.
     std::unique_ptr<drivers::SensorDriver> driver;
+    std::unique_ptr<SensorHost> host;
+    /// In-daemon: created here (both sides). Separate: attached as consumer by the fusion
+    /// thread, empty until the driver process has created it (and again after it went away).
     std::optional<ipc::ShmRing> ring;
+    std::optional<ipc::ShmRing> status_ring;  ///< separate only: the driver's counters
+    MonoTimeNs next_attach_ns{0};             ///< separate: next attach/liveness look (fusion)
+    SensorLink link;
     SensorThreadCounters counters;
     std::uint64_t malformed{0};  ///< fusion thread only
     std::uint64_t batches{0};    ///< fusion thread only
@@ -103,9 +98,8 @@ class Daemon {
     std::uint64_t stamps_refused{0};
     MonoTimeNs last_stamp_ns{0};  ///< newest admitted batch, clamped to its arrival (fusion)
     double close_range_m{std::numeric_limits<double>::quiet_NaN()};  ///< fusion thread only
-    /// The driver as a Kinect, for its own counters (null for other sensors).
-    const drivers::kinect::KinectDriver* kinect{nullptr};
     std::thread thread;
+    [[nodiscard]] bool separate() const { return config.process == SensorProcess::kSeparate; }
   };
 
   Daemon(const Config& config, std::shared_ptr<spdlog::logger> logger);
@@ -113,7 +107,12 @@ class Daemon {
   void use_robot_model(std::optional<robot::RobotModel> model);
   /// DDS input readers and handoffs (part of configure()).
   Status<std::string> configure_inputs();
-  void sensor_loop(Sensor& sensor);
+  /// Separate drivers (fusion thread): attaches a ring that is not attached yet or was
+  /// replaced, watches its producer. @return true when a ring was (re-)attached or dropped.
+  bool watch_separate_rings(MonoTimeNs now);
+  /// Separate drivers: the link's state in words, e.g. "producer gone: pid 4242 not running,
+  /// heartbeat 900 ms old"; empty when attached and alive or in the daemon.
+  std::string link_cause(std::size_t sensor, MonoTimeNs now_ns) const;
   void fusion_loop();
   void publisher_loop();
   /// Takes odometry, joint states and plans from DDS and hands the newest of each on.

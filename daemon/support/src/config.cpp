@@ -371,6 +371,14 @@ ConfigErrors check_consistency(const Config& config, const YamlReader* reader) {
     }
     check_thread(s.thread, at + ".thread", c);
     check_driver(s.driver, at, c);
+    // A driver process reads no DDS: a depth camera there could not follow the arm.
+    if (s.process == SensorProcess::kSeparate && std::holds_alternative<KinectConfig>(s.driver) &&
+        config.inputs.joint_states.enabled &&
+        c.usable({at + ".process", "inputs.joint_states.enabled"})) {
+      c.add(ConfigErrorKind::kInconsistent, at + ".process",
+            "separate: a depth camera in its own process keeps the arm at its home pose, which "
+            "contradicts inputs.joint_states.enabled; run it in_daemon");
+    }
   }
 
   // The simulator is needed by simulated sensors and simulated odometry.
@@ -530,6 +538,12 @@ std::vector<std::string> assumptions(const Config& config) {
     if (!s.required) {
       out.push_back(fmt::format(
           "sensor {} not required: the safety output stays active while it is stale", s.name));
+    }
+    if (s.process == SensorProcess::kSeparate) {
+      out.push_back(fmt::format(
+          "sensor {} runs in its own process (safetrack-driver --sensor {}): the daemon attaches "
+          "to its ring and never opens the device",
+          s.name, s.name));
     }
     if (std::holds_alternative<KinectConfig>(s.driver)) {
       out.push_back(

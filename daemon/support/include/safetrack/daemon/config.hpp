@@ -69,6 +69,14 @@ constexpr auto enum_names(OdometrySource /*unused*/) {
   return std::array{P{OdometrySource::kSim, "sim"}, P{OdometrySource::kDds, "dds"}};
 }
 
+/// Where a sensor's driver runs (sensors[].process). Both write the same shm ring.
+enum class SensorProcess { kInDaemon, kSeparate };
+constexpr auto enum_names(SensorProcess /*unused*/) {
+  using P = std::pair<SensorProcess, std::string_view>;
+  return std::array{P{SensorProcess::kInDaemon, "in_daemon"},
+                    P{SensorProcess::kSeparate, "separate"}};
+}
+
 /// Scenarios of the built-in simulator. The one list: the simulator switches over this enum.
 enum class Scenario {
   kWalkAround,
@@ -306,6 +314,7 @@ struct SensorConfig {
   double rate_hz{15.0};  ///< expected batch rate [Hz]
   int deadline_ms{200};  ///< no valid batch for this long = stale [ms]
   bool required{true};   ///< stale required sensor = fail-safe safety output
+  SensorProcess process{SensorProcess::kInDaemon};  ///< the daemon's thread or its own process
   MountConfig mount;
   RingConfig ring;
   ThreadConfig thread;        ///< scheduling of the sensor's driver thread
@@ -332,6 +341,12 @@ struct SensorConfig {
     a("deadline_ms", deadline_ms, Bounds{1, 60000},
       "no valid batch for this long makes the sensor stale; must exceed 1000/rate_hz [ms]");
     a("required", required, kAny, "a stale required sensor makes the safety output fail-safe");
+    a("process", process, kAny,
+      "in_daemon: the driver runs in a thread of safetrackd; separate: in its own process "
+      "(`safetrack-driver --config FILE --sensor NAME`, unit safetrack-driver@NAME), which "
+      "creates the ring that safetrackd attaches to, so a crash of the driver cannot take the "
+      "daemon down (the sensor goes stale). A simulated sensor in its own process makes scenario "
+      "time 0 the monotonic clock's origin in every process");
     a.nested("mount", mount);
     a.nested("ring", ring);
     a.nested("thread", thread);
