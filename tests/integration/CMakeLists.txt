@@ -59,3 +59,17 @@ target_compile_definitions(robot_inputs_tests PRIVATE
 add_dependencies(robot_inputs_tests safetrackd)
 safetrack_target_defaults(robot_inputs_tests)
 gtest_discover_tests(robot_inputs_tests PROPERTIES LABELS integration_pipeline TIMEOUT 120)
+
+# Crash isolation: a sensor driver as its own process (safetrack-driver) killed and restarted
+# beside a real safetrackd, and the daemon restarted beside a running driver.
+add_executable(driver_process_tests driver_process_test.cpp)
+target_link_libraries(driver_process_tests PRIVATE
+  safetrack_test_child_process nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(driver_process_tests PRIVATE
+  SAFETRACKD_PATH="$<TARGET_FILE:safetrackd>"
+  SAFETRACK_DRIVER_PATH="$<TARGET_FILE:safetrack-driver>"
+  SAFETRACK_ECHO_PATH="$<TARGET_FILE:safetrack-echo>"
+  CYCLONEDDS_LOOPBACK_CONFIG="${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml")
+add_dependencies(driver_process_tests safetrackd safetrack-driver safetrack-echo)
+safetrack_target_defaults(driver_process_tests)
+gtest_discover_tests(driver_process_tests PROPERTIES LABELS integration_pipeline TIMEOUT 180)

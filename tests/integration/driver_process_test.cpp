@@ -1,0 +1,248 @@
+// Crash isolation with real processes: a sensor driver in its own process (safetrack-driver,
+// sensors[].process: separate) beside a real safetrackd on the simulated robot, read by real
+// safetrack-echo processes over DDS on loopback. kill -9 of the driver must leave the daemon
+// running, the sensor stale with its cause (the producer gone) named in health, and the command
+// fail-safe; a restarted driver replaces the stale segment and the daemon re-attaches; a
+// restarted daemon re-attaches to a driver that kept running. Times are printed (the report's
+// figures), never asserted beyond generous timeouts.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "child_process.hpp"
+
+namespace safetrack {
+namespace {
+
+using namespace std::chrono_literals;
+using test::ChildProcess;
+
+std::int64_t now_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
+}
+
+std::vector<nlohmann::json> json_lines(const std::string& text) {
+  std::vector<nlohmann::json> out;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    // A line still being written by a running echo is skipped (read again next time).
+    auto parsed = nlohmann::json::parse(line, nullptr, /*allow_exceptions=*/false);
+    if (!parsed.is_discarded()) out.push_back(std::move(parsed));
+  }
+  return out;
+}
+
+std::int64_t stamp_of(const nlohmann::json& sample) {
+  return sample.at("stamp_ns").get<std::int64_t>();
+}
+
+struct DriverProcessFixture : ::testing::Test {
+  DriverProcessFixture() : dir(test::make_temp_dir("safetrack-drv")) {}
+  ~DriverProcessFixture() override { std::filesystem::remove_all(dir); }
+
+  /// front_left in its own process, rear_right in the daemon: walk_around, the person circling
+  /// the standing robot, is seen by both.
+  std::filesystem::path write_config(const std::string& robot_id, int domain) {
+    const auto path = dir / "config.yaml";
+    std::ofstream(path) << "robot_id: " << robot_id << "\n"
+                        << "dds: {domain_id: " << domain << "}\n"
+                        << "realtime: {lock_memory: false}\n"
+                        << "fusion: {rate_hz: 20}\n"
+                        << "sensors:\n"
+                        << "  - name: front_left\n    type: sim_lidar\n    rate_hz: 15\n"
+                        << "    process: separate\n"
+                        << "    mount: {x_m: 0.4, y_m: 0.3, z_m: 0.2, yaw_deg: 45}\n"
+                        << "  - name: rear_right\n    type: sim_lidar\n    rate_hz: 15\n"
+                        << "    mount: {x_m: -0.4, y_m: -0.3, z_m: 0.2, yaw_deg: -135}\n"
+                        << "simulation: {scenario: walk_around, duration_s: 0}\n"
+                        << "safety: {decision: {reaction_time_s: 0.3}}\n";
+    return path;
+  }
+
+  std::map<std::string, std::string> dds_env() const {
+    return {{"CYCLONEDDS_URI", std::string("file://") + CYCLONEDDS_LOOPBACK_CONFIG}};
+  }
+
+  std::unique_ptr<ChildProcess> start_driver(const std::filesystem::path& config,
+                                             const std::string& label) {
+    return std::make_unique<ChildProcess>(
+        SAFETRACK_DRIVER_PATH,
+        std::vector<std::string>{"--config", config.string(), "--sensor", "front_left"}, dds_env(),
+        dir, label);
+  }
+  std::unique_ptr<ChildProcess> start_daemon(const std::filesystem::path& config,
+                                             const std::string& label) {
+    return std::make_unique<ChildProcess>(SAFETRACKD_PATH,
+                                          std::vector<std::string>{"--config", config.string()},
+                                          dds_env(), dir, label);
+  }
+  std::unique_ptr<ChildProcess> start_echo(const std::string& topic, const std::string& robot,
+                                           int domain, const std::string& label) {
+    return std::make_unique<ChildProcess>(
+        SAFETRACK_ECHO_PATH,
+        std::vector<std::string>{"--topic", topic, "--robot-id", robot, "--domain",
+                                 std::to_string(domain), "--count", "100000", "--timeout-s", "90"},
+        dds_env(), dir, label);
+  }
+
+  /// Polls `echo`'s samples until `pred` holds for one stamped after `after_ns`; returns it.
+  template <class Pred>
+  static std::optional<nlohmann::json> wait_for(ChildProcess& echo, std::int64_t after_ns,
+                                                Pred pred, std::chrono::seconds timeout = 20s) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < until) {
+      for (const auto& s : json_lines(echo.stdout_text())) {
+        if (stamp_of(s) > after_ns && pred(s)) return s;
+      }
+      std::this_thread::sleep_for(20ms);
+    }
+    return std::nullopt;
+  }
+
+  static bool front_left_ok(const nlohmann::json& health) {
+    return health.at("sensors")[0].at("name") == "front_left" &&
+           health.at("sensors")[0].at("state") == "ok";
+  }
+  static bool has_front_left_track(const nlohmann::json& tracks) {
+    return std::any_of(tracks.at("tracks").begin(), tracks.at("tracks").end(), [](const auto& t) {
+      return (t.at("sensor_mask").template get<std::uint32_t>() & 1U) != 0;
+    });
+  }
+
+  std::filesystem::path dir;
+};
+
+TEST_F(DriverProcessFixture, KilledDriverFailsSafeAndARestartedOneIsReattached) {
+  const int domain = 100 + (getpid() * 7 + 3) % 120;
+  const std::string robot = "it_drv_" + std::to_string(getpid());
+  const auto config = write_config(robot, domain);
+  auto driver = start_driver(config, "driver1");
+  auto daemon = start_daemon(config, "safetrackd");
+  auto health = start_echo("health", robot, domain, "health");
+  auto safety = start_echo("safety", robot, domain, "safety");
+  auto tracks = start_echo("tracks", robot, domain, "tracks");
+
+  // Healthy, with front_left's tracks, before the crash.
+  ASSERT_TRUE(wait_for(*health, 0, front_left_ok, 30s)) << daemon->stdout_text();
+  ASSERT_TRUE(wait_for(*tracks, 0, has_front_left_track)) << "no track seen by front_left";
+
+  const pid_t killed = driver->pid();
+  const std::int64_t kill_ns = now_ns();
+  driver->send_signal(SIGKILL);
+  ASSERT_TRUE(driver->wait_for_exit(5s).has_value());
+
+  // The sensor goes stale, health names it and the cause, with the dead producer's pid.
+  const std::string cause = "producer gone: safetrack-driver pid " + std::to_string(killed);
+  const auto named = wait_for(*health, kill_ns, [&](const auto& h) {
+    const std::string text = h.at("messages").dump();
+    return h.at("state") == "fault" && h.at("sensors")[0].at("state") == "stale" &&
+           text.find("sensor 'front_left' stale") != std::string::npos &&
+           text.find(cause) != std::string::npos;
+  });
+  ASSERT_TRUE(named) << "health never named the dead producer; last health: "
+                     << json_lines(health->stdout_text()).back().dump();
+  // The command fails safe for the stale sensor.
+  const auto stopped = wait_for(*safety, kill_ns, [](const auto& c) {
+    return c.at("command") == "protective_stop" && c.at("reason") == "sensor_stale";
+  });
+  ASSERT_TRUE(stopped) << "no fail-safe command after the driver was killed";
+  EXPECT_TRUE(daemon->running()) << "the daemon died with its driver";
+  std::printf("[ figures ] kill -9 -> health names the producer gone: %.0f ms\n",
+              1e-6 * static_cast<double>(stamp_of(*named) - kill_ns));
+  std::printf("[ figures ] kill -9 -> protective_stop (sensor_stale): %.0f ms\n",
+              1e-6 * static_cast<double>(stamp_of(*stopped) - kill_ns));
+
+  // The restarted driver replaces the stale segment; the daemon re-attaches, tracks resume.
+  const std::int64_t restart_ns = now_ns();
+  driver = start_driver(config, "driver2");
+  const auto ok_again = wait_for(*health, restart_ns, front_left_ok);
+  ASSERT_TRUE(ok_again) << "front_left never ok again after the driver restarted\n"
+                        << daemon->stdout_text();
+  const auto resumed = wait_for(*tracks, restart_ns, has_front_left_track);
+  ASSERT_TRUE(resumed) << "no track seen by front_left after the restart";
+  std::printf(
+      "[ figures ] driver restart -> health ok: %.0f ms, -> first track seen by "
+      "front_left: %.0f ms\n",
+      1e-6 * static_cast<double>(stamp_of(*ok_again) - restart_ns),
+      1e-6 * static_cast<double>(stamp_of(*resumed) - restart_ns));
+  const std::string driver_log = driver->stdout_text() + driver->stderr_text();
+  EXPECT_NE(driver_log.find("replaced a stale ring segment"), std::string::npos) << driver_log;
+  EXPECT_TRUE(daemon->running());
+
+  daemon->send_signal(SIGTERM);
+  EXPECT_EQ(daemon->wait_for_exit(10s), std::optional<int>(0));
+  const std::string log = daemon->stdout_text() + daemon->stderr_text();
+  EXPECT_NE(log.find("producer gone: pid " + std::to_string(killed)), std::string::npos) << log;
+  EXPECT_NE(log.find("was replaced by a new producer"), std::string::npos) << log;
+  driver->send_signal(SIGTERM);
+  EXPECT_EQ(driver->wait_for_exit(10s), std::optional<int>(0));
+  for (auto* echo : {health.get(), safety.get(), tracks.get()}) echo->send_signal(SIGTERM);
+}
+
+TEST_F(DriverProcessFixture, RestartedDaemonReattachesToARunningDriver) {
+  const int domain = 100 + (getpid() * 7 + 5) % 120;
+  const std::string robot = "it_drvd_" + std::to_string(getpid());
+  const auto config = write_config(robot, domain);
+  auto driver = start_driver(config, "driver");
+  auto daemon = start_daemon(config, "safetrackd1");
+  auto health = start_echo("health", robot, domain, "health");
+  auto tracks = start_echo("tracks", robot, domain, "tracks");
+  ASSERT_TRUE(wait_for(*health, 0, front_left_ok, 30s)) << daemon->stdout_text();
+
+  daemon->send_signal(SIGKILL);  // no clean stop: its consumer claim is left behind
+  ASSERT_TRUE(daemon->wait_for_exit(5s).has_value());
+  const std::int64_t restart_ns = now_ns();
+  daemon = start_daemon(config, "safetrackd2");
+  const auto ok_again = wait_for(*health, restart_ns, front_left_ok, 30s);
+  ASSERT_TRUE(ok_again) << daemon->stdout_text();
+  const auto resumed = wait_for(*tracks, restart_ns, has_front_left_track);
+  ASSERT_TRUE(resumed) << "no track seen by front_left from the restarted daemon";
+  std::printf(
+      "[ figures ] daemon restart -> health ok: %.0f ms, -> first track seen by "
+      "front_left: %.0f ms\n",
+      1e-6 * static_cast<double>(stamp_of(*ok_again) - restart_ns),
+      1e-6 * static_cast<double>(stamp_of(*resumed) - restart_ns));
+  EXPECT_TRUE(driver->running()) << "the driver did not survive the daemon's restart";
+  const std::string log = daemon->stdout_text() + daemon->stderr_text();
+  EXPECT_NE(log.find("attached to ring /safetrack." + robot + ".front_left of producer pid " +
+                     std::to_string(driver->pid())),
+            std::string::npos)
+      << log;
+  daemon->send_signal(SIGTERM);
+  EXPECT_EQ(daemon->wait_for_exit(10s), std::optional<int>(0));
+  driver->send_signal(SIGTERM);
+  EXPECT_EQ(driver->wait_for_exit(10s), std::optional<int>(0));
+  for (auto* echo : {health.get(), tracks.get()}) echo->send_signal(SIGTERM);
+}
+
+// A sensor the daemon runs itself cannot be started as a driver process: exit 2, naming the key.
+TEST_F(DriverProcessFixture, RefusesASensorThatRunsInTheDaemon) {
+  const auto config = write_config("it_drv_refuse", 1);
+  ChildProcess driver(SAFETRACK_DRIVER_PATH,
+                      {"--config", config.string(), "--sensor", "rear_right"}, dds_env(), dir,
+                      "driver");
+  EXPECT_EQ(driver.wait_for_exit(10s), std::optional<int>(2));
+  EXPECT_NE(driver.stderr_text().find("sensors[1].process"), std::string::npos)
+      << driver.stderr_text();
+  ChildProcess unknown(SAFETRACK_DRIVER_PATH, {"--config", config.string(), "--sensor", "nope"},
+                       dds_env(), dir, "unknown");
+  EXPECT_EQ(unknown.wait_for_exit(10s), std::optional<int>(2));
+  EXPECT_NE(unknown.stderr_text().find("--sensor nope"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace safetrack
