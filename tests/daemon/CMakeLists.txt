@@ -62,3 +62,12 @@ if(TARGET safetrack_daemon)
   safetrack_target_defaults(inputs_test)
   gtest_discover_tests(inputs_test PROPERTIES LABELS daemon)
 endif()
+
+# Sensor hosting (daemon/safetrackd/sensor_host.hpp): the loop that writes a sensor's ring, in
+# safetrackd and in safetrack-driver alike, against a scripted driver.
+if(TARGET safetrack_daemon)
+  add_executable(sensor_host_test sensor_host_test.cpp)
+  target_link_libraries(sensor_host_test PRIVATE safetrack_daemon GTest::gtest_main)
+  safetrack_target_defaults(sensor_host_test)
+  gtest_discover_tests(sensor_host_test PROPERTIES LABELS daemon)
+endif()
