@@ -19,6 +19,18 @@ if(EXISTS ${SAFETRACK_UNIT_SOURCE})
   set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SAFETRACK_UNIT_SOURCE})
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/safetrackd.service
           DESTINATION lib/systemd/system COMPONENT daemon)
+  # The sensor driver's template unit (safetrack-driver@NAME, sensors of `process: separate`).
+  set(SAFETRACK_DRIVER_UNIT_SOURCE ${PROJECT_SOURCE_DIR}/systemd/safetrack-driver@.service)
+  file(READ ${SAFETRACK_DRIVER_UNIT_SOURCE} driver_unit_text)
+  string(REPLACE "/usr/bin/safetrack-driver" "${CMAKE_INSTALL_FULL_BINDIR}/safetrack-driver"
+                 driver_unit_text "${driver_unit_text}")
+  string(REPLACE "/etc/safetrack/" "${CMAKE_INSTALL_FULL_SYSCONFDIR}/safetrack/" driver_unit_text
+                 "${driver_unit_text}")
+  file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/safetrack-driver@.service
+       CONTENT "${driver_unit_text}")
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SAFETRACK_DRIVER_UNIT_SOURCE})
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/safetrack-driver@.service
+          DESTINATION lib/systemd/system COMPONENT daemon)
   # The service's system user (User=safetrack), created by systemd-sysusers at package install.
   install(FILES ${PROJECT_SOURCE_DIR}/systemd/safetrack.sysusers
           DESTINATION lib/sysusers.d RENAME safetrack.conf COMPONENT daemon)

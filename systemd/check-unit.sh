@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
-# Checks systemd/safetrackd.service offline, on any machine:
+# Checks systemd/safetrackd.service (or, with --unit, systemd/safetrack-driver@.service) offline,
+# on any machine:
 #   1. `systemd-analyze verify`: syntax, directives, and that ExecStart is executable. On a
-#      development machine /usr/bin/safetrackd is not installed, so the check runs on a copy of
+#      development machine /usr/bin/safetrackd (safetrack-driver) is not installed, so the check
+#      runs on a copy of
 #      the unit whose ExecStart names the build tree's binary (--binary PATH) or, without one,
-#      /bin/true. Everything else in the copy is the unit as shipped.
+#      /bin/true. Everything else in the copy is the unit as shipped. A template unit (NAME@.service)
+#      is checked as its instance NAME@check.service.
 #   2. `systemd-analyze security --offline=true` (systemd >= 250): prints the exposure table and
 #      score (0 = most locked down, 10 = unprotected).
 #
@@ -40,10 +43,15 @@ binary=$(cd "$(dirname "$binary")" && pwd)/$(basename "$binary")
 
 work=$(mktemp -d /tmp/safetrack-check-unit-XXXXXX)
 trap 'rm -rf "$work"' EXIT
-# The copy keeps the unit's name: verify and security report per unit name.
-sed "s|^ExecStart=/usr/bin/safetrackd |ExecStart=$binary |" "$unit" > "$work/safetrackd.service"
-grep -q "^ExecStart=$binary " "$work/safetrackd.service" || {
-  echo "check-unit: ExecStart=/usr/bin/safetrackd ... not found in $unit" >&2; exit 1; }
+# The copy keeps the unit's name (a template's: an instance of it): verify and security report
+# per unit name.
+unit_name=$(basename "$unit")
+if [[ "$unit_name" == *@.service ]]; then unit_name="${unit_name%@.service}@check.service"; fi
+copy="$work/$unit_name"
+sed -E "s#^ExecStart=/usr/bin/(safetrackd|safetrack-driver) #ExecStart=$binary #" "$unit" > "$copy"
+grep -q "^ExecStart=$binary " "$copy" || {
+  echo "check-unit: ExecStart=/usr/bin/safetrackd (or safetrack-driver) ... not found in $unit" >&2
+  exit 1; }
 
 # What the unit must say for the daemon's exit codes and privileges (docs: README, the unit).
 echo "== unit policy"
@@ -60,7 +68,7 @@ echo "ok"
 
 echo "== systemd-analyze verify (ExecStart=$binary)"
 # verify prints problems and may still exit 0 for some of them: any output is a failure.
-if ! verify_out=$(systemd-analyze verify --man=no "$work/safetrackd.service" 2>&1) ||
+if ! verify_out=$(systemd-analyze verify --man=no "$copy" 2>&1) ||
    [[ -n "$verify_out" ]]; then
   echo "$verify_out"
   echo "check-unit: FAILED: systemd-analyze verify reported problems" >&2
@@ -69,9 +77,9 @@ fi
 echo "ok"
 
 echo "== systemd-analyze security --offline=true"
-security_out=$(systemd-analyze security --offline=true --no-pager "$work/safetrackd.service" 2>&1) || true
+security_out=$(systemd-analyze security --offline=true --no-pager "$copy" 2>&1) || true
 if ((quiet == 0)); then echo "$security_out"; fi
-score=$(sed -n 's/.*Overall exposure level for safetrackd.service: \([0-9.]*\).*/\1/p' <<<"$security_out")
+score=$(sed -n "s/.*Overall exposure level for $unit_name: \\([0-9.]*\\).*/\\1/p" <<<"$security_out")
 if [[ -z "$score" ]]; then
   echo "$security_out"
   echo "check-unit: FAILED: no exposure score (systemd-analyze security --offline needs systemd >= 250)" >&2

@@ -38,6 +38,16 @@ endif()
 add_test(NAME systemd_unit_check
          COMMAND ${PROJECT_SOURCE_DIR}/systemd/check-unit.sh ${unit_check_binary})
 set_tests_properties(systemd_unit_check PROPERTIES LABELS systemd TIMEOUT 120)
+# The same checks on the sensor driver's template unit (as its instance safetrack-driver@check).
+if(TARGET safetrack-driver)
+  set(driver_unit_check_binary --binary $<TARGET_FILE:safetrack-driver>)
+else()
+  set(driver_unit_check_binary)
+endif()
+add_test(NAME systemd_driver_unit_check
+         COMMAND ${PROJECT_SOURCE_DIR}/systemd/check-unit.sh ${driver_unit_check_binary} --quiet
+                 --unit ${PROJECT_SOURCE_DIR}/systemd/safetrack-driver@.service)
+set_tests_properties(systemd_driver_unit_check PROPERTIES LABELS systemd TIMEOUT 120)
 # The check itself must refuse a unit that would restart on a configuration error (exit 2).
 add_test(NAME systemd_unit_check_requires_restart_prevent
          COMMAND sh -c "sed '/^RestartPreventExitStatus=/d' '${PROJECT_SOURCE_DIR}/systemd/safetrackd.service' > '${CMAKE_CURRENT_BINARY_DIR}/no-restart-prevent.service' && '${PROJECT_SOURCE_DIR}/systemd/check-unit.sh' --quiet --unit '${CMAKE_CURRENT_BINARY_DIR}/no-restart-prevent.service'")
