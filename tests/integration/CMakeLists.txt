@@ -39,11 +39,12 @@ target_compile_definitions(kinect_pipeline_tests PRIVATE
   SAFETRACK_ECHO_PATH="$<TARGET_FILE:safetrack-echo>"
   FAKENECT_RECORD_PATH="$<TARGET_FILE:safetrack-fakenect-record>"
   KINECT_PUMP_PATH="$<TARGET_FILE:safetrack-kinect-pump>"
+  SAFETRACK_DRIVER_PATH="$<TARGET_FILE:safetrack-driver>"
   FAKENECT_LIBRARY_DIR="/usr/lib/x86_64-linux-gnu/fakenect"
   SAFETRACK_DEMO_URDF="${PROJECT_SOURCE_DIR}/config/robot/demo_manipulator.urdf"
   CYCLONEDDS_LOOPBACK_CONFIG="${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml")
 add_dependencies(kinect_pipeline_tests safetrackd safetrack-echo safetrack-fakenect-record
-                 safetrack-kinect-pump)
+                 safetrack-kinect-pump safetrack-driver)
 safetrack_target_defaults(kinect_pipeline_tests)
 gtest_discover_tests(kinect_pipeline_tests PROPERTIES LABELS integration_fakenect TIMEOUT 120)
 

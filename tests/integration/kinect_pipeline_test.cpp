@@ -60,7 +60,8 @@ struct KinectFixture : ::testing::Test {
   /// One kinect behind the robot, 1.3 m up, looking forward and 30 deg down over the arm.
   std::filesystem::path write_config(const std::string& name, const std::string& robot, int domain,
                                      bool urdf, const std::string& replay_path,
-                                     const std::string& pump = "") {
+                                     const std::string& pump = "",
+                                     const std::string& process = "in_daemon") {
     const auto path = dir / name;
     std::ofstream(path) << "robot_id: " << robot << "\n"
                         << "urdf: \"" << (urdf ? SAFETRACK_DEMO_URDF : "") << "\"\n"
@@ -70,6 +71,7 @@ struct KinectFixture : ::testing::Test {
                         << "sensors:\n"
                         << "  - name: front_cam\n    type: kinect\n    rate_hz: 10\n"
                         << "    deadline_ms: 500\n"
+                        << "    process: " << process << "\n"
                         << "    mount: {x_m: -0.7, y_m: 0, z_m: 1.3, yaw_deg: 0}\n"
                         << "    kinect:\n      pitch_deg: 30\n"
                         << "      replay_path: \"" << replay_path << "\"\n"
@@ -212,6 +214,28 @@ TEST_F(KinectFixture, ReplayThroughPumpTracksBoxNotArm) {
   ASSERT_EQ(seen.samples, 40);
   expect_box_tracked(seen);
   EXPECT_EQ(seen.with_arm, 0) << "a track covers the arm: " << seen.example;
+}
+
+// The camera as its own process (process: separate): safetrack-driver re-executes itself with
+// fakenect's libfreenect, replays the recording and writes the frames' points into its ring, no
+// pump and no pipe; the daemon only attaches to the ring. Same result.
+TEST_F(KinectFixture, ReplayInDriverProcessTracksBoxNotArm) {
+  const auto replay = dir / "replay";
+  ASSERT_NO_FATAL_FAILURE(record(replay));
+  const int domain = unique_domain(5);
+  const std::string robot = "it_kinect_driver_" + std::to_string(getpid());
+  const auto cfg = write_config("daemon.yaml", robot, domain, true, replay.string(),
+                                "/nonexistent/pump", "separate");
+  ChildProcess driver(SAFETRACK_DRIVER_PATH, {"--config", cfg.string(), "--sensor", "front_cam"},
+                      env({}), dir, "driver");
+  const Seen seen = run(cfg, robot, domain, {});
+  ASSERT_EQ(seen.samples, 40);
+  expect_box_tracked(seen);
+  EXPECT_EQ(seen.with_arm, 0) << "a track covers the arm: " << seen.example;
+  EXPECT_TRUE(driver.running()) << driver.stderr_text();
+  driver.send_signal(SIGTERM);
+  EXPECT_EQ(driver.wait_for_exit(10s), std::optional<int>(0)) << driver.stderr_text();
+  EXPECT_EQ(driver.stdout_text().find("pump"), std::string::npos) << driver.stdout_text();
 }
 
 // Without the robot model nothing is self-filtered: the arm the camera sees becomes a track.
