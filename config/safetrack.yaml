@@ -359,6 +359,7 @@ simulation:
   scenario: walk_around   # walk_around | crossing | static_only
   seed: 1                 # random seed: same seed, same run
   duration_s: 0           # 0 = run forever; otherwise the daemon stops itself after this long
+  epoch_ns: 0             # monotonic ns of scenario time 0; 0 = the process start (see CONFIG.md)
 
 # For tests only: leave at 0 on a robot (anything else needs safety.unsafe_for_robot_use).
 fault_injection:

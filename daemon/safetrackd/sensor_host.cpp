@@ -142,6 +142,9 @@ bool shares_scenario_epoch(const Config& config) {
 }
 
 MonoTimeNs scenario_epoch_ns(const Config& config, MonoTimeNs process_start_ns) {
+  if (config.simulation && config.simulation->epoch_ns != 0) {
+    return static_cast<MonoTimeNs>(config.simulation->epoch_ns);
+  }
   return shares_scenario_epoch(config) ? 0 : process_start_ns;
 }
 

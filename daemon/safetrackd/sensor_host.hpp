@@ -113,7 +113,8 @@ inline constexpr mode_t kSensorSegmentMode = 0640;
 /// when a simulated sensor runs in its own process, every process must simulate the same world
 /// at the same instant.
 bool shares_scenario_epoch(const Config& config);
-/// Monotonic time of scenario time 0 for a process that started at `process_start_ns`.
+/// Monotonic time of scenario time 0 for a process that started at `process_start_ns`:
+/// simulation.epoch_ns when set, else 0 when shares_scenario_epoch(), else the start.
 MonoTimeNs scenario_epoch_ns(const Config& config, MonoTimeNs process_start_ns);
 
 /// What a driver may need from its process.

@@ -970,6 +970,44 @@ TEST(ConfigRealLidars, SimulationOnlyForSimulatedInputs) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// sensors[].process: the daemon's thread or a safetrack-driver process
+
+// Confirms the default is today's in-daemon driver, `separate` is loaded and stated as an
+// assumption, and another word is refused by key.
+TEST(ConfigProcess, InDaemonByDefaultSeparateOnRequest) {
+  auto plain = load(kMinimal);
+  ASSERT_TRUE(plain.has_value()) << dump(plain.error());
+  EXPECT_EQ(plain->sensors[0].process, SensorProcess::kInDaemon);
+  auto separate = load(with_sensor("    process: separate\n"));
+  ASSERT_TRUE(separate.has_value()) << dump(separate.error());
+  EXPECT_EQ(separate->sensors[0].process, SensorProcess::kSeparate);
+  const auto said = assumptions(*separate);
+  EXPECT_TRUE(std::any_of(said.begin(), said.end(), [](const std::string& a) {
+    return a.find("sensor front runs in its own process") != std::string::npos;
+  }));
+  const ConfigError e = only_error(with_sensor("    process: thread\n"));
+  EXPECT_EQ(e.path, "sensors[0].process");
+}
+
+// Confirms a depth camera in its own process (which reads no DDS) with joint states enabled is
+// refused: it would self-filter the arm at its home pose while the config says it follows it.
+TEST(ConfigProcess, SeparateDepthCameraCannotFollowJointStates) {
+  const std::string camera = "urdf: \"" SAFETRACK_SOURCE_DIR
+                             "/config/robot/demo_manipulator.urdf\"\n"
+                             R"(sensors:
+  - name: cam
+    type: kinect
+    process: separate
+robot: {mobile: false}
+)";
+  EXPECT_TRUE(load(camera + "inputs: {odometry: {enabled: false}}\n").has_value());
+  const ConfigError e =
+      only_error(camera + "inputs: {odometry: {enabled: false}, joint_states: {enabled: true}}\n");
+  EXPECT_EQ(e.path, "sensors[0].process");
+  EXPECT_NE(e.message.find("inputs.joint_states.enabled"), std::string::npos) << e.message;
+}
+
+// ---------------------------------------------------------------------------------------------
 // Depth cameras: type kinect (KinectParams)
 
 // Confirms a kinect sensor loads with its block (camera pose, intrinsics, filter, replay), is a

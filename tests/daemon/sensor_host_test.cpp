@@ -235,6 +235,11 @@ TEST(ScenarioEpoch, SharedOnlyWhenASimulatedSensorRunsInItsOwnProcess) {
   config.sensors[0].process = SensorProcess::kSeparate;
   EXPECT_TRUE(shares_scenario_epoch(config));
   EXPECT_EQ(scenario_epoch_ns(config, 1234), 0);
+  config.simulation.emplace();
+  config.simulation->epoch_ns = 777;  // set: the same in every process, whatever the sensors
+  EXPECT_EQ(scenario_epoch_ns(config, 1234), 777);
+  config.sensors[0].process = SensorProcess::kInDaemon;
+  EXPECT_EQ(scenario_epoch_ns(config, 1234), 777);
 }
 
 TEST(SensorRings, NamesAndSlotCheck) {

@@ -414,6 +414,7 @@ struct SimulationConfig {
   Scenario scenario{Scenario::kWalkAround};
   std::uint64_t seed{1};
   double duration_s{0.0};
+  std::uint64_t epoch_ns{0};  ///< CLOCK_MONOTONIC of scenario time 0; 0 = see its description
 
   template <typename Archive>
   void serialize(Archive& a) {
@@ -421,6 +422,11 @@ struct SimulationConfig {
     a("seed", seed, kAny, "random seed of the simulator (same seed = same run)");
     a("duration_s", duration_s, Bounds{0.0},
       "0 = run forever; otherwise the daemon stops itself after this long [s]");
+    a("epoch_ns", epoch_ns, kAny,
+      "CLOCK_MONOTONIC time of scenario time 0, the same in every process that simulates; 0 = "
+      "the process's start, or the clock's origin when a simulated sensor runs in its own "
+      "process (then every process simulates the same instant; set a recent monotonic time, as "
+      "scripts/demo.sh --separate does, for scenarios scripted from time 0) [ns]");
   }
 };
 

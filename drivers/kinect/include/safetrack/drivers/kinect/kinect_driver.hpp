@@ -27,7 +27,8 @@
 // Camera source: libfreenect in the daemon's sensor thread, or, with replay_path set, a child
 // process (the pump, safetrack-kinect-pump) that replays that fakenect recording and writes the
 // depth frames to a pipe: fakenect serves one recording per process, so two replayed cameras
-// need two processes.
+// need two processes. A camera of `process: separate` runs this whole driver in its own
+// safetrack-driver process instead (fakenect loaded there, replay_path cleared): no pump.
 #include <sys/types.h>
 
 #include <cstdint>
