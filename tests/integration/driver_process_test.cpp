@@ -29,12 +29,6 @@ namespace {
 using namespace std::chrono_literals;
 using test::ChildProcess;
 
-std::int64_t now_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
-}
-
 std::vector<nlohmann::json> json_lines(const std::string& text) {
   std::vector<nlohmann::json> out;
   std::istringstream in(text);
@@ -48,6 +42,16 @@ std::vector<nlohmann::json> json_lines(const std::string& text) {
 
 std::int64_t stamp_of(const nlohmann::json& sample) {
   return sample.at("stamp_ns").get<std::int64_t>();
+}
+
+/// The report's figure: from a restart to front_left ok in health and to its first track.
+void print_resumed(const char* restarted, std::int64_t restart_ns, const nlohmann::json& ok,
+                   const nlohmann::json& track) {
+  std::printf(
+      "[ figures ] %s restart -> health ok: %.0f ms, -> first track seen by front_left: "
+      "%.0f ms\n",
+      restarted, 1e-6 * static_cast<double>(stamp_of(ok) - restart_ns),
+      1e-6 * static_cast<double>(stamp_of(track) - restart_ns));
 }
 
 struct DriverProcessFixture : ::testing::Test {
@@ -141,7 +145,7 @@ TEST_F(DriverProcessFixture, KilledDriverFailsSafeAndARestartedOneIsReattached) 
   ASSERT_TRUE(wait_for(*tracks, 0, has_front_left_track)) << "no track seen by front_left";
 
   const pid_t killed = driver->pid();
-  const std::int64_t kill_ns = now_ns();
+  const std::int64_t kill_ns = test::monotonic_now_ns();
   driver->send_signal(SIGKILL);
   ASSERT_TRUE(driver->wait_for_exit(5s).has_value());
 
@@ -167,18 +171,14 @@ TEST_F(DriverProcessFixture, KilledDriverFailsSafeAndARestartedOneIsReattached) 
               1e-6 * static_cast<double>(stamp_of(*stopped) - kill_ns));
 
   // The restarted driver replaces the stale segment; the daemon re-attaches, tracks resume.
-  const std::int64_t restart_ns = now_ns();
+  const std::int64_t restart_ns = test::monotonic_now_ns();
   driver = start_driver(config, "driver2");
   const auto ok_again = wait_for(*health, restart_ns, front_left_ok);
   ASSERT_TRUE(ok_again) << "front_left never ok again after the driver restarted\n"
                         << daemon->stdout_text();
   const auto resumed = wait_for(*tracks, restart_ns, has_front_left_track);
   ASSERT_TRUE(resumed) << "no track seen by front_left after the restart";
-  std::printf(
-      "[ figures ] driver restart -> health ok: %.0f ms, -> first track seen by "
-      "front_left: %.0f ms\n",
-      1e-6 * static_cast<double>(stamp_of(*ok_again) - restart_ns),
-      1e-6 * static_cast<double>(stamp_of(*resumed) - restart_ns));
+  print_resumed("driver", restart_ns, *ok_again, *resumed);
   const std::string driver_log = driver->stdout_text() + driver->stderr_text();
   EXPECT_NE(driver_log.find("replaced a stale ring segment"), std::string::npos) << driver_log;
   EXPECT_TRUE(daemon->running());
@@ -205,17 +205,13 @@ TEST_F(DriverProcessFixture, RestartedDaemonReattachesToARunningDriver) {
 
   daemon->send_signal(SIGKILL);  // no clean stop: its consumer claim is left behind
   ASSERT_TRUE(daemon->wait_for_exit(5s).has_value());
-  const std::int64_t restart_ns = now_ns();
+  const std::int64_t restart_ns = test::monotonic_now_ns();
   daemon = start_daemon(config, "safetrackd2");
   const auto ok_again = wait_for(*health, restart_ns, front_left_ok, 30s);
   ASSERT_TRUE(ok_again) << daemon->stdout_text();
   const auto resumed = wait_for(*tracks, restart_ns, has_front_left_track);
   ASSERT_TRUE(resumed) << "no track seen by front_left from the restarted daemon";
-  std::printf(
-      "[ figures ] daemon restart -> health ok: %.0f ms, -> first track seen by "
-      "front_left: %.0f ms\n",
-      1e-6 * static_cast<double>(stamp_of(*ok_again) - restart_ns),
-      1e-6 * static_cast<double>(stamp_of(*resumed) - restart_ns));
+  print_resumed("daemon", restart_ns, *ok_again, *resumed);
   EXPECT_TRUE(driver->running()) << "the driver did not survive the daemon's restart";
   const std::string log = daemon->stdout_text() + daemon->stderr_text();
   EXPECT_NE(log.find("attached to ring /safetrack." + robot + ".front_left of producer pid " +

@@ -5,6 +5,8 @@
 #include <sys/types.h>
 
 #include <chrono>
+#include <cstdint>
+#include <ctime>
 #include <filesystem>
 #include <map>
 #include <optional>
@@ -12,6 +14,13 @@
 #include <vector>
 
 namespace safetrack::test {
+
+/// CLOCK_MONOTONIC now [ns]: the clock of every stamp the daemon and its tools publish.
+inline std::int64_t monotonic_now_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
+}
 
 class ChildProcess {
  public:
