@@ -3,16 +3,24 @@
 # built-in simulated robot (two corner lidars, people walking around it), shows the live tracks,
 # and leaves a picture of the scene in out/demo/scene.svg.
 #
-#   scripts/demo.sh [SECONDS] [SCENARIO]   # default 30 s of config/sim.yaml's scenario (crossing:
-#                                          # SLOW, then STOP); e.g. walk_around; Ctrl-C stops early
+#   scripts/demo.sh [--separate] [SECONDS] [SCENARIO]
+#       default 30 s of config/sim.yaml's scenario (crossing: SLOW, then STOP); e.g. walk_around;
+#       Ctrl-C stops early. --separate runs each lidar's driver as its own safetrack-driver process
+#       (sensors[].process: separate), as the safetrack-driver@ units do: the daemon only attaches
+#       to their rings; the drivers' logs go next to the daemon's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+separate=0
+if [[ "${1:-}" == "--separate" ]]; then
+  separate=1
+  shift
+fi
 seconds="${1:-30}"
 scenario="${2:-}"
 
 scripts/install-deps.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
-cmake --build build -j "$(nproc)" --target safetrackd safetrack-view
+cmake --build build -j "$(nproc)" --target safetrackd safetrack-driver safetrack-view
 
 # DDS stays on this machine's loopback interface.
 export CYCLONEDDS_URI="file://$PWD/config/cyclonedds-loopback.xml"
@@ -25,6 +33,22 @@ if [[ -n "$scenario" ]]; then
   config="$out/sim-$scenario.yaml"
   sed "s/^  scenario: .*/  scenario: $scenario/" config/sim.yaml > "$config"
 fi
+drivers=()
+if ((separate)); then
+  # Every sensor in its own process; one scenario clock for all of them (simulation.epoch_ns:
+  # now), so the scripted scenario starts with the demo as it does in one process.
+  epoch_ns=$(python3 -c 'import time; print(time.monotonic_ns())')
+  sed -e "s/^\(    rate_hz: .*\)$/\1\n    process: separate/" \
+      -e "s/^  duration_s: \(.*\)$/  duration_s: \1\n  epoch_ns: $epoch_ns/" "$config" \
+      > "$out/sim-separate.yaml"
+  config="$out/sim-separate.yaml"
+  for sensor in $(sed -n 's/^  - name: \([a-z0-9_]*\).*/\1/p' "$config"); do
+    build/daemon/safetrackd/safetrack-driver --config "$config" --sensor "$sensor" \
+      > "$out/driver-$sensor.log" 2>&1 &
+    drivers+=($!)
+    echo "demo: sensor $sensor in its own process, pid ${drivers[-1]} (log $out/driver-$sensor.log)"
+  done
+fi
 build/daemon/safetrackd/safetrackd --config "$config" > "$out/safetrackd.log" 2>&1 &
 daemon=$!
 stop_daemon() {
@@ -32,6 +56,12 @@ stop_daemon() {
     kill -TERM "$daemon"
     wait "$daemon" || true
   fi
+  for pid in "${drivers[@]}"; do
+    if kill -0 "$pid" 2> /dev/null; then
+      kill -TERM "$pid"
+      wait "$pid" || true
+    fi
+  done
 }
 trap stop_daemon EXIT
 trap 'echo; echo "demo: stopping"' INT
