@@ -5,7 +5,11 @@
 # needs, writes the recordings into out/depth/, runs the daemon on config/sim-depth.yaml and shows
 # the live tracks; leaves a picture in out/depth/scene.svg and the daemon log next to it.
 #
-#   scripts/demo-depth.sh [SECONDS]   # default 20 s; Ctrl-C stops early
+#   scripts/demo-depth.sh [--separate] [SECONDS]   # default 20 s; Ctrl-C stops early
+#
+# --separate: each camera as its own driver process (sensors[].process: separate): its
+# safetrack-driver replays the recording itself (fakenect loaded in that process) and writes the
+# points into the camera's ring, no pump and no pipe; the daemon only attaches to the rings.
 #
 # Environment: SAFETRACK_BUILD_DIR (default build), SAFETRACK_JOBS (default nproc),
 # SAFETRACK_SKIP_DEPS=1 (do not run scripts/install-deps.sh).
@@ -18,9 +22,14 @@
 # is the daemon's start); fakenect loops them after that.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+separate=0
+if [[ "${1:-}" == "--separate" ]]; then
+  separate=1
+  shift
+fi
 seconds="${1:-20}"
 if ! [[ "$seconds" =~ ^[0-9]+$ ]] || (( seconds < 1 || seconds > 110 )); then
-  echo "usage: scripts/demo-depth.sh [SECONDS]   (1..110)" >&2
+  echo "usage: scripts/demo-depth.sh [--separate] [SECONDS]   (1..110)" >&2
   exit 2
 fi
 
@@ -28,7 +37,7 @@ fi
 build="${SAFETRACK_BUILD_DIR:-build}"
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
 cmake --build "$build" -j "${SAFETRACK_JOBS:-$(nproc)}" --target safetrackd safetrack-view safetrack-kinect-pump \
-  safetrack-fakenect-record
+  safetrack-fakenect-record safetrack-driver
 
 fakenect_lib=/usr/lib/x86_64-linux-gnu/fakenect
 if [[ ! -e "$fakenect_lib/libfreenect.so" && ! -e "$fakenect_lib/libfreenect.so.0" ]]; then
@@ -46,6 +55,20 @@ echo "demo-depth: rendering $((seconds + 5)) s of depth frames per camera into $
 # DDS stays on this machine's loopback interface; the driver finds its pump on PATH.
 export CYCLONEDDS_URI="file://$PWD/config/cyclonedds-loopback.xml"
 export PATH="$PWD/$build/drivers/kinect:$PATH"
+drivers=()
+if ((separate)); then
+  # The copy lives in out/depth/: the urdf (relative to the config's folder) made absolute.
+  awk -v robot="$PWD/config/robot/" '{ sub(/^urdf: "robot\//, "urdf: \"" robot); print }
+      /^    type: kinect$/ { print "    process: separate" }' "$config" \
+    > "$out/sim-depth-separate.yaml"
+  config="$out/sim-depth-separate.yaml"
+  for camera in $(awk '/^  - name: / { name = $3 } /^    type: kinect$/ { print name }' "$config"); do
+    "$build/daemon/safetrackd/safetrack-driver" --config "$config" --sensor "$camera" \
+      > "$out/driver-$camera.log" 2>&1 &
+    drivers+=($!)
+    echo "demo-depth: camera $camera in its own process, pid ${drivers[-1]}"
+  done
+fi
 "$build/daemon/safetrackd/safetrackd" --config "$config" > "$out/safetrackd.log" 2>&1 &
 daemon=$!
 stop_daemon() {
@@ -53,6 +76,12 @@ stop_daemon() {
     kill -TERM "$daemon"
     wait "$daemon" || true  # the daemon stops its pumps (SIGTERM, then reaped)
   fi
+  for pid in "${drivers[@]}"; do
+    if kill -0 "$pid" 2> /dev/null; then
+      kill -TERM "$pid"
+      wait "$pid" || true
+    fi
+  done
 }
 trap stop_daemon EXIT
 trap 'echo; echo "demo-depth: stopping"' INT

@@ -588,8 +588,9 @@ bool Daemon::watch_separate_rings(MonoTimeNs now) {
                              ipc::Role::kConsumer, kStatusRingSlotBytes, kStatusRingCapacity);
     if (!status) {
       // Batches without the driver's counters would hide its condition: wait for both.
-      link.error.store(status.error().code);
-      log_->warn("sensor '{}': status ring: {}", s.config.name, status.error().message);
+      if (link.error.exchange(status.error().code) != status.error().code) {
+        log_->warn("sensor '{}': status ring: {}", s.config.name, status.error().message);
+      }
       continue;
     }
     s.ring.emplace(std::move(*ring));
@@ -617,7 +618,13 @@ std::string Daemon::link_cause(std::size_t sensor, MonoTimeNs now_ns) const {
                                     : fmt::format("heartbeat {:.0f} ms old", age_ms(beat, now_ns));
   switch (link.state.load()) {
     case LinkState::kInDaemon:
+      return {};
     case LinkState::kAttached:
+      // Alive but not beating for longer than the sensor's deadline: hung, not gone.
+      if (beat != 0 && age_ms(beat, now_ns) > s.config.deadline_ms) {
+        return fmt::format("safetrack-driver pid {} runs but its {} (hung?)",
+                           link.producer_pid.load(std::memory_order_relaxed), heartbeat);
+      }
       return {};
     case LinkState::kProducerGone:
       return fmt::format("producer gone: safetrack-driver pid {} is not running, {}",

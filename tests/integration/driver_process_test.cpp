@@ -121,10 +121,20 @@ struct DriverProcessFixture : ::testing::Test {
     return health.at("sensors")[0].at("name") == "front_left" &&
            health.at("sensors")[0].at("state") == "ok";
   }
-  static bool has_front_left_track(const nlohmann::json& tracks) {
-    return std::any_of(tracks.at("tracks").begin(), tracks.at("tracks").end(), [](const auto& t) {
-      return (t.at("sensor_mask").template get<std::uint32_t>() & 1U) != 0;
-    });
+  /// A Tracks sample of a cycle that fused a front_left batch acquired after `after_ns` (the
+  /// newest batch behind it, by its latency stamps) with a track front_left measured: not a
+  /// track coasting on the mask of an older front_left update.
+  static auto fresh_front_left_track(std::int64_t after_ns) {
+    return [after_ns](const nlohmann::json& tracks) {
+      const auto& latency = tracks.at("latency");
+      if (latency.at("sensor_index").get<std::uint32_t>() != 0 ||
+          latency.at("acquired_ns").get<std::int64_t>() <= after_ns) {
+        return false;
+      }
+      return std::any_of(tracks.at("tracks").begin(), tracks.at("tracks").end(), [](const auto& t) {
+        return (t.at("sensor_mask").template get<std::uint32_t>() & 1U) != 0;
+      });
+    };
   }
 
   std::filesystem::path dir;
@@ -142,7 +152,7 @@ TEST_F(DriverProcessFixture, KilledDriverFailsSafeAndARestartedOneIsReattached) 
 
   // Healthy, with front_left's tracks, before the crash.
   ASSERT_TRUE(wait_for(*health, 0, front_left_ok, 30s)) << daemon->stdout_text();
-  ASSERT_TRUE(wait_for(*tracks, 0, has_front_left_track)) << "no track seen by front_left";
+  ASSERT_TRUE(wait_for(*tracks, 0, fresh_front_left_track(0))) << "no track seen by front_left";
 
   const pid_t killed = driver->pid();
   const std::int64_t kill_ns = test::monotonic_now_ns();
@@ -176,7 +186,7 @@ TEST_F(DriverProcessFixture, KilledDriverFailsSafeAndARestartedOneIsReattached) 
   const auto ok_again = wait_for(*health, restart_ns, front_left_ok);
   ASSERT_TRUE(ok_again) << "front_left never ok again after the driver restarted\n"
                         << daemon->stdout_text();
-  const auto resumed = wait_for(*tracks, restart_ns, has_front_left_track);
+  const auto resumed = wait_for(*tracks, restart_ns, fresh_front_left_track(restart_ns));
   ASSERT_TRUE(resumed) << "no track seen by front_left after the restart";
   print_resumed("driver", restart_ns, *ok_again, *resumed);
   const std::string driver_log = driver->stdout_text() + driver->stderr_text();
@@ -209,7 +219,7 @@ TEST_F(DriverProcessFixture, RestartedDaemonReattachesToARunningDriver) {
   daemon = start_daemon(config, "safetrackd2");
   const auto ok_again = wait_for(*health, restart_ns, front_left_ok, 30s);
   ASSERT_TRUE(ok_again) << daemon->stdout_text();
-  const auto resumed = wait_for(*tracks, restart_ns, has_front_left_track);
+  const auto resumed = wait_for(*tracks, restart_ns, fresh_front_left_track(restart_ns));
   ASSERT_TRUE(resumed) << "no track seen by front_left from the restarted daemon";
   print_resumed("daemon", restart_ns, *ok_again, *resumed);
   EXPECT_TRUE(driver->running()) << "the driver did not survive the daemon's restart";
@@ -223,6 +233,36 @@ TEST_F(DriverProcessFixture, RestartedDaemonReattachesToARunningDriver) {
   driver->send_signal(SIGTERM);
   EXPECT_EQ(driver->wait_for_exit(10s), std::optional<int>(0));
   for (auto* echo : {health.get(), tracks.get()}) echo->send_signal(SIGTERM);
+}
+
+// A driver that hangs (SIGSTOP) is alive but beats no more: the sensor goes stale and health says
+// the producer runs but its heartbeat is old; once it continues (SIGCONT) the sensor is ok again.
+TEST_F(DriverProcessFixture, HungDriverIsNamedAndRecovers) {
+  const int domain = 100 + (getpid() * 7 + 9) % 120;
+  const std::string robot = "it_drvh_" + std::to_string(getpid());
+  const auto config = write_config(robot, domain);
+  auto driver = start_driver(config, "driver");
+  auto daemon = start_daemon(config, "safetrackd");
+  auto health = start_echo("health", robot, domain, "health");
+  ASSERT_TRUE(wait_for(*health, 0, front_left_ok, 30s)) << daemon->stdout_text();
+  const std::int64_t stop_ns = test::monotonic_now_ns();
+  driver->send_signal(SIGSTOP);
+  const std::string cause = "safetrack-driver pid " + std::to_string(driver->pid()) + " runs but";
+  const auto named = wait_for(*health, stop_ns, [&](const auto& h) {
+    return h.at("sensors")[0].at("state") == "stale" &&
+           h.at("messages").dump().find(cause) != std::string::npos;
+  });
+  driver->send_signal(SIGCONT);
+  ASSERT_TRUE(named) << "health never named the hung producer; last health: "
+                     << json_lines(health->stdout_text()).back().dump();
+  const std::int64_t cont_ns = test::monotonic_now_ns();
+  EXPECT_TRUE(wait_for(*health, cont_ns, front_left_ok)) << "front_left not ok after SIGCONT";
+  EXPECT_TRUE(daemon->running());
+  daemon->send_signal(SIGTERM);
+  EXPECT_EQ(daemon->wait_for_exit(10s), std::optional<int>(0));
+  driver->send_signal(SIGTERM);
+  EXPECT_EQ(driver->wait_for_exit(10s), std::optional<int>(0));
+  health->send_signal(SIGTERM);
 }
 
 // A sensor the daemon runs itself cannot be started as a driver process: exit 2, naming the key.
