@@ -345,8 +345,8 @@ struct SensorConfig {
       "in_daemon: the driver runs in a thread of safetrackd; separate: in its own process "
       "(`safetrack-driver --config FILE --sensor NAME`, unit safetrack-driver@NAME), which "
       "creates the ring that safetrackd attaches to, so a crash of the driver cannot take the "
-      "daemon down (the sensor goes stale). A simulated sensor in its own process makes scenario "
-      "time 0 the monotonic clock's origin in every process");
+      "daemon down (the sensor goes stale). A simulated sensor in its own process shares the "
+      "scenario clock (simulation.epoch_ns)");
     a.nested("mount", mount);
     a.nested("ring", ring);
     a.nested("thread", thread);
