@@ -39,11 +39,12 @@ target_compile_definitions(kinect_pipeline_tests PRIVATE
   SAFETRACK_ECHO_PATH="$<TARGET_FILE:safetrack-echo>"
   FAKENECT_RECORD_PATH="$<TARGET_FILE:safetrack-fakenect-record>"
   KINECT_PUMP_PATH="$<TARGET_FILE:safetrack-kinect-pump>"
+  SAFETRACK_DRIVER_PATH="$<TARGET_FILE:safetrack-driver>"
   FAKENECT_LIBRARY_DIR="/usr/lib/x86_64-linux-gnu/fakenect"
   SAFETRACK_DEMO_URDF="${PROJECT_SOURCE_DIR}/config/robot/demo_manipulator.urdf"
   CYCLONEDDS_LOOPBACK_CONFIG="${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml")
 add_dependencies(kinect_pipeline_tests safetrackd safetrack-echo safetrack-fakenect-record
-                 safetrack-kinect-pump)
+                 safetrack-kinect-pump safetrack-driver)
 safetrack_target_defaults(kinect_pipeline_tests)
 gtest_discover_tests(kinect_pipeline_tests PROPERTIES LABELS integration_fakenect TIMEOUT 120)
 
@@ -59,3 +60,17 @@ target_compile_definitions(robot_inputs_tests PRIVATE
 add_dependencies(robot_inputs_tests safetrackd)
 safetrack_target_defaults(robot_inputs_tests)
 gtest_discover_tests(robot_inputs_tests PROPERTIES LABELS integration_pipeline TIMEOUT 120)
+
+# Crash isolation: a sensor driver as its own process (safetrack-driver) killed and restarted
+# beside a real safetrackd, and the daemon restarted beside a running driver.
+add_executable(driver_process_tests driver_process_test.cpp)
+target_link_libraries(driver_process_tests PRIVATE
+  safetrack_test_child_process nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(driver_process_tests PRIVATE
+  SAFETRACKD_PATH="$<TARGET_FILE:safetrackd>"
+  SAFETRACK_DRIVER_PATH="$<TARGET_FILE:safetrack-driver>"
+  SAFETRACK_ECHO_PATH="$<TARGET_FILE:safetrack-echo>"
+  CYCLONEDDS_LOOPBACK_CONFIG="${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml")
+add_dependencies(driver_process_tests safetrackd safetrack-driver safetrack-echo)
+safetrack_target_defaults(driver_process_tests)
+gtest_discover_tests(driver_process_tests PROPERTIES LABELS integration_pipeline TIMEOUT 180)

@@ -69,6 +69,14 @@ constexpr auto enum_names(OdometrySource /*unused*/) {
   return std::array{P{OdometrySource::kSim, "sim"}, P{OdometrySource::kDds, "dds"}};
 }
 
+/// Where a sensor's driver runs (sensors[].process). Both write the same shm ring.
+enum class SensorProcess { kInDaemon, kSeparate };
+constexpr auto enum_names(SensorProcess /*unused*/) {
+  using P = std::pair<SensorProcess, std::string_view>;
+  return std::array{P{SensorProcess::kInDaemon, "in_daemon"},
+                    P{SensorProcess::kSeparate, "separate"}};
+}
+
 /// Scenarios of the built-in simulator. The one list: the simulator switches over this enum.
 enum class Scenario {
   kWalkAround,
@@ -306,6 +314,7 @@ struct SensorConfig {
   double rate_hz{15.0};  ///< expected batch rate [Hz]
   int deadline_ms{200};  ///< no valid batch for this long = stale [ms]
   bool required{true};   ///< stale required sensor = fail-safe safety output
+  SensorProcess process{SensorProcess::kInDaemon};  ///< the daemon's thread or its own process
   MountConfig mount;
   RingConfig ring;
   ThreadConfig thread;        ///< scheduling of the sensor's driver thread
@@ -332,6 +341,12 @@ struct SensorConfig {
     a("deadline_ms", deadline_ms, Bounds{1, 60000},
       "no valid batch for this long makes the sensor stale; must exceed 1000/rate_hz [ms]");
     a("required", required, kAny, "a stale required sensor makes the safety output fail-safe");
+    a("process", process, kAny,
+      "in_daemon: the driver runs in a thread of safetrackd; separate: in its own process "
+      "(`safetrack-driver --config FILE --sensor NAME`, unit safetrack-driver@NAME), which "
+      "creates the ring that safetrackd attaches to, so a crash of the driver cannot take the "
+      "daemon down (the sensor goes stale). A simulated sensor in its own process shares the "
+      "scenario clock (simulation.epoch_ns)");
     a.nested("mount", mount);
     a.nested("ring", ring);
     a.nested("thread", thread);
@@ -399,6 +414,7 @@ struct SimulationConfig {
   Scenario scenario{Scenario::kWalkAround};
   std::uint64_t seed{1};
   double duration_s{0.0};
+  std::uint64_t epoch_ns{0};  ///< CLOCK_MONOTONIC of scenario time 0; 0 = see its description
 
   template <typename Archive>
   void serialize(Archive& a) {
@@ -406,6 +422,11 @@ struct SimulationConfig {
     a("seed", seed, kAny, "random seed of the simulator (same seed = same run)");
     a("duration_s", duration_s, Bounds{0.0},
       "0 = run forever; otherwise the daemon stops itself after this long [s]");
+    a("epoch_ns", epoch_ns, kAny,
+      "CLOCK_MONOTONIC time of scenario time 0, the same in every process that simulates; 0 = "
+      "the process's start, or the clock's origin when a simulated sensor runs in its own "
+      "process (then every process simulates the same instant; set a recent monotonic time, as "
+      "scripts/demo.sh --separate does, for scenarios scripted from time 0) [ns]");
   }
 };
 
