@@ -97,7 +97,46 @@ double hit_mesh(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const robot:
 struct PlacedShape {
   Eigen::Isometry3d shape_T_base;
   const robot::Geometry* geometry;
+  std::size_t link;
 };
+
+std::vector<PlacedShape> place_robot(const robot::RobotModel& model,
+                                     std::span<const Eigen::Isometry3d> link_poses,
+                                     const std::vector<bool>& rendered_links = {}) {
+  std::vector<PlacedShape> shapes;
+  for (std::size_t li = 0; li < model.link_count(); ++li) {
+    if (!rendered_links.empty() && (li >= rendered_links.size() || !rendered_links[li])) continue;
+    for (const auto& col : model.links()[li].collisions) {
+      shapes.push_back({(link_poses[li] * col.origin).inverse(), &col.geometry, li});
+    }
+  }
+  return shapes;
+}
+
+/// Nearest robot hit along origin + t dir (base frame): t, or inf; `link` gets the link hit.
+double cast_robot(std::span<const PlacedShape> shapes, const Eigen::Vector3d& origin,
+                  const Eigen::Vector3d& dir, std::size_t& link) {
+  double best = kInf;
+  for (const auto& s : shapes) {
+    const Eigen::Vector3d o = s.shape_T_base * origin;
+    const Eigen::Vector3d d = s.shape_T_base.linear() * dir;
+    double t = kInf;
+    if (const auto* b = std::get_if<robot::BoxShape>(s.geometry)) {
+      t = hit_box(o, d, 0.5 * b->size);
+    } else if (const auto* c = std::get_if<robot::CylinderShape>(s.geometry)) {
+      t = hit_cylinder(o, d, c->radius, 0.5 * c->length);
+    } else if (const auto* sp = std::get_if<robot::SphereShape>(s.geometry)) {
+      t = hit_sphere(o, d, sp->radius);
+    } else if (const auto* m = std::get_if<robot::MeshShape>(s.geometry)) {
+      t = hit_mesh(o, d, *m);
+    }
+    if (t < best) {
+      best = t;
+      link = s.link;
+    }
+  }
+  return best;
+}
 
 }  // namespace
 
@@ -109,12 +148,7 @@ void render_depth(const robot::RobotModel& model, std::span<const Eigen::Isometr
   if (depth_mm.size() != n || labels.size() != n || link_poses.size() != model.link_count()) {
     return;
   }
-  std::vector<PlacedShape> robot_shapes;
-  for (std::size_t li = 0; li < model.link_count(); ++li) {
-    for (const auto& col : model.links()[li].collisions) {
-      robot_shapes.push_back({(link_poses[li] * col.origin).inverse(), &col.geometry});
-    }
-  }
+  const std::vector<PlacedShape> robot_shapes = place_robot(model, link_poses);
   std::vector<Eigen::Isometry3d> obstacle_inv;
   for (const auto& ob : obstacles) obstacle_inv.push_back(ob.pose.inverse());
   std::mt19937 rng(options.seed);
@@ -124,26 +158,9 @@ void render_depth(const robot::RobotModel& model, std::span<const Eigen::Isometr
     for (int u = 0; u < in.width; ++u) {
       const Eigen::Vector3d dir_c((u - in.cx) / in.fx, (v - in.cy) / in.fy, 1.0);
       const Eigen::Vector3d dir = base_T_camera.linear() * dir_c;  // t is depth along z_optical
-      double best = kInf;
-      TruthLabel label = TruthLabel::kNoReturn;
-      for (const auto& s : robot_shapes) {
-        const Eigen::Vector3d o = s.shape_T_base * origin;
-        const Eigen::Vector3d d = s.shape_T_base.linear() * dir;
-        double t = kInf;
-        if (const auto* b = std::get_if<robot::BoxShape>(s.geometry)) {
-          t = hit_box(o, d, 0.5 * b->size);
-        } else if (const auto* c = std::get_if<robot::CylinderShape>(s.geometry)) {
-          t = hit_cylinder(o, d, c->radius, 0.5 * c->length);
-        } else if (const auto* sp = std::get_if<robot::SphereShape>(s.geometry)) {
-          t = hit_sphere(o, d, sp->radius);
-        } else if (const auto* m = std::get_if<robot::MeshShape>(s.geometry)) {
-          t = hit_mesh(o, d, *m);
-        }
-        if (t < best) {
-          best = t;
-          label = TruthLabel::kRobot;
-        }
-      }
+      std::size_t hit_link = 0;
+      double best = cast_robot(robot_shapes, origin, dir, hit_link);
+      TruthLabel label = std::isfinite(best) ? TruthLabel::kRobot : TruthLabel::kNoReturn;
       for (std::size_t k = 0; k < obstacles.size(); ++k) {
         const Eigen::Vector3d o = obstacle_inv[k] * origin;
         const Eigen::Vector3d d = obstacle_inv[k].linear() * dir;
@@ -176,6 +193,36 @@ void render_depth(const robot::RobotModel& model, std::span<const Eigen::Isometr
       labels[i] = label;
     }
   }
+}
+
+bool render_robot_links(const robot::RobotModel& model,
+                        std::span<const Eigen::Isometry3d> link_poses,
+                        const Eigen::Isometry3d& base_T_camera, const CameraIntrinsics& in,
+                        int stride, double max_range_m, std::span<float> depth_m,
+                        std::span<std::int32_t> link, const std::vector<bool>& rendered_links) {
+  if (stride < 1 || link_poses.size() != model.link_count()) return false;
+  const int cols = (in.width + stride - 1) / stride;
+  const int rows = (in.height + stride - 1) / stride;
+  const auto n = static_cast<std::size_t>(cols) * static_cast<std::size_t>(rows);
+  if (depth_m.size() != n || link.size() != n) return false;
+  const std::vector<PlacedShape> shapes = place_robot(model, link_poses, rendered_links);
+  const Eigen::Vector3d origin = base_T_camera.translation();
+  std::size_t i = 0;
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c, ++i) {
+      const Eigen::Vector3d dir_c((c * stride - in.cx) / in.fx, (r * stride - in.cy) / in.fy, 1.0);
+      std::size_t hit = 0;
+      const double t = cast_robot(shapes, origin, base_T_camera.linear() * dir_c, hit);
+      if (t <= max_range_m) {
+        depth_m[i] = static_cast<float>(t);
+        link[i] = static_cast<std::int32_t>(hit);
+      } else {
+        depth_m[i] = 0.0F;
+        link[i] = -1;
+      }
+    }
+  }
+  return true;
 }
 
 FilterScore score_filter(std::span<const TruthLabel> truth, std::span<const PixelClass> classes) {

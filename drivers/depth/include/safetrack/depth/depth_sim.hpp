@@ -38,6 +38,19 @@ void render_depth(const robot::RobotModel& model, std::span<const Eigen::Isometr
                   std::span<const SimObstacle> obstacles, const DepthSimOptions& options,
                   std::span<std::uint16_t> depth_mm, std::span<TruthLabel> labels);
 
+/// The robot alone, as a model to compare measurements with (calibration's visible reference):
+/// every `stride`-th pixel of every `stride`-th row is cast, no noise, no floor, no obstacles.
+/// `depth_m` (z along the optical axis, 0 = no hit within max_range_m) and `link` (index of the
+/// link hit, -1 = none) get ceil(width / stride) x ceil(height / stride) entries, row-major.
+/// Only links with `rendered_links[link]` true are cast (empty = every link): a camera estimate
+/// that lies inside its own housing must not see that housing from inside.
+/// @return false (nothing written) if a span or `link_poses` has the wrong size or stride < 1.
+bool render_robot_links(const robot::RobotModel& model,
+                        std::span<const Eigen::Isometry3d> link_poses,
+                        const Eigen::Isometry3d& base_T_camera, const CameraIntrinsics& intrinsics,
+                        int stride, double max_range_m, std::span<float> depth_m,
+                        std::span<std::int32_t> link, const std::vector<bool>& rendered_links = {});
+
 /// Truth-based score of a self-filter's labels.
 struct FilterScore {
   std::size_t robot_pixels{0};      ///< truth robot pixels with a reading in range
