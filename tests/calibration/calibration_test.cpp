@@ -5,7 +5,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <random>
 #include <stdexcept>
 
 #include "safetrack/calibration/calibration.hpp"
@@ -34,12 +33,7 @@ const robot::RobotModel& demo_model() {
 const MountPose kRearLeft{-0.389, 0.2425, 0.59, 150.0, 0.0, 0.0};
 
 SimCamera rear_left_camera() {
-  const auto& model = demo_model();
-  SimCamera cam;
-  cam.frame = find_camera_frame(model, optical_from_mount(kRearLeft));
-  auto home = model.forward_kinematics(std::span<const robot::NamedJointPosition>{});
-  cam.mount_T_camera_true = (*home)[cam.frame.mount_link].inverse() * optical_from_mount(kRearLeft);
-  return cam;
+  return make_sim_camera(demo_model(), kRearLeft, {});
 }
 
 /// The five demo poses, simulated once for every test.
@@ -58,15 +52,9 @@ const std::vector<CalibrationView>& demo_views() {
   return views;
 }
 
-/// `truth` moved by exactly `translation_m` in a random direction and turned by exactly
-/// `rotation_deg` about a random axis through the camera.
 Eigen::Isometry3d perturbed(const Eigen::Isometry3d& truth, std::uint32_t seed,
                             double translation_m, double rotation_deg) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> n(0.0, 1.0);
-  const Eigen::Vector3d dt = Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized() * translation_m;
-  const Eigen::Vector3d axis = Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
-  return Eigen::Translation3d(dt) * truth * Eigen::AngleAxisd(rotation_deg * kDeg, axis);
+  return perturbed_mount(truth, seed, translation_m, rotation_deg, /*up_to=*/false);
 }
 
 CalibrationProblem demo_problem(const Eigen::Isometry3d& initial) {
@@ -143,6 +131,13 @@ TEST(CameraFrame, MountFormRoundTripsAndFindsThePanTiltLink) {
   EXPECT_NEAR(std::asin(-z.z()), 12.0 * kDeg, 1e-9);
 
   const CameraFrame f = find_camera_frame(demo_model(), optical_from_mount(kRearLeft));
+  // The camera's true pose relative to its tilt link reproduces the config's mount at home.
+  const SimCamera cam = rear_left_camera();
+  auto home = demo_model().forward_kinematics(std::span<const robot::NamedJointPosition>{});
+  const MountPose at_home =
+      mount_from_optical((*home)[cam.frame.mount_link] * cam.mount_T_camera_true);
+  EXPECT_NEAR(at_home.x_m, kRearLeft.x_m, 1e-9);
+  EXPECT_NEAR(at_home.yaw_deg, kRearLeft.yaw_deg, 1e-9);
   EXPECT_EQ(f.optical_link_name, "camera_rear_left_optical_frame");
   EXPECT_EQ(f.mount_link_name, "camera_rear_left_link");  // the tilt joint's child
   // A camera nowhere near a URDF frame is fixed to the base.
@@ -281,6 +276,15 @@ TEST(Refusal, ResultFarFromTheInitialGuess) {
   EXPECT_NE(r.reason.find("far from the initial guess"), std::string::npos) << r.reason;
   // The estimate itself is still reported (for the message), just not accepted.
   EXPECT_LT(pose_error(cam.mount_T_camera_true, r.mount_T_camera).translation_m, 0.01);
+}
+
+TEST(Refusal, TooFewPosesToJudge) {
+  const SimCamera cam = rear_left_camera();
+  const std::span<const CalibrationView> two(demo_views().data(), 2);
+  const CalibrationResult r =
+      calibrate(demo_problem(perturbed(cam.mount_T_camera_true, 7, 0.02, 2.0)), two, {});
+  EXPECT_FALSE(r.accepted);
+  EXPECT_NE(r.reason.find("needs at least 3"), std::string::npos) << r.reason;
 }
 
 TEST(Refusal, MismatchedInput) {

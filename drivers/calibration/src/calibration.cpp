@@ -160,6 +160,7 @@ std::string seconds_text(double s) {
 struct Round {
   std::vector<Cloud::Ptr> sensor;     ///< cropped, downsampled (optical frame)
   std::vector<Cloud::Ptr> reference;  ///< downsampled (optical frame of the estimate)
+  std::size_t pixels{0};              ///< sensor pixels within the radius, before downsampling
 };
 
 Round build_round(const CalibrationProblem& problem, std::span<const CalibrationView> views,
@@ -176,6 +177,7 @@ Round build_round(const CalibrationProblem& problem, std::span<const Calibration
                                 problem.intrinsics, params.reference_stride, params.max_depth_m);
     Cloud::Ptr ref_cloud = downsample(to_cloud(ref), voxel);
     const auto kept = crop_near(measured[k], ref_cloud, radius);
+    round.pixels += kept.size();
     round.sensor.push_back(downsample(to_cloud(kept), voxel));
     round.reference.push_back(std::move(ref_cloud));
   }
@@ -375,12 +377,13 @@ CalibrationResult calibrate(const CalibrationProblem& problem,
     const Cloud::Ptr target = concat(round.reference, views.size());
     result.sensor_points_per_view.clear();
     for (const auto& s : round.sensor) result.sensor_points_per_view.push_back(s->size());
+    result.sensor_pixels = round.pixels;
     result.sensor_points = source->size();
     result.reference_points = target->size();
-    if (source->size() < params.min_arm_points) {
-      return refuse("too few arm points: " + std::to_string(source->size()) +
-                    " sensor points within " + mm(radius) + " of the arm model (need " +
-                    std::to_string(params.min_arm_points) +
+    if (round.pixels < params.min_arm_pixels) {
+      return refuse("too few arm points: " + std::to_string(round.pixels) +
+                    " depth pixels within " + mm(radius) + " of the arm model (need " +
+                    std::to_string(params.min_arm_pixels) +
                     "); is the arm in the camera's view, and the initial guess within reach?");
     }
     if (r == 0) {
@@ -474,10 +477,6 @@ CalibrationResult calibrate(const CalibrationProblem& problem,
   }
 
   if (!result.converged) return refuse(std::string(method) + " did not converge");
-  if (result.sensor_points < params.min_arm_points) {
-    return refuse("too few arm points: " + std::to_string(result.sensor_points) +
-                  " matched sensor points (need " + std::to_string(params.min_arm_points) + ")");
-  }
   if (result.conditioning < params.min_conditioning) {
     return refuse(conditioning_refusal(result.conditioning, params.min_conditioning));
   }
@@ -487,6 +486,11 @@ CalibrationResult calibrate(const CalibrationProblem& problem,
     return refuse("result far from the initial guess: " + mm(correction.translation_m) + ", " +
                   deg(correction.rotation_rad) + " (bound " + mm(params.max_correction_m) + ", " +
                   deg(params.max_correction_deg * M_PI / 180.0) + ")");
+  }
+  if (params.leave_one_out && params.require_leave_one_out && views.size() < 3) {
+    return refuse("only " + std::to_string(views.size()) +
+                  " arm pose(s): the leave-one-pose-out spread needs at least 3, and without it "
+                  "the result cannot be judged");
   }
   if (params.leave_one_out && views.size() >= 3) {
     result.have_leave_one_out = true;

@@ -1,6 +1,7 @@
 #include "safetrack/calibration/sim_session.hpp"
 
 #include <algorithm>
+#include <random>
 #include <span>
 
 #include "safetrack/calibration/temporal_median.hpp"
@@ -101,6 +102,30 @@ NamedPose mirrored(const NamedPose& left) {
 
 }  // namespace
 
+SimCamera make_sim_camera(const robot::RobotModel& model, const MountPose& home_mount,
+                          const depth::CameraIntrinsics& intrinsics) {
+  SimCamera cam;
+  cam.intrinsics = intrinsics;
+  const Eigen::Isometry3d base_T_camera = optical_from_mount(home_mount);
+  cam.frame = find_camera_frame(model, base_T_camera);
+  auto home = model.forward_kinematics(std::span<const robot::NamedJointPosition>{});
+  cam.mount_T_camera_true =
+      home ? (*home)[cam.frame.mount_link].inverse() * base_T_camera : base_T_camera;
+  return cam;
+}
+
+Eigen::Isometry3d perturbed_mount(const Eigen::Isometry3d& truth, std::uint32_t seed,
+                                  double translation_m, double rotation_deg, bool up_to) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const Eigen::Vector3d dir = Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
+  const Eigen::Vector3d axis = Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
+  const double t = up_to ? translation_m * unit(rng) : translation_m;
+  const double r = up_to ? rotation_deg * unit(rng) : rotation_deg;
+  return Eigen::Translation3d(t * dir) * truth * Eigen::AngleAxisd(r * M_PI / 180.0, axis);
+}
+
 Expected<std::vector<double>, std::string> joint_positions(const robot::RobotModel& model,
                                                            const NamedPose& pose) {
   std::vector<robot::NamedJointPosition> named;
@@ -152,6 +177,39 @@ CalibrationView simulate_view(const robot::RobotModel& model, const SimCamera& c
   view.depth_mm.assign(frames.front().size(), 0);
   temporal_median(spans, view.depth_mm);
   return view;
+}
+
+Expected<std::vector<CalibrationView>, std::string> simulate_views(
+    const robot::RobotModel& model, const SimCamera& camera, const std::vector<NamedPose>& poses,
+    const SimSessionOptions& options, const ProgressSink& progress) {
+  std::vector<CalibrationView> views;
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    auto q = joint_positions(model, poses[k]);
+    if (!q) return Unexpected{"arm pose " + std::to_string(k + 1) + ": " + q.error()};
+    if (progress) {
+      progress("pose " + std::to_string(k + 1) + " of " + std::to_string(poses.size()) + ": " +
+               std::to_string(options.frames_per_pose) + " frames, temporal median");
+    }
+    views.push_back(simulate_view(model, camera, *q, options, static_cast<std::uint32_t>(k)));
+  }
+  return views;
+}
+
+Expected<std::vector<std::size_t>, std::string> validation_pixels_left(
+    const robot::RobotModel& model, const SimCamera& camera, const std::vector<NamedPose>& poses,
+    const std::vector<Eigen::Isometry3d>& mounts, const depth::SelfFilterParams& filter,
+    const SimSessionOptions& options) {
+  std::vector<std::size_t> left(mounts.size(), 0);
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    auto q = joint_positions(model, poses[k]);
+    if (!q) return Unexpected{"validation pose " + std::to_string(k + 1) + ": " + q.error()};
+    const SimFrame frame = render_frame(model, camera, *q, options.noise_sigma_1m,
+                                        options.seed * 104729U + static_cast<std::uint32_t>(k));
+    for (std::size_t m = 0; m < mounts.size(); ++m) {
+      left[m] += robot_pixels_left(model, camera, frame, mounts[m], filter);
+    }
+  }
+  return left;
 }
 
 std::size_t robot_pixels_left(const robot::RobotModel& model, const SimCamera& camera,

@@ -39,19 +39,23 @@ struct CalibrationParams {
   Registration method{Registration::kGicp};
   /// Crop radius and maximum correspondence distance of each outer round [m]: the first
   /// covers the initial guess's error at the arm's distance, the last the noise.
-  std::vector<double> schedule_m{0.30, 0.08, 0.025};
+  std::vector<double> schedule_m{0.30, 0.15, 0.08, 0.04, 0.02};
   int max_iterations{60};   ///< per registration
   double voxel_m{0.006};    ///< sensor and reference clouds downsampled to this
   int reference_stride{2};  ///< reference rendered every n-th pixel and row
   double min_depth_m{0.4};  ///< nearer and farther readings are not used
   double max_depth_m{4.0};
-  std::size_t min_arm_points{600};      ///< refused below: too few arm points (after cropping)
+  /// Refused below: too few arm points (depth pixels within the round radius of the model).
+  std::size_t min_arm_pixels{3000};
   double min_conditioning{0.01};        ///< refused below: ill-conditioned geometry
   double max_loo_translation_m{0.005};  ///< refused above: leave-one-out spread
   double max_loo_rotation_deg{0.5};
   double max_correction_m{0.2};  ///< refused above: result this far from the initial guess
   double max_correction_deg{20.0};
-  bool leave_one_out{true};  ///< needs >= 3 views; skipped (and not a refusal) with fewer
+  bool leave_one_out{true};  ///< the leave-one-pose-out check (needs >= 3 views)
+  /// Fewer than 3 views cannot be judged by the spread: refused unless this is false (then
+  /// only the Hessian's uncertainty is reported).
+  bool require_leave_one_out{true};
 };
 
 /// One arm pose: the median depth frame [mm] and forward kinematics at its measured joints.
@@ -87,7 +91,8 @@ struct CalibrationResult {
   bool converged{false};
   double rms_m{0.0};    ///< RMS nearest-reference distance of the matched sensor points
   double fitness{0.0};  ///< fraction of the cropped sensor points matched within the last radius
-  std::size_t sensor_points{0};     ///< aggregated, cropped to the last radius, downsampled
+  std::size_t sensor_pixels{0};     ///< depth pixels within the last radius of the model
+  std::size_t sensor_points{0};     ///< ... the same, downsampled (what was registered)
   std::size_t reference_points{0};  ///< aggregated, downsampled
   std::vector<std::size_t> sensor_points_per_view;
   double conditioning{0.0};    ///< smallest / largest eigenvalue of the scaled information matrix

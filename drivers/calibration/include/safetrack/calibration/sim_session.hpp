@@ -35,6 +35,16 @@ struct SimSessionOptions {
   std::uint32_t seed{1};
 };
 
+/// The simulated camera whose true pose at the home pose (all joints 0) is `home_mount` (the
+/// config's mount form): found on its URDF pan/tilt chain when the URDF has a frame there.
+SimCamera make_sim_camera(const robot::RobotModel& model, const MountPose& home_mount,
+                          const depth::CameraIntrinsics& intrinsics);
+
+/// `truth` moved by `translation_m` in a random direction and turned by `rotation_deg` about a
+/// random axis through the camera (seeded); with `up_to`, magnitudes uniform in [0, bound].
+Eigen::Isometry3d perturbed_mount(const Eigen::Isometry3d& truth, std::uint32_t seed,
+                                  double translation_m, double rotation_deg, bool up_to);
+
 /// Joint positions by joint index for `pose` (others 0); error names the joint.
 Expected<std::vector<double>, std::string> joint_positions(const robot::RobotModel& model,
                                                            const NamedPose& pose);
@@ -58,10 +68,22 @@ CalibrationView simulate_view(const robot::RobotModel& model, const SimCamera& c
                               const std::vector<double>& q, const SimSessionOptions& options,
                               std::uint32_t pose_index);
 
+/// Views at each of `poses` (pose k of n reported to `progress`); error names a bad pose.
+Expected<std::vector<CalibrationView>, std::string> simulate_views(
+    const robot::RobotModel& model, const SimCamera& camera, const std::vector<NamedPose>& poses,
+    const SimSessionOptions& options, const ProgressSink& progress = {});
+
 /// Robot pixels (truth) of `frame` that the self-filter, placing the camera at
 /// mount_T_camera_used, does not remove.
 std::size_t robot_pixels_left(const robot::RobotModel& model, const SimCamera& camera,
                               const SimFrame& frame, const Eigen::Isometry3d& mount_T_camera_used,
                               const depth::SelfFilterParams& filter);
+
+/// The paper's metric: robot pixels left by the self-filter at `poses`, summed, with the camera
+/// placed at each of `mounts` (e.g. initial guess, calibrated, true). One noisy frame per pose.
+Expected<std::vector<std::size_t>, std::string> validation_pixels_left(
+    const robot::RobotModel& model, const SimCamera& camera, const std::vector<NamedPose>& poses,
+    const std::vector<Eigen::Isometry3d>& mounts, const depth::SelfFilterParams& filter,
+    const SimSessionOptions& options);
 
 }  // namespace safetrack::calibration
