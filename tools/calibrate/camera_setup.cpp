@@ -2,6 +2,8 @@
 
 #include <variant>
 
+#include "safetrack/robot_model/urdf_loader.hpp"
+
 namespace safetrack::tools::calibrate {
 
 Expected<std::vector<ConfigCamera>, std::string> config_cameras(const daemon::Config& config,
@@ -24,6 +26,23 @@ Expected<std::vector<ConfigCamera>, std::string> config_cameras(const daemon::Co
                           : "the config has no depth camera (type kinect) named '" + only + "'"};
   }
   return out;
+}
+
+Expected<Subjects, std::string> load_subjects(const std::string& config_path,
+                                              const std::string& only) {
+  auto config = daemon::load_config(config_path);
+  if (!config) {
+    std::string text;
+    for (const auto& e : config.error()) text += (text.empty() ? "" : "\n") + e.to_string();
+    return Unexpected{text};
+  }
+  if (config->urdf.empty())
+    return Unexpected{std::string("the config has no urdf (the arm's model)")};
+  auto model = robot::load_urdf_file(config->urdf.string());
+  if (!model) return Unexpected{"urdf: " + model.error()};
+  auto cameras = config_cameras(*config, *model, only);
+  if (!cameras) return Unexpected{cameras.error()};
+  return Subjects{std::move(*model), std::move(*cameras)};
 }
 
 }  // namespace safetrack::tools::calibrate

@@ -23,4 +23,14 @@ Expected<std::vector<ConfigCamera>, std::string> config_cameras(const daemon::Co
                                                                 const robot::RobotModel& model,
                                                                 const std::string& only);
 
+struct Subjects {
+  robot::RobotModel model;
+  std::vector<ConfigCamera> cameras;
+};
+
+/// Loads the config and its urdf and picks its depth cameras; the error says what is wrong
+/// (every config error, one per line).
+Expected<Subjects, std::string> load_subjects(const std::string& config_path,
+                                              const std::string& only);
+
 }  // namespace safetrack::tools::calibrate

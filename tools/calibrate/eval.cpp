@@ -73,21 +73,13 @@ int main(int argc, char** argv) {
   app.add_flag("--verbose", verbose, "one line per trial and variant");
   CLI11_PARSE(app, argc, argv);
 
-  auto config = daemon::load_config(config_path);
-  if (!config) {
-    for (const auto& e : config.error()) std::fprintf(stderr, "%s\n", e.to_string().c_str());
+  auto subjects = tools::calibrate::load_subjects(config_path, camera);
+  if (!subjects) {
+    std::fprintf(stderr, "safetrack-calibration-eval: %s\n", subjects.error().c_str());
     return 1;
   }
-  auto model = robot::load_urdf_file(config->urdf.string());
-  if (!model) {
-    std::fprintf(stderr, "urdf: %s\n", model.error().c_str());
-    return 1;
-  }
-  auto cameras = tools::calibrate::config_cameras(*config, *model, camera);
-  if (!cameras) {
-    std::fprintf(stderr, "%s\n", cameras.error().c_str());
-    return 1;
-  }
+  const robot::RobotModel* model = &subjects->model;
+  const auto* cameras = &subjects->cameras;
   const tools::calibrate::ConfigCamera& c = cameras->front();
   const SimCamera& cam = c.sim;
   const std::vector<NamedPose> poses = demo_poses(cam.frame, false);

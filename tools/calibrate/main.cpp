@@ -212,25 +212,13 @@ int main(int argc, char** argv) {
   params.method = method == "icp" ? Registration::kIcp : Registration::kGicp;
   session.seed = seed;
 
-  auto config = daemon::load_config(config_path);
-  if (!config) {
-    for (const auto& e : config.error()) std::fprintf(stderr, "%s\n", e.to_string().c_str());
+  auto subjects = tools::calibrate::load_subjects(config_path, camera);
+  if (!subjects) {
+    std::fprintf(stderr, "safetrack-calibrate: %s\n", subjects.error().c_str());
     return 1;
   }
-  if (config->urdf.empty()) {
-    std::fprintf(stderr, "safetrack-calibrate: the config has no urdf (the arm's model)\n");
-    return 1;
-  }
-  auto model = robot::load_urdf_file(config->urdf.string());
-  if (!model) {
-    std::fprintf(stderr, "safetrack-calibrate: urdf: %s\n", model.error().c_str());
-    return 1;
-  }
-  auto cameras = tools::calibrate::config_cameras(*config, *model, camera);
-  if (!cameras) {
-    std::fprintf(stderr, "safetrack-calibrate: %s\n", cameras.error().c_str());
-    return 1;
-  }
+  const robot::RobotModel* model = &subjects->model;
+  const auto* cameras = &subjects->cameras;
   std::error_code ec;
   fs::create_directories(out_dir, ec);
   if (ec) {
