@@ -61,6 +61,7 @@ int main(int argc, char** argv) {
   double max_m = 0.10;
   double max_deg = 10.0;
   bool verbose = false;
+  double padding_m = -1.0;
   app.add_option("--config", config_path, "daemon config with the depth camera")
       ->capture_default_str();
   app.add_option("--camera", camera, "the sensor evaluated")->capture_default_str();
@@ -71,6 +72,9 @@ int main(int argc, char** argv) {
   app.add_option("--max-m", max_m, "initial guess error up to this [m]")->capture_default_str();
   app.add_option("--max-deg", max_deg, "... and up to this [deg]")->capture_default_str();
   app.add_flag("--verbose", verbose, "one line per trial and variant");
+  app.add_option("--padding-m", padding_m,
+                 "self-filter padding for the pixels-left metric (default: the config's) [m]")
+      ->check(CLI::Range(0.0, 0.5));
   CLI11_PARSE(app, argc, argv);
 
   auto subjects = tools::calibrate::load_subjects(config_path, camera);
@@ -82,6 +86,8 @@ int main(int argc, char** argv) {
   const auto* cameras = &subjects->cameras;
   const tools::calibrate::ConfigCamera& c = cameras->front();
   const SimCamera& cam = c.sim;
+  depth::SelfFilterParams filter = c.filter;
+  if (padding_m >= 0.0) filter.padding_m = padding_m;
   const std::vector<NamedPose> poses = demo_poses(cam.frame, false);
   const std::vector<NamedPose> validation = demo_poses(cam.frame, true);
   std::vector<Variant> variants{{"GICP, 5 poses", Registration::kGicp, 5, {}, {}, {}, {}, {}, {}},
@@ -113,7 +119,7 @@ int main(int argc, char** argv) {
       const PoseError e = pose_error(cam.mount_T_camera_true, r.mount_T_camera);
       auto left = validation_pixels_left(*model, cam, validation,
                                          {initial, r.mount_T_camera, cam.mount_T_camera_true},
-                                         c.filter, session);
+                                         filter, session);
       if (!left) {
         std::fprintf(stderr, "%s\n", left.error().c_str());
         return 1;
