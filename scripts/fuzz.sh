@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Bounded libFuzzer runs of every fuzz target (CI job; tests/fuzz/CMakeLists.txt lists what each
-# covers): builds the fuzz targets with clang in their own build directory, with ASan + UBSan and
-# coverage instrumentation on every project library (-fsanitize=fuzzer-no-link), then runs each
-# for SECONDS against its seeds, up to JOBS targets at a time. A crash, a leak, a sanitizer
+# covers): builds the fuzz targets in the ASan + UBSan build (build-asan/, the configuration of
+# `scripts/test.sh --sanitize address`: clang, coverage instrumentation on every project library
+# with -fsanitize=fuzzer-no-link), then runs each for SECONDS against its seeds, up to JOBS targets at a time. A crash, a leak, a sanitizer
 # report, an invariant failure or an input slower than 10 s fails the script; the input that did
 # it is left in out/fuzz/<target>/ (fix the code, then add the input to the target's crashes/ or
 # regressions/ folder, with a line in its README, so the ctest replay keeps it fixed).
@@ -15,8 +15,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-60}"
-build="${SAFETRACK_FUZZ_BUILD_DIR:-build-fuzz}"
-jobs="${SAFETRACK_FUZZ_BUILD_JOBS:-$(nproc)}"
+build=build-asan
 run_jobs="${SAFETRACK_FUZZ_JOBS:-$(nproc)}"
 
 # target             max input [bytes]  seeds (folders or files, relative to the repository)
@@ -44,22 +43,10 @@ if [[ -n "${SAFETRACK_FUZZ_TARGETS:-}" ]]; then
   fi
 fi
 
-if ! command -v clang++ > /dev/null; then
-  echo "fuzz.sh: clang++ not found (scripts/install-deps.sh installs it)" >&2
-  exit 2
-fi
-launcher=()
-if command -v ccache > /dev/null; then
-  launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
-fi
-# -O1 -g1: the sanitizers' recommended level, and the libraries build about a third faster.
-CC=clang CXX=clang++ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DSAFETRACK_BUILD_FUZZ=ON -DSAFETRACK_BUILD_BENCH=OFF -DSAFETRACK_SANITIZE_ADDRESS=ON \
-  "-DCMAKE_CXX_FLAGS=-fsanitize=fuzzer-no-link" "-DCMAKE_C_FLAGS=-fsanitize=fuzzer-no-link" \
-  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" "${launcher[@]}" > /dev/null
 names=()
 for entry in "${fuzzers[@]}"; do names+=("${entry%% *}"); done
-cmake --build "$build" -j "$jobs" --target "${names[@]}"
+# The one configuration of the sanitized build (and the Debian packages, clang among them).
+scripts/test.sh --sanitize address --build-only --targets "${names[*]}"
 
 export ASAN_OPTIONS="detect_leaks=1 ${ASAN_OPTIONS:-}"
 # Leaks inside third-party libraries (assimp, urdfdom) are suppressed, see tests/lsan.supp.

@@ -3,10 +3,11 @@
 #
 #   scripts/test.sh                       # everything, normal build (build/)
 #   scripts/test.sh --sanitize thread     # ThreadSanitizer build (build-tsan/)
-#   scripts/test.sh --sanitize address    # AddressSanitizer + UBSan build (build-asan/)
+#   scripts/test.sh --sanitize address    # AddressSanitizer + UBSan build, clang (build-asan/)
 #   scripts/test.sh -L 'ring|pipeline'    # only tests with these ctest labels
 #   scripts/test.sh --targets 'a b'       # build only these targets (and what they need)
 #   scripts/test.sh --exclude-labels qemu # skip tests with these ctest labels
+#   scripts/test.sh --build-only          # configure and build, run no test (scripts/fuzz.sh)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -14,13 +15,15 @@ sanitize=""
 labels=""
 targets=""
 exclude=""
+build_only=0
 while (($#)); do
   case "$1" in
     --sanitize) sanitize="$2"; shift 2 ;;
     -L) labels="$2"; shift 2 ;;
     --targets) targets="$2"; shift 2 ;;
     --exclude-labels) exclude="$2"; shift 2 ;;
-    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
+    --build-only) build_only=1; shift ;;
+    -h|--help) sed -n '2,11p' "$0"; exit 0 ;;
     *) echo "test.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -35,15 +38,25 @@ case "$sanitize" in
   # -O2 -g and is what the sanitizers' documentation recommends for usable performance.
   thread) build_dir=build-tsan; cmake_args+=(-DSAFETRACK_SANITIZE_THREAD=ON -DSAFETRACK_BUILD_BENCH=OFF
             "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG") ;;
+  # ASan + UBSan with clang: it compiles this tree's sanitized code in about half gcc's time, and
+  # with libFuzzer's coverage instrumentation (fuzzer-no-link) the same build also links the
+  # fuzz targets, so scripts/fuzz.sh builds nothing more. gcc stays the compiler of the normal
+  # and the TSan build.
   address) build_dir=build-asan; cmake_args+=(-DSAFETRACK_SANITIZE_ADDRESS=ON -DSAFETRACK_BUILD_BENCH=OFF
+            -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DSAFETRACK_BUILD_FUZZ=ON
+            "-DCMAKE_CXX_FLAGS=-fsanitize=fuzzer-no-link" "-DCMAKE_C_FLAGS=-fsanitize=fuzzer-no-link"
             "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG") ;;
   *) echo "test.sh: --sanitize takes 'thread' or 'address', got '$sanitize'" >&2; exit 2 ;;
 esac
 
+if command -v ccache > /dev/null; then
+  cmake_args+=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
+fi
 cmake -S . -B "$build_dir" "${cmake_args[@]}"
 build_args=()
 [[ -n "$targets" ]] && build_args+=(--target $targets)
 cmake --build "$build_dir" -j "$(nproc)" "${build_args[@]}"
+((build_only)) && exit 0
 
 ctest_args=(--test-dir "$build_dir" --output-on-failure --timeout 300 -j "$(nproc)")
 [[ -n "$labels" ]] && ctest_args+=(-L "$labels")

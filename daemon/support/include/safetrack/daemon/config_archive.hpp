@@ -367,7 +367,7 @@ class ParamArchive {
   template <typename... Alts, std::size_t... Is>
   static void emplace_alternative(std::variant<Alts...>& v, std::size_t index,
                                   std::index_sequence<Is...> /*unused*/) {
-    ((index == Is ? (v.template emplace<Is>(), true) : false) || ...);
+    (void)((index == Is ? (v.template emplace<Is>(), true) : false) || ...);
   }
   template <typename... Alts>
   static void emplace_alternative(std::variant<Alts...>& v, std::size_t index) {
