@@ -7,9 +7,11 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <string>
 
 #include "alloc_counter.hpp"
 #include "demo_scene.hpp"
+#include "safetrack/core/safety_policy.hpp"
 #include "safetrack/depth/depth_sim.hpp"
 
 namespace safetrack::depth {
@@ -89,6 +91,56 @@ TEST(SelfFilterTest, RemovesExactlyThePointsWithinPaddingOfASphere) {
   EXPECT_EQ(r.count(PixelClass::kRobot) + r.count(PixelClass::kKept), depth.size());
   // The test touches only the sphere's projected rectangle, not the whole frame.
   EXPECT_LT(f.pixels_tested(), depth.size() / 4);
+}
+
+// Robot pixels left: exactly the pixels in the band just outside the padding (distance to the
+// sphere's centre in (r + pad, r + pad + band]) that are not floor, none without a band.
+TEST(SelfFilterTest, CountsRobotPixelsLeftInTheBandOutsideThePadding) {
+  const robot::RobotModel m = sphere_robot(0.2);
+  std::vector<double> q{2.1};
+  std::vector<Eigen::Isometry3d> poses(m.link_count());
+  ASSERT_TRUE(m.forward_kinematics(q, poses));
+  const Eigen::Isometry3d cam = camera_looking_forward(1.0);
+  const CameraIntrinsics in{};
+  const std::vector<std::uint16_t> depth(kW * kH, 2000);
+  for (const double floor_m : {-10.0, 1.0}) {
+    SelfFilterParams p;
+    p.padding_m = 0.05;
+    p.residual_band_m = 0.03;
+    p.floor_height_m = floor_m;  // 1.0: the lower half of the wall is floor, not counted
+    p.ceiling_height_m = 10;
+    SelfFilter f(m, in, p);
+    const auto r = f.process(depth, kW, kH, cam, poses);
+    ASSERT_EQ(r.status, FrameStatus::kOk);
+    std::size_t expected = 0;
+    std::size_t ambiguous = 0;  // within 1 mm of a boundary (float rounding)
+    for (int v = 0; v < kH; ++v) {
+      for (int u = 0; u < kW; ++u) {
+        const double z = 2.0;
+        const Eigen::Vector3d pb =
+            cam * Eigen::Vector3d((u - in.cx) / in.fx * z, (v - in.cy) / in.fy * z, z);
+        const double dist = (pb - Eigen::Vector3d(2.1, 0, 1.0)).norm();
+        if (std::abs(dist - 0.25) < 1e-3 || std::abs(dist - 0.28) < 1e-3 ||
+            std::abs(pb.z() - floor_m) < 1e-3) {
+          ++ambiguous;
+          continue;
+        }
+        expected += dist > 0.25 && dist <= 0.28 && pb.z() > floor_m ? 1U : 0U;
+      }
+    }
+    EXPECT_GT(expected, 1000U);
+    EXPECT_LE(std::abs(static_cast<double>(r.robot_left) - static_cast<double>(expected)),
+              static_cast<double>(ambiguous))
+        << "floor " << floor_m << ": left " << r.robot_left << ", expected " << expected;
+    // The band changes nothing about what is removed.
+    SelfFilterParams no_band = p;
+    no_band.residual_band_m = 0.0;
+    SelfFilter g(m, in, no_band);
+    const auto rn = g.process(depth, kW, kH, cam, poses);
+    EXPECT_EQ(rn.robot_left, 0U);
+    EXPECT_EQ(rn.count(PixelClass::kRobot), r.count(PixelClass::kRobot));
+    EXPECT_EQ(rn.count(PixelClass::kKept), r.count(PixelClass::kKept));
+  }
 }
 
 TEST(SelfFilterTest, HeightBandAndGridCells) {
@@ -221,6 +273,47 @@ TEST(SelfFilterSceneTest, DemoArmIsRemovedAndObstaclesKept) {
   report("noisy, zero padding", z.score);
   EXPECT_GT(z.score.robot_left_fraction(), 0.1);
   EXPECT_LT(z.score.obstacle_removed_fraction(), 0.005);
+}
+
+// The run-time check's evidence on the demo scene: with the camera pose the frame was rendered
+// with, hardly any robot pixel misfits (left in the band outside the padding, or removed off the
+// exact surface); with the pose off by 2 cm and 2 deg (the check's target, less than the 4 cm
+// padding at the arm's distance, so the paper's count alone stays near 0) a clear share does.
+TEST(SelfFilterSceneTest, WrongCameraPoseLeavesRobotPixelsNearTheModel) {
+  const demo::DemoScene s = demo::make_demo_scene(0.0015);
+  const SelfFilterParams p{};
+  const auto fraction_left = [&](const Eigen::Isometry3d& base_T_camera, const char* name) {
+    SelfFilter f(s.model, s.intrinsics, p);
+    const auto r =
+        f.process(s.depth, s.intrinsics.width, s.intrinsics.height, base_T_camera, s.link_poses);
+    EXPECT_EQ(r.status, FrameStatus::kOk);
+    const double in_view = r.count(PixelClass::kRobot) + r.robot_left;
+    const double frac = r.robot_misfit() / in_view;
+    std::printf(
+        "[ measured ] %s: robot pixels in view %.0f, left in the band %u, removed off the model "
+        "%u (misfit %.4f)\n",
+        name, in_view, r.robot_left, r.robot_off_model, frac);
+    return frac;
+  };
+  // The daemon's default bound (safety.policy.calibration_check.max_misfit_fraction).
+  const double bound = CalibrationCheckParams{}.max_misfit_fraction;
+  EXPECT_LT(fraction_left(s.base_T_camera, "true pose"), 0.1 * bound);
+  // The mount off by 2 cm along one base axis and 2 deg of heading (yaw) or tilt (about the
+  // camera's horizontal axis), each combination: the errors a config's mount can have.
+  const double a = 2.0 * std::numbers::pi / 180.0;
+  const Eigen::Vector3d camera_right = s.base_T_camera.linear().col(0);
+  for (int t = 0; t < 3; ++t) {
+    for (const bool tilt : {false, true}) {
+      Eigen::Isometry3d wrong = s.base_T_camera;
+      wrong.translation() += 0.02 * Eigen::Vector3d::Unit(t);
+      wrong.linear() =
+          Eigen::AngleAxisd(a, tilt ? camera_right : Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+          wrong.linear();
+      const std::string name = "2 cm along base " + std::string(1, "xyz"[t]) + ", 2 deg of " +
+                               (tilt ? "tilt" : "heading");
+      EXPECT_GT(fraction_left(wrong, name.c_str()), 2.0 * bound) << name;
+    }
+  }
 }
 
 TEST(SelfFilterSceneTest, ExactDepthNeedsOnlyTheRoundingAsPadding) {

@@ -28,6 +28,11 @@ std::uint64_t frame_hash(std::span<const std::uint16_t> depth) {
   return h;
 }
 
+// Per pixel, the best it fits the robot so far (a later primitive can only raise it).
+constexpr std::uint8_t kMaskBand = 1;    ///< within padding + residual band only: left
+constexpr std::uint8_t kMaskPadded = 2;  ///< removed, but farther than the fit tolerance
+constexpr std::uint8_t kMaskFit = 3;     ///< removed, within the fit tolerance of the surface
+
 }  // namespace
 
 SelfFilter::SelfFilter(const robot::RobotModel& model, const CameraIntrinsics& intrinsics,
@@ -110,43 +115,64 @@ SelfFilter::Rect SelfFilter::project_bounds(const Eigen::Isometry3d& camera_T_sh
 void SelfFilter::mark_robot(std::span<const std::uint16_t> depth_mm, const Primitive& shape,
                             const Eigen::Isometry3d& camera_T_shape) {
   const float pad = static_cast<float>(params_.padding_m);
-  const Eigen::Vector3d half = shape.half + Eigen::Vector3d::Constant(params_.padding_m);
-  const Rect r = project_bounds(camera_T_shape, half);
+  const double band = std::max(params_.residual_band_m, 0.0);
+  // The rectangle covers the outer (band) shape; the padded one lies inside it.
+  const Eigen::Vector3d outer_half =
+      shape.half + Eigen::Vector3d::Constant(params_.padding_m + band);
+  const Rect r = project_bounds(camera_T_shape, outer_half);
   if (r.u0 > r.u1 || r.v0 > r.v1) return;
   const Eigen::Isometry3f shape_T_camera = camera_T_shape.inverse().cast<float>();
   const Eigen::Matrix3f R = shape_T_camera.linear();
   const Eigen::Vector3f t = shape_T_camera.translation();
-  const Eigen::Vector3f h = half.cast<float>();
+  const Eigen::Vector3f h =
+      (shape.half + Eigen::Vector3d::Constant(params_.padding_m)).cast<float>();
+  const Eigen::Vector3f ho = outer_half.cast<float>();
   const float r_pad = static_cast<float>(shape.half.x()) + pad;
   const float r_pad2 = r_pad * r_pad;
+  const float r_out = r_pad + static_cast<float>(band);
+  const float r_out2 = r_out * r_out;
+  const bool with_band = band > 0.0;
   const auto min_mm =
       static_cast<std::uint16_t>(std::clamp(params_.min_depth_m * 1000.0, 0.0, 65535.0));
   const auto max_mm =
       static_cast<std::uint16_t>(std::clamp(params_.max_depth_m * 1000.0, 0.0, 65535.0));
   const auto width = static_cast<std::size_t>(intrinsics_.width);
+  // Inside the shape grown to half extents `e` (radius rr2 squared for round shapes).
+  const auto inside = [&shape](const Eigen::Vector3f& p, const Eigen::Vector3f& e, float rr2) {
+    switch (shape.kind) {
+      case Primitive::Kind::kBox:
+        return std::abs(p.x()) <= e.x() && std::abs(p.y()) <= e.y() && std::abs(p.z()) <= e.z();
+      case Primitive::Kind::kCylinder:
+        return p.x() * p.x() + p.y() * p.y() <= rr2 && std::abs(p.z()) <= e.z();
+      case Primitive::Kind::kSphere:
+        return p.squaredNorm() <= rr2;
+    }
+    return false;
+  };
+  const Eigen::Vector3f exact = shape.half.cast<float>();
+  const auto r_exact = static_cast<float>(shape.half.x());
+  const auto tol0 = static_cast<float>(params_.fit_tolerance_m);
+  const auto tol2 = static_cast<float>(params_.fit_tolerance_per_m2);
   for (int v = r.v0; v <= r.v1; ++v) {
     const Eigen::Vector3f row = ky_[static_cast<std::size_t>(v)] * R.col(1) + R.col(2);
     const std::size_t base = static_cast<std::size_t>(v) * width;
     for (int u = r.u0; u <= r.u1; ++u) {
       const std::size_t i = base + static_cast<std::size_t>(u);
       const std::uint16_t d = depth_mm[i];
-      if (d < min_mm || d > max_mm || mask_[i] != 0) continue;
+      if (d < min_mm || d > max_mm || mask_[i] == kMaskFit) continue;
       ++pixels_tested_;
       const float z = static_cast<float>(d) * 0.001F;
       const Eigen::Vector3f p = z * (kx_[static_cast<std::size_t>(u)] * R.col(0) + row) + t;
-      bool inside = false;
-      switch (shape.kind) {
-        case Primitive::Kind::kBox:
-          inside = std::abs(p.x()) <= h.x() && std::abs(p.y()) <= h.y() && std::abs(p.z()) <= h.z();
-          break;
-        case Primitive::Kind::kCylinder:
-          inside = p.x() * p.x() + p.y() * p.y() <= r_pad2 && std::abs(p.z()) <= h.z();
-          break;
-        case Primitive::Kind::kSphere:
-          inside = p.squaredNorm() <= r_pad2;
-          break;
+      if (with_band && !inside(p, ho, r_out2)) continue;
+      if (inside(p, h, r_pad2)) {
+        // Removed; does it lie on the surface (within the noise), or only within the padding?
+        const float tol = tol0 + tol2 * z * z;
+        const float rt = r_exact + tol;
+        const bool fits = inside(p, exact + Eigen::Vector3f::Constant(tol), rt * rt);
+        mask_[i] = std::max(mask_[i], fits ? kMaskFit : kMaskPadded);
+      } else if (with_band) {
+        mask_[i] = std::max(mask_[i], kMaskBand);
       }
-      if (inside) mask_[i] = 1;
     }
   }
 }
@@ -202,6 +228,8 @@ SelfFilterResult SelfFilter::process(std::span<const std::uint16_t> depth_mm, in
   const auto max_mm =
       static_cast<std::uint16_t>(std::clamp(params_.max_depth_m * 1000.0, 0.0, 65535.0));
   std::array<std::uint32_t, kPixelClassCount> count{};
+  std::uint32_t robot_left = 0;
+  std::uint32_t robot_off_model = 0;
   std::size_t cell_count = 0;
   std::size_t point_count = 0;
   const bool want_labels = !labels.empty();
@@ -216,8 +244,9 @@ SelfFilterResult SelfFilter::process(std::span<const std::uint16_t> depth_mm, in
         cls = PixelClass::kInvalid;
       } else if (d < min_mm || d > max_mm) {
         cls = PixelClass::kOutOfRange;
-      } else if (mask_[i] != 0) {
+      } else if (mask_[i] >= kMaskPadded) {
         cls = PixelClass::kRobot;
+        if (mask_[i] == kMaskPadded) ++robot_off_model;
       } else {
         const float z = static_cast<float>(d) * 0.001F;
         const Eigen::Vector3f p = z * (kx_[u] * R.col(0) + row) + t;
@@ -251,6 +280,10 @@ SelfFilterResult SelfFilter::process(std::span<const std::uint16_t> depth_mm, in
         }
       }
       ++count[static_cast<std::size_t>(cls)];
+      if (mask_[i] == kMaskBand && cls != PixelClass::kFloor && cls != PixelClass::kCeiling &&
+          cls != PixelClass::kOutOfRange) {
+        ++robot_left;
+      }
       if (want_labels) labels[i] = cls;
     }
   }
@@ -261,6 +294,8 @@ SelfFilterResult SelfFilter::process(std::span<const std::uint16_t> depth_mm, in
                static_cast<std::size_t>(c.ix)] = -1;
   }
   result.pixels = count;
+  result.robot_left = robot_left;
+  result.robot_off_model = robot_off_model;
   result.cells = std::span<const DepthCell>(cells_.data(), cell_count);
   result.points = std::span<const ObstaclePoint>(points_.data(), point_count);
   const std::uint32_t valid = static_cast<std::uint32_t>(n) - count[0];

@@ -15,6 +15,17 @@
 // core's FusionGrid: cell (0,0) at (-size/2, -size/2)): the output is per-cell point counts and
 // min/max heights, plus (optionally) the kept points themselves.
 //
+// How well the robot fits its model (the run-time calibration check, counted every frame):
+// - robot pixels left (the paper's metric): with `residual_band_m` > 0, every primitive is also
+//   grown by padding_m + residual_band_m; a pixel inside that larger shape but outside every
+//   padded one, and neither floor nor ceiling, is counted in SelfFilterResult::robot_left;
+// - robot pixels off the model: removed pixels farther from every primitive's exact surface than
+//   the fit tolerance (fit_tolerance_m + fit_tolerance_per_m2 * z^2, the depth noise growing with
+//   z^2), i.e. removed only thanks to the padding: robot_off_model.
+// With the true camera pose both are only noise tails and obstacles touching the robot; with a
+// wrong pose the robot itself is seen where the model is not: a pose error smaller than the
+// padding leaves no pixel but moves the surface off the model, a larger one leaves pixels.
+//
 // Classification order (each pixel counted once, first reason that applies):
 //   invalid (0) -> out_of_range (z < min_depth or > max_depth) -> robot -> floor -> ceiling
 //   -> outside_grid -> kept
@@ -55,6 +66,10 @@ struct SelfFilterParams {
   double ceiling_height_m{2.0};   ///< points at or above are ceiling [m]
   double grid_size_m{16.0};       ///< side of the robot-centred reduction grid [m]
   double grid_resolution_m{0.1};  ///< its cell side [m]
+  /// Pixels within this of the padded robot, not removed, are counted (robot_left); 0 = off [m]
+  double residual_band_m{0.04};
+  double fit_tolerance_m{0.004};       ///< removed pixels farther off the surface: off the model
+  double fit_tolerance_per_m2{0.006};  ///< ... plus this times the depth squared [m / m^2]
 
   template <typename Archive>
   void serialize(Archive& a) {
@@ -67,6 +82,15 @@ struct SelfFilterParams {
       "points at or above this height are ceiling [m]");
     a("grid_size_m", grid_size_m, Bounds{1.0, 200.0}, "side of the reduction grid [m]");
     a("grid_resolution_m", grid_resolution_m, Bounds{0.01, 1.0}, "reduction grid cell [m]");
+    a("residual_band_m", residual_band_m, Bounds{0.0, 0.5},
+      "pixels within this band outside the padded robot, not removed, and neither floor nor "
+      "ceiling are counted as robot pixels left (the run-time calibration check, "
+      "safety.policy.calibration_check); 0 = not counted [m]");
+    a("fit_tolerance_m", fit_tolerance_m, Bounds{0.0, 0.5},
+      "a removed robot pixel farther than this (plus fit_tolerance_per_m2 * depth^2) from the "
+      "exact link surfaces is counted as off the model (the run-time calibration check) [m]");
+    a("fit_tolerance_per_m2", fit_tolerance_per_m2, Bounds{0.0, 0.1},
+      "the fit tolerance's growth with the depth squared, as the depth noise grows [m/m^2]");
   }
 };
 
@@ -112,6 +136,12 @@ struct SelfFilterResult {
   std::array<std::uint32_t, kPixelClassCount> pixels{};  ///< by PixelClass
   std::span<const DepthCell> cells;                      ///< valid until the next process()
   std::span<const ObstaclePoint> points;                 ///< kept points (base frame), if enabled
+  /// Pixels within residual_band_m outside the padded robot, not floor or ceiling (see above).
+  std::uint32_t robot_left{0};
+  /// Removed robot pixels farther than the fit tolerance from the exact surfaces (see above).
+  std::uint32_t robot_off_model{0};
+  /// The run-time calibration check's evidence: robot_left + robot_off_model.
+  std::uint32_t robot_misfit() const { return robot_left + robot_off_model; }
 
   std::uint32_t count(PixelClass c) const { return pixels[static_cast<std::size_t>(c)]; }
 };
@@ -154,7 +184,7 @@ class SelfFilter {
   std::vector<Primitive> primitives_;
   std::vector<float> kx_;           ///< (u - cx) / fx per column
   std::vector<float> ky_;           ///< (v - cy) / fy per row
-  std::vector<std::uint8_t> mask_;  ///< 1 = robot, per pixel, this frame
+  std::vector<std::uint8_t> mask_;  ///< kMaskRobot / kMaskBand / 0, per pixel, this frame
   int cells_per_side_{0};
   std::vector<std::int32_t> cell_slot_;  ///< slot in cells_ per grid cell, -1 = empty
   std::vector<DepthCell> cells_;         ///< capacity fixed at construction
