@@ -1,5 +1,6 @@
 #include "safetrack/core/safety_policy.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "safetrack/core/safety_decision.hpp"
@@ -120,6 +121,60 @@ std::uint32_t input_cause(InputVerdict v, std::uint32_t stale_cause) {
 
 }  // namespace
 
+CalibrationFrame CalibrationCheck::judge(std::uint32_t in_view, std::uint32_t misfit) const {
+  const auto seen = static_cast<double>(in_view);
+  const bool judged_fraction = seen >= static_cast<double>(params_.min_judged_pixels);
+  const double fraction = seen > 0.0 ? static_cast<double>(misfit) / seen : 0.0;
+  const auto misfit_px = static_cast<double>(misfit);
+  if (misfit_px > static_cast<double>(params_.max_misfit_pixels) ||
+      (judged_fraction && fraction > params_.max_misfit_fraction)) {
+    return CalibrationFrame::kOver;
+  }
+  if (!judged_fraction) return CalibrationFrame::kNotJudged;
+  const bool clean =
+      misfit_px <= params_.clear_ratio * static_cast<double>(params_.max_misfit_pixels) &&
+      fraction <= params_.clear_ratio * params_.max_misfit_fraction;
+  return clean ? CalibrationFrame::kClean : CalibrationFrame::kBetween;
+}
+
+CalibrationFrame CalibrationCheck::update(MonoTimeNs stamp_ns, std::uint32_t in_view,
+                                          std::uint32_t misfit) {
+  last_in_view_ = in_view;
+  last_misfit_ = misfit;
+  if (!params_.enabled) {
+    invalid_ = false;
+    have_run_ = false;
+    return CalibrationFrame::kNotJudged;
+  }
+  const CalibrationFrame f = judge(in_view, misfit);
+  if (f == CalibrationFrame::kNotJudged) return f;  // no evidence either way: nothing changes
+  ++judged_frames_;
+  if (f == CalibrationFrame::kOver) ++over_frames_;
+  max_fraction_ = std::max(max_fraction_, last_fraction());
+  // The run that would change the state: over frames while valid, clean ones while invalid.
+  const bool towards_change =
+      invalid_ ? f == CalibrationFrame::kClean : f == CalibrationFrame::kOver;
+  if (!towards_change) {
+    have_run_ = false;
+    return f;
+  }
+  if (!have_run_) {
+    have_run_ = true;
+    run_start_ns_ = stamp_ns;
+  }
+  const double run_s = 1e-9 * static_cast<double>(stamp_ns - run_start_ns_);
+  if (run_s >= (invalid_ ? params_.clear_after_s : params_.raise_after_s)) {
+    invalid_ = !invalid_;
+    if (invalid_) ++raised_;
+    have_run_ = false;
+  }
+  return f;
+}
+
+double CalibrationCheck::last_fraction() const {
+  return last_in_view_ > 0 ? static_cast<double>(last_misfit_) / last_in_view_ : 0.0;
+}
+
 SafetyPolicyOutput evaluate_safety_policy(const SafetyPolicyParams& params,
                                           const SafetyPolicyInput& input,
                                           std::span<SensorVerdict> sensor_states) {
@@ -138,6 +193,10 @@ SafetyPolicyOutput evaluate_safety_policy(const SafetyPolicyParams& params,
     const PolicySensor& s = input.sensors[i];
     const SensorVerdict v = judge(s, now, lead);
     if (i < sensor_states.size()) sensor_states[i] = v;
+    if (s.calibration_invalid) {
+      if ((out.causes & kCauseInvalidCalibration) == 0) out.calibration_sensor = i;
+      out.causes |= kCauseInvalidCalibration;
+    }
     any_required = any_required || s.required;
     any_ok = any_ok || v == SensorVerdict::kOk;
     if (!s.required) optional_causes |= sensor_cause(v);

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include "alloc_counter.hpp"
@@ -371,6 +372,106 @@ TEST_F(PolicyTest, EvaluatingDoesNotAllocate) {
   test::AllocationCounter counter;
   for (int i = 0; i < 100; ++i) (void)evaluate_safety_policy(params, in, states);
   EXPECT_EQ(counter.allocations(), 0U);
+}
+
+// ---- Run-time calibration check
+
+CalibrationCheckParams check_params() {
+  CalibrationCheckParams p;
+  p.max_misfit_fraction = 0.05;
+  p.min_judged_pixels = 1000;
+  p.max_misfit_pixels = 20000;
+  p.raise_after_s = 1.0;
+  p.clear_after_s = 3.0;
+  p.clear_ratio = 0.5;
+  return p;
+}
+
+TEST(CalibrationCheck, JudgesEachFrameByFractionAndCount) {
+  const CalibrationCheck c(check_params());
+  EXPECT_EQ(c.judge(10000, 100), CalibrationFrame::kClean);       // 1 %
+  EXPECT_EQ(c.judge(10000, 400), CalibrationFrame::kBetween);     // 4 %: above half the bound
+  EXPECT_EQ(c.judge(10000, 600), CalibrationFrame::kOver);        // 6 %
+  EXPECT_EQ(c.judge(900, 99), CalibrationFrame::kNotJudged);      // 900 in view: too few
+  EXPECT_EQ(c.judge(0, 0), CalibrationFrame::kNotJudged);         // the robot out of view
+  EXPECT_EQ(c.judge(500000, 20001), CalibrationFrame::kOver);     // the count bound, at 4 %
+  EXPECT_EQ(c.judge(400000, 12000), CalibrationFrame::kBetween);  // 3 %, but > half the count
+  // Exactly at the bounds is not over.
+  EXPECT_EQ(c.judge(10000, 500), CalibrationFrame::kBetween);
+  EXPECT_EQ(c.judge(1000000, 20000), CalibrationFrame::kBetween);
+}
+
+TEST(CalibrationCheck, RaisesAfterSustainedOverFramesOnly) {
+  CalibrationCheck c(check_params());
+  // 10 Hz frames, over from t = 0: invalid at the frame 1.0 s after the first over frame.
+  for (int k = 0; k < 10; ++k) {
+    EXPECT_EQ(c.update(k * 100 * kMs, 10000, 1000), CalibrationFrame::kOver);
+    EXPECT_FALSE(c.invalid()) << "frame " << k;
+  }
+  c.update(1000 * kMs, 10000, 1000);
+  EXPECT_TRUE(c.invalid());
+  EXPECT_NEAR(c.last_fraction(), 0.1, 1e-12);
+
+  // A frame in between restarts the run: over frames 0.9 s, one good frame, 0.9 s again.
+  CalibrationCheck d(check_params());
+  MonoTimeNs t = 0;
+  for (int round = 0; round < 5; ++round) {
+    for (int k = 0; k < 10; ++k, t += 100 * kMs) d.update(t, 10000, 1000);
+    d.update(t, 10000, 400);  // between: not over
+    t += 100 * kMs;
+    EXPECT_FALSE(d.invalid()) << "round " << round;
+  }
+  // Frames without the robot in view neither count nor break the run.
+  CalibrationCheck e(check_params());
+  e.update(0, 10000, 1000);
+  e.update(500 * kMs, 0, 0);
+  EXPECT_FALSE(e.invalid());
+  e.update(1000 * kMs, 10000, 1000);
+  EXPECT_TRUE(e.invalid());
+}
+
+TEST(CalibrationCheck, ClearsWithHysteresisAfterSustainedCleanFrames) {
+  CalibrationCheck c(check_params());
+  c.update(0, 10000, 1000);
+  c.update(1000 * kMs, 10000, 1000);
+  ASSERT_TRUE(c.invalid());
+  // Below the bound but above half of it (between): stays invalid however long.
+  for (int k = 1; k <= 100; ++k) c.update(1000 * kMs + k * 100 * kMs, 10000, 400);
+  EXPECT_TRUE(c.invalid());
+  // The robot out of view: no evidence, stays invalid (fail closed).
+  for (int k = 1; k <= 100; ++k) c.update(11000 * kMs + k * 100 * kMs, 0, 0);
+  EXPECT_TRUE(c.invalid());
+  // Clean frames: cleared 3 s after the first clean one, not before.
+  const MonoTimeNs t0 = 30000 * kMs;
+  for (int k = 0; k < 30; ++k) {
+    c.update(t0 + k * 100 * kMs, 10000, 100);
+    EXPECT_TRUE(c.invalid()) << "clean frame " << k;
+  }
+  c.update(t0 + 3000 * kMs, 10000, 100);
+  EXPECT_FALSE(c.invalid());
+}
+
+TEST(CalibrationCheck, DisabledNeverRaises) {
+  CalibrationCheckParams p = check_params();
+  p.enabled = false;
+  CalibrationCheck c(p);
+  for (int k = 0; k < 100; ++k) c.update(k * 100 * kMs, 1000, 100000);
+  EXPECT_FALSE(c.invalid());
+}
+
+TEST_F(PolicyTest, InvalidCalibrationOfAnyCameraIsItsCause) {
+  EXPECT_EQ(evaluate().causes & kCauseInvalidCalibration, 0U);
+  sensors[1].calibration_invalid = true;
+  SafetyPolicyOutput out = evaluate();
+  EXPECT_EQ(out.causes, static_cast<std::uint32_t>(kCauseInvalidCalibration));
+  EXPECT_EQ(out.calibration_sensor, 1U);
+  EXPECT_TRUE(out.required_sensors_ok);  // the sensor itself delivers: not stale or blind
+  EXPECT_EQ(states[1], SensorVerdict::kOk);
+  // An optional camera too: its points are placed wrongly, not merely missing.
+  sensors[1].required = false;
+  out = evaluate();
+  EXPECT_EQ(out.causes, static_cast<std::uint32_t>(kCauseInvalidCalibration));
+  EXPECT_EQ(std::string(fail_safe_cause_name(kCauseInvalidCalibration)), "invalid_calibration");
 }
 
 TEST(PolicyNames, EveryVerdictHasAName) {

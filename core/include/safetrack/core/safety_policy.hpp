@@ -39,6 +39,21 @@
 // Numerics. A non-finite value the caller found on the way to the decision raises
 // kCauseNonFinite.
 //
+// Calibration. Each depth camera counts, every frame, the robot pixels in view (those its
+// self-filter removed, plus those it left within a band just outside its padding) and the misfit
+// ones among them: left in that band (the paper's metric: robot pixels the self-filter failed to
+// remove), or removed but farther from the exact model surface than the depth noise allows
+// (drivers/depth/self_filter.hpp). With the true camera pose only noise tails and obstacles
+// touching the robot are misfits; with a wrong one the robot itself is. A CalibrationCheck per
+// camera judges its frames: a frame is over when more than max_misfit_pixels are misfits, or,
+// with at least min_judged_pixels robot pixels in view, more than max_misfit_fraction of them;
+// clean when both are at most clear_ratio times their bound (the hysteresis); frames with too
+// few robot pixels in view say nothing and change nothing. Over frames for raise_after_s in a
+// row (frame stamps, nothing clean or in between) make the camera's calibration invalid; clean
+// frames for clear_after_s in a row clear it. Any camera, required or not, whose calibration is
+// invalid raises kCauseInvalidCalibration: its points are placed wrongly, which no other
+// sensor's freshness makes up for.
+//
 // Pure, allocation-free, deterministic.
 #include <cstddef>
 #include <cstdint>
@@ -80,14 +95,96 @@ enum class InputVerdict : std::uint8_t {
 };
 std::string_view input_verdict_name(InputVerdict verdict);
 
+struct CalibrationCheckParams {
+  bool enabled{true};
+  double max_misfit_fraction{0.01};        ///< misfit / in view above this: over
+  std::uint32_t min_judged_pixels{1000};   ///< fewer in view: fraction not judged
+  std::uint32_t max_misfit_pixels{20000};  ///< more misfit robot pixels than this: over
+  double raise_after_s{1.0};               ///< over frames this long in a row: invalid [s]
+  double clear_after_s{3.0};               ///< clean frames this long in a row: valid again [s]
+  double clear_ratio{0.5};                 ///< clean: at most this times both bounds
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    a("enabled", enabled, kAny,
+      "judge every depth camera's misfit robot pixels (left in kinect.filter.residual_band_m, or "
+      "removed farther off the model than kinect.filter.fit_tolerance_m) and raise the "
+      "fail-safe cause invalid_calibration when they stay above the bounds");
+    a("max_misfit_fraction", max_misfit_fraction, Bounds{0.0, 1.0, Bounds::kOpenMin},
+      "a frame with more misfit robot pixels than this fraction of the robot pixels in view "
+      "(removed, or left in the residual band) is over the bound (judged only with "
+      "min_judged_pixels in view)");
+    a("min_judged_pixels", min_judged_pixels, Bounds{1, 307200},
+      "frames with fewer robot pixels in view are not judged on the fraction [pixels]");
+    a("max_misfit_pixels", max_misfit_pixels, Bounds{1, 307200},
+      "a frame with more misfit robot pixels than this is over the bound, however much of the "
+      "robot it sees [pixels]");
+    a("raise_after_s", raise_after_s, Bounds{0.0, 60.0},
+      "frames over the bound for this long in a row (by their stamps) make the camera's "
+      "calibration invalid: fail-safe cause invalid_calibration [s]");
+    a("clear_after_s", clear_after_s, Bounds{0.0, 600.0},
+      "frames at most clear_ratio times the bounds for this long in a row clear it [s]");
+    a("clear_ratio", clear_ratio, Bounds{0.0, 1.0, Bounds::kOpenMin},
+      "hysteresis: a frame clears only at most this times both bounds");
+  }
+};
+
+/// One camera's frame as the calibration check judged it.
+enum class CalibrationFrame : std::uint8_t {
+  kNotJudged = 0,  ///< too few robot pixels in view (and the count bound not exceeded)
+  kClean,          ///< at most clear_ratio times both bounds
+  kBetween,        ///< not over, not clean
+  kOver,           ///< above a bound
+};
+
+/// The run-time calibration check of one depth camera (see the header comment). Pure and
+/// allocation-free; feed it every frame of the camera in stamp order.
+class CalibrationCheck {
+ public:
+  explicit CalibrationCheck(const CalibrationCheckParams& params = {}) : params_(params) {}
+
+  /// One frame: `in_view` robot pixels in view, `misfit` of them not fitting the model.
+  /// Returns the frame's judgement; invalid() says the camera's state after it.
+  CalibrationFrame update(MonoTimeNs stamp_ns, std::uint32_t in_view, std::uint32_t misfit);
+  /// The frame's judgement alone, without state.
+  CalibrationFrame judge(std::uint32_t in_view, std::uint32_t misfit) const;
+
+  bool invalid() const { return invalid_; }
+  std::uint32_t last_in_view() const { return last_in_view_; }
+  std::uint32_t last_misfit() const { return last_misfit_; }
+  /// misfit / in view of the last frame (0 without robot pixels in view).
+  double last_fraction() const;
+  const CalibrationCheckParams& params() const { return params_; }
+  /// Since construction: frames judged (not kNotJudged), frames over, the largest misfit fraction
+  /// of a judged frame, and how often the calibration became invalid.
+  std::uint64_t judged_frames() const { return judged_frames_; }
+  std::uint64_t over_frames() const { return over_frames_; }
+  double max_fraction() const { return max_fraction_; }
+  std::uint64_t raised() const { return raised_; }
+
+ private:
+  CalibrationCheckParams params_;
+  bool invalid_{false};
+  bool have_run_{false};  ///< a run of over (valid) or clean (invalid) frames is open
+  MonoTimeNs run_start_ns_{0};
+  std::uint32_t last_in_view_{0};
+  std::uint32_t last_misfit_{0};
+  std::uint64_t judged_frames_{0};
+  std::uint64_t over_frames_{0};
+  double max_fraction_{0.0};
+  std::uint64_t raised_{0};
+};
+
 struct SafetyPolicyParams {
   double max_stamp_lead_ms{5.0};  ///< a stamp further ahead of now is refused [ms]
+  CalibrationCheckParams calibration_check;
 
   template <typename Archive>
   void serialize(Archive& a) {
     a("max_stamp_lead_ms", max_stamp_lead_ms, Bounds{0.0, 100.0},
       "a sensor batch or robot input stamped further ahead of the host clock is refused "
       "(counted, named in health); one within it is taken as stamped now [ms]");
+    a.nested("calibration_check", calibration_check);
   }
 };
 
@@ -100,6 +197,8 @@ struct PolicySensor {
   /// Time between two of its scans (1 / rate_hz): how much older than a fresh one its newest
   /// batch may be without the pipeline being late [ns].
   MonoTimeNs scan_period_ns{0};
+  /// Depth cameras: CalibrationCheck::invalid() after its newest frame.
+  bool calibration_invalid{false};
 };
 
 struct PolicyInput {
@@ -163,6 +262,8 @@ struct SafetyPolicyOutput {
   /// last such one), with kCauseLatencyExceeded.
   std::size_t late_sensor{0};
   MonoTimeNs late_age_ns{0};  ///< the age of that sensor's newest batch
+  /// With kCauseInvalidCalibration: the first sensor whose calibration is invalid.
+  std::size_t calibration_sensor{0};
 };
 
 /// The stamp to keep for data stamped `stamp_ns` arriving at `now_ns`: nullopt when it is more
