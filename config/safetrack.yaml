@@ -258,6 +258,9 @@ sensors:
         ceiling_height_m: 2     # points at or above are ceiling
         grid_size_m: 16         # reduction grid side (robot-centred)
         grid_resolution_m: 0.1  # reduction cell; one point per occupied cell is sent
+        residual_band_m: 0.04   # robot pixels left within this outside the padding are counted
+        fit_tolerance_m: 0.004  # removed pixels farther off the exact surface are off the model
+        fit_tolerance_per_m2: 0.006  # ... plus this times depth^2 (4 sigma of the depth noise)
       max_cells: 2000           # points per batch at most (ring.slot_bytes must hold them)
       min_points_per_cell: 3    # cells with fewer kept pixels are noise
       reopen_min_s: 0.5         # lost camera: first reopen delay; doubles up to reopen_max_s
@@ -272,6 +275,9 @@ sensors:
         padding_m: 0.02         # links enlarged by this
         max_distance_m: 1.5     # farther points ignored (distance +inf)
         octree_resolution_m: 0.05
+      calibration:              # start-up check (safetrack-calibrate's report)
+        required: false         # true: refuse to start without an accepted report for this mount
+        report: ""              # the report file; relative to this config file
 
 inputs:
   odometry:               # robot motion, for ego-motion compensation
@@ -330,6 +336,17 @@ safety:
       right_m: 0.3  # robot base origin to the footprint's right, [-10, 10] m
   policy:
     max_stamp_lead_ms: 5  # a batch or input stamped further ahead of the clock is refused, [0, 100] ms
+    # The run-time calibration check: every depth camera's misfit robot pixels (left within
+    # kinect.filter.residual_band_m, or removed off the model beyond its fit tolerance);
+    # sustained above a bound = fail-safe invalid_calibration.
+    calibration_check:
+      enabled: true
+      max_misfit_fraction: 0.01  # over: more than this of the robot pixels in view misfit, (0, 1]
+      min_judged_pixels: 1000  # fewer robot pixels in view: the fraction is not judged
+      max_misfit_pixels: 20000   # over: more misfit robot pixels than this, whatever is in view
+      raise_after_s: 1         # over frames this long in a row: invalid_calibration
+      clear_after_s: 3         # clean frames this long in a row clear it
+      clear_ratio: 0.5         # clean: at most this times both bounds (hysteresis)
   arm:                    # the arm's links (urdf) swept with the footprint, as discs from above
     enabled: true         # false: the footprint alone
     padding_m: 0.05       # the discs are grown by this, [0, 1] m

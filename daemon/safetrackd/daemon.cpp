@@ -192,6 +192,7 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
   for (std::size_t i = 0; i < config.sensors.size(); ++i) {
     const SensorConfig& sc = config.sensors[i];
     auto sensor = std::make_unique<Sensor>();
+    sensor->calibration = CalibrationCheck(config.safety.policy.calibration_check);
     sensor->config = sc;
     sensor->index = static_cast<std::uint16_t>(i);
     const std::size_t needed = batch_bytes(sc.max_points_per_batch());
@@ -714,6 +715,8 @@ void Daemon::sensor_loop(Sensor& sensor) {
     header.sensor_index = sensor.index;
     header.kind = driver.kind();
     header.close_range_m = r.close_range_min_distance_m;
+    header.robot_pixels = r.robot_pixels;
+    header.robot_misfit_pixels = r.robot_misfit_pixels;
     header.received_ns = r.received_ns;
     header.committed_ns = mono_now_ns();
     std::memcpy(slot.data(), &header, sizeof header);
@@ -888,6 +891,7 @@ void Daemon::fusion_loop() {
         s.seen = true;
         if (h.stamp_ns >= s.last_stamp_ns && h.kind == SensorKind::kDepth3D) {
           s.close_range_m = static_cast<double>(h.close_range_m);
+          (void)s.calibration.update(h.stamp_ns, h.robot_pixels, h.robot_misfit_pixels);
         }
         s.last_stamp_ns = std::max(s.last_stamp_ns, h.stamp_ns);
         // Latency stamps follow the newest batch of the cycle (by acquisition).
@@ -1003,6 +1007,7 @@ void Daemon::fusion_loop() {
       PolicySensor& p = policy_sensors[i];
       p.seen = sensors_[i]->seen;
       p.newest_stamp_ns = sensors_[i]->last_stamp_ns;
+      p.calibration_invalid = sensors_[i]->calibration.invalid();
       // The driver's own verdict after its last acquire, through the one decoder health uses
       // (a value no driver writes decodes as faulted).
       switch (sensor_report(i).condition) {
@@ -1180,6 +1185,9 @@ void Daemon::fusion_loop() {
         ss.stamps_refused = s.stamps_refused;
         ss.status = verdicts[i];
         ss.required = s.config.required;
+        ss.calibration_invalid = s.calibration.invalid();
+        ss.robot_pixels = s.calibration.last_in_view();
+        ss.robot_misfit_pixels = s.calibration.last_misfit();
         std::memcpy(p, &ss, sizeof ss);
         p += sizeof ss;
       }
@@ -1528,6 +1536,21 @@ void Daemon::add_cause_messages(const SnapshotView& v, ipc::dds::HealthSample& h
         sensors.empty() || inputs.empty() ? "" : " and ",
         inputs.empty() ? "" : "inputs " + inputs));
   }
+  if (causes & kCauseInvalidCalibration) {
+    const CalibrationCheckParams& cc = config_.safety.policy.calibration_check;
+    for (std::size_t i = 0; i < v.sensors.size(); ++i) {
+      const SensorSnapshot& s = v.sensors[i];
+      if (!s.calibration_invalid) continue;
+      const auto in_view = static_cast<double>(s.robot_pixels);
+      (void)health.add_message(fmt::format(
+          "invalid calibration: camera '{}' sees the robot where its model is not (misfit robot "
+          "pixels in the last frame {} of {} in view, {:.1f} %; bounds {} pixels or {:.1f} % for "
+          "{} s, safety.policy.calibration_check): is its mount wrong? fail-safe",
+          config_.sensors[i].name, s.robot_misfit_pixels, static_cast<std::uint64_t>(in_view),
+          in_view > 0.0 ? 100.0 * s.robot_misfit_pixels / in_view : 0.0, cc.max_misfit_pixels,
+          100.0 * cc.max_misfit_fraction, format_number(cc.raise_after_s)));
+    }
+  }
   if (causes & kCauseLatencyExceeded) {
     const bool known = p.late_sensor < config_.sensors.size();
     (void)health.add_message(fmt::format(
@@ -1777,6 +1800,14 @@ void Daemon::stop() {
         s->config.name, s->batches, rs.dropped_full + rs.dropped_oversize, s->malformed,
         s->counters.driver_faults.load(), dc.malformed, dc.reconnects, dc.telegrams,
         dc.dropped_superseded, s->counters.dropped_ring_full.load(), s->stamps_refused);
+    if (s->driver->kind() == SensorKind::kDepth3D) {
+      const CalibrationCheck& c = s->calibration;
+      log_->info(
+          "final: sensor '{}': calibration check: {} frames judged, {} over the bound, largest "
+          "fraction of robot pixels left {:.4f}, raised invalid_calibration {} time(s), {} now",
+          s->config.name, c.judged_frames(), c.over_frames(), c.max_fraction(), c.raised(),
+          c.invalid() ? "invalid" : "valid");
+    }
   }
   const auto& stats = fusion_->stats();
   const auto& tc = fusion_->tracker().counters();

@@ -103,6 +103,8 @@ class Daemon {
     std::uint64_t stamps_refused{0};
     MonoTimeNs last_stamp_ns{0};  ///< newest admitted batch, clamped to its arrival (fusion)
     double close_range_m{std::numeric_limits<double>::quiet_NaN()};  ///< fusion thread only
+    /// Depth cameras: the run-time calibration check over its batches (fusion thread only).
+    CalibrationCheck calibration;
     /// The driver as a Kinect, for its own counters (null for other sensors).
     const drivers::kinect::KinectDriver* kinect{nullptr};
     std::thread thread;

@@ -27,6 +27,9 @@ struct SensorSnapshot {
   std::uint64_t stamps_refused{0};  ///< batches refused for a stamp ahead of the clock
   SensorVerdict status{SensorVerdict::kWaiting};  ///< the safety policy's verdict this cycle
   bool required{true};
+  bool calibration_invalid{false};       ///< depth camera: the run-time calibration check says so
+  std::uint32_t robot_pixels{0};         ///< depth camera: robot pixels in view, newest frame
+  std::uint32_t robot_misfit_pixels{0};  ///< ... of which misfits (calibration check)
 };
 
 /// The cycle's safety command, as DDS and CAN carry it.

@@ -361,6 +361,7 @@ AcquireResult KinectDriver::process_frame(MonoTimeNs stamp_ns,
       depth_mm, depth::kKinectWidth, depth::kKinectHeight, base_T_camera_, link_poses_);
   kc_.last_robot_pixels = fr.count(depth::PixelClass::kRobot);
   kc_.last_kept_pixels = fr.count(depth::PixelClass::kKept);
+  kc_.last_robot_misfit_pixels = fr.robot_misfit();
   switch (fr.status) {
     case depth::FrameStatus::kOk:
       break;
@@ -409,6 +410,8 @@ AcquireResult KinectDriver::process_frame(MonoTimeNs stamp_ns,
     kc_.last_close_range_cost_ns = static_cast<std::uint64_t>(mono_ns() - t1);
     r.close_range_min_distance_m = last_close_range_.min_distance_m;
   }
+  r.robot_pixels = fr.count(depth::PixelClass::kRobot) + fr.robot_left;  // in view
+  r.robot_misfit_pixels = fr.robot_misfit();
   r.status = AcquireResult::Status::kBatch;
   r.point_count = n;
   r.stamp_ns = stamp_ns;

@@ -48,6 +48,13 @@ struct BatchHeader {
   /// Depth cameras: smallest 3D distance from the arm's links to an obstacle point of this
   /// frame; NaN: not computed, +inf: nothing within range [m].
   float close_range_m{std::numeric_limits<float>::quiet_NaN()};
+  /// Depth cameras: robot pixels of this frame that do not fit the robot model (left within the
+  /// self-filter's residual band just outside its padding, or removed but farther off the model's
+  /// surface than its fit tolerance), and the robot pixels in view (removed, or left in that
+  /// band): the run-time calibration check's evidence. 0 for other sensors and without a robot
+  /// model [pixels].
+  std::uint32_t robot_misfit_pixels{0};
+  std::uint32_t robot_pixels{0};
   std::uint32_t reserved2{0};
   /// Host monotonic kernel receive time of the socket read that completed this batch's
   /// telegram (frame); 0 when the device has no socket (simulated) [ns].

@@ -29,6 +29,12 @@ struct AcquireResult {
   /// batch's obstacle points [m]. NaN = not computed (no robot model, disabled, no frame, not a
   /// depth driver); +inf = no obstacle point within the monitor's max_distance_m.
   float close_range_min_distance_m{std::numeric_limits<float>::quiet_NaN()};
+  /// Depth cameras with a robot model: robot pixels in view (removed, or left in the residual
+  /// band), and those of them that do not fit the model (left in the self-filter's residual band
+  /// just outside the padding, or removed farther off the surface than its fit tolerance): the
+  /// run-time calibration check's evidence. Both 0 otherwise.
+  std::uint32_t robot_pixels{0};
+  std::uint32_t robot_misfit_pixels{0};
   /// The sensor's condition after this call and its cause, with every status (also kBatch:
   /// a blind lidar still delivers its few points). Held until a scan shows the cause is gone.
   SensorCondition condition{SensorCondition::kOk};

@@ -15,6 +15,10 @@
 // last_close_range(). Points within filter.padding_m of the robot are removed by the self-filter
 // first, so an obstacle touching a link is seen as robot there. The octree build allocates.
 //
+// Robot misfit: every batch carries the frame's removed robot pixels and the robot pixels that do
+// not fit the model (left in filter.residual_band_m, or removed only thanks to the padding:
+// depth::SelfFilter), for the daemon's run-time calibration check.
+//
 // Joint positions: the driver takes the newest value of its input each frame and keeps using the
 // last one it got; how old it is is not checked here (the daemon's fusion thread makes stale joint
 // states a fail-safe cause).
@@ -79,6 +83,7 @@ struct KinectDriverCounters {
   std::uint64_t joint_updates_rejected{0};  ///< taken but ignored: wrong count or not finite
   std::uint64_t last_robot_pixels{0};       ///< pixels of the last frame removed as robot
   std::uint64_t last_kept_pixels{0};        ///< pixels of the last frame kept as obstacles
+  std::uint64_t last_robot_misfit_pixels{0};  ///< robot pixels left or off the model, last frame
   /// Forward kinematics (on a joint update) + self-filter + reduction time of the last frame.
   std::uint64_t last_cost_ns{0};
   std::uint64_t last_close_range_cost_ns{0};  ///< octree build + distances, the last frame
