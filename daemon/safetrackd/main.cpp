@@ -5,11 +5,13 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <new>
 #include <system_error>
 
 #include "daemon.hpp"
+#include "safetrack/daemon/calibration_report.hpp"
 #include "safetrack/daemon/config.hpp"
 #include "safetrack/daemon/logging.hpp"
 
@@ -32,6 +34,15 @@ int run(const std::string& config_path, bool check_only, std::shared_ptr<spdlog:
   if (!model) {
     std::cerr << config_path << ": urdf: " << model.error() << '\n';
     std::cerr << "safetrackd: 1 configuration error(s) in " << config_path << '\n';
+    return kExitConfigError;
+  }
+  // A camera that must be calibrated needs its accepted report, for this very mount.
+  if (const auto refused = safetrack::daemon::check_calibration_reports(
+          *config, std::filesystem::absolute(config_path).parent_path());
+      !refused.empty()) {
+    for (const auto& error : refused) std::cerr << config_path << ": " << error.to_string() << '\n';
+    std::cerr << "safetrackd: " << refused.size() << " configuration error(s) in " << config_path
+              << '\n';
     return kExitConfigError;
   }
   if (check_only) {

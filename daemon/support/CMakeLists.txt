@@ -5,6 +5,7 @@
 add_library(safetrack_daemon_support
   src/config_archive.cpp
   src/config.cpp
+  src/calibration_report.cpp
   src/notify.cpp
   src/watchdog.cpp
   src/realtime.cpp

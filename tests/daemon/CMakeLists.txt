@@ -54,6 +54,19 @@ if(TARGET safetrackd)
   gtest_discover_tests(config_check_test PROPERTIES LABELS daemon TIMEOUT 300)
 endif()
 
+# The start-up calibration check (kinect.calibration.required) as a process, with report files.
+if(TARGET safetrackd)
+  add_executable(calibration_startup_test calibration_startup_test.cpp)
+  target_link_libraries(calibration_startup_test PRIVATE safetrack_test_child_process
+                                                         GTest::gtest_main)
+  target_compile_definitions(calibration_startup_test PRIVATE
+    SAFETRACKD_PATH="$<TARGET_FILE:safetrackd>"
+    SAFETRACK_DEMO_URDF="${PROJECT_SOURCE_DIR}/config/robot/demo_manipulator.urdf")
+  add_dependencies(calibration_startup_test safetrackd)
+  safetrack_target_defaults(calibration_startup_test)
+  gtest_discover_tests(calibration_startup_test PROPERTIES LABELS daemon TIMEOUT 120)
+endif()
+
 # The daemon's input checks and health lines (daemon/safetrackd), without a process.
 if(TARGET safetrack_daemon)
   add_executable(inputs_test inputs_test.cpp)

@@ -296,6 +296,29 @@ struct KinectConfig : drivers::kinect::KinectParams {
   static constexpr std::string_view kTypeName = "kinect";
   static constexpr bool kSimulated = false;
   static constexpr SensorKind kKind = SensorKind::kDepth3D;
+
+  /// The start-up calibration check (calibration_report.hpp).
+  struct Calibration {
+    bool required{false};
+    std::string report;
+
+    template <typename Archive>
+    void serialize(Archive& a) {
+      a("required", required, kAny,
+        "the daemon refuses to start (exit 2) unless calibration.report is an accepted "
+        "safetrack-calibrate report for this camera whose mount equals this sensor's mount and "
+        "kinect.pitch_deg");
+      a("report", report, kAny,
+        "the camera's calibration report (safetrack-calibrate); relative to the config file");
+    }
+  };
+  Calibration calibration;
+
+  template <typename Archive>
+  void serialize(Archive& a) {
+    drivers::kinect::KinectParams::serialize(a);
+    a.nested("calibration", calibration);
+  }
 };
 
 /// Type-specific settings of a sensor; the alternative is chosen by the sensor's `type`.
