@@ -47,6 +47,23 @@ add_dependencies(kinect_pipeline_tests safetrackd safetrack-echo safetrack-faken
 safetrack_target_defaults(kinect_pipeline_tests)
 gtest_discover_tests(kinect_pipeline_tests PROPERTIES LABELS integration_fakenect TIMEOUT 120)
 
+# The run-time calibration check in the daemon: a fakenect recording from the true mount,
+# replayed by the pump with the true and a wrong mount in the config.
+add_executable(calibration_check_tests calibration_check_test.cpp)
+target_link_libraries(calibration_check_tests PRIVATE
+  safetrack_test_child_process nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(calibration_check_tests PRIVATE
+  SAFETRACKD_PATH="$<TARGET_FILE:safetrackd>"
+  SAFETRACK_ECHO_PATH="$<TARGET_FILE:safetrack-echo>"
+  FAKENECT_RECORD_PATH="$<TARGET_FILE:safetrack-fakenect-record>"
+  KINECT_PUMP_PATH="$<TARGET_FILE:safetrack-kinect-pump>"
+  SAFETRACK_DEMO_URDF="${PROJECT_SOURCE_DIR}/config/robot/demo_manipulator.urdf"
+  CYCLONEDDS_LOOPBACK_CONFIG="${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml")
+add_dependencies(calibration_check_tests safetrackd safetrack-echo safetrack-fakenect-record
+                 safetrack-kinect-pump)
+safetrack_target_defaults(calibration_check_tests)
+gtest_discover_tests(calibration_check_tests PROPERTIES LABELS integration_fakenect TIMEOUT 240)
+
 # The robot's inputs (odometry, joint states, plan) published by the test process over DDS to a
 # real safetrackd.
 add_executable(robot_inputs_tests robot_inputs_test.cpp)
