@@ -1543,12 +1543,11 @@ void Daemon::add_cause_messages(const SnapshotView& v, ipc::dds::HealthSample& h
       if (!s.calibration_invalid) continue;
       const auto in_view = static_cast<double>(s.robot_pixels);
       (void)health.add_message(fmt::format(
-          "invalid calibration: camera '{}' sees the robot where its model is not (misfit robot "
-          "pixels in the last frame {} of {} in view, {:.1f} %; bounds {} pixels or {:.1f} % for "
-          "{} s, safety.policy.calibration_check): is its mount wrong? fail-safe",
+          "invalid calibration: camera '{}': {} of {} robot pixels off its model ({:.1f} %; bound "
+          "{:.1f} % or {} for {} s): mount wrong?",
           config_.sensors[i].name, s.robot_misfit_pixels, static_cast<std::uint64_t>(in_view),
-          in_view > 0.0 ? 100.0 * s.robot_misfit_pixels / in_view : 0.0, cc.max_misfit_pixels,
-          100.0 * cc.max_misfit_fraction, format_number(cc.raise_after_s)));
+          in_view > 0.0 ? 100.0 * s.robot_misfit_pixels / in_view : 0.0,
+          100.0 * cc.max_misfit_fraction, cc.max_misfit_pixels, format_number(cc.raise_after_s)));
     }
   }
   if (causes & kCauseLatencyExceeded) {
@@ -1804,7 +1803,8 @@ void Daemon::stop() {
       const CalibrationCheck& c = s->calibration;
       log_->info(
           "final: sensor '{}': calibration check: {} frames judged, {} over the bound, largest "
-          "fraction of robot pixels left {:.4f}, raised invalid_calibration {} time(s), {} now",
+          "misfit fraction of the robot pixels in view {:.4f}, raised invalid_calibration {} "
+          "time(s), {} now",
           s->config.name, c.judged_frames(), c.over_frames(), c.max_fraction(), c.raised(),
           c.invalid() ? "invalid" : "valid");
     }

@@ -51,14 +51,23 @@ robot::RobotModel sphere_robot(double radius) {
   return std::move(*m);
 }
 
+/// A wall at depth 2.0 m, a sphere of radius 0.2 m centred at (2.1, 0, 1.0) (0.1 m behind the
+/// wall plane, so the wall crosses it), camera at height 1 m looking along +x.
+struct SphereInWall {
+  SphereInWall() : poses(m.link_count()) {
+    const std::vector<double> q{2.1};
+    EXPECT_TRUE(m.forward_kinematics(q, poses));
+  }
+  robot::RobotModel m{sphere_robot(0.2)};
+  std::vector<Eigen::Isometry3d> poses;
+  Eigen::Isometry3d cam{camera_looking_forward(1.0)};
+};
+
 TEST(SelfFilterTest, RemovesExactlyThePointsWithinPaddingOfASphere) {
-  // A wall at depth 2.0 m, a sphere of radius 0.2 m centred at (2.1, 0, 1.0) (0.1 m behind the
-  // wall plane, so the wall crosses it), camera at height 1 m looking along +x.
-  const robot::RobotModel m = sphere_robot(0.2);
-  std::vector<double> q{2.1};
-  std::vector<Eigen::Isometry3d> poses(m.link_count());
-  ASSERT_TRUE(m.forward_kinematics(q, poses));
-  const Eigen::Isometry3d cam = camera_looking_forward(1.0);
+  const SphereInWall scene;
+  const robot::RobotModel& m = scene.m;
+  const auto& poses = scene.poses;
+  const Eigen::Isometry3d& cam = scene.cam;
   const CameraIntrinsics in{};
   SelfFilterParams p;
   p.padding_m = 0.05;
@@ -96,11 +105,10 @@ TEST(SelfFilterTest, RemovesExactlyThePointsWithinPaddingOfASphere) {
 // Robot pixels left: exactly the pixels in the band just outside the padding (distance to the
 // sphere's centre in (r + pad, r + pad + band]) that are not floor, none without a band.
 TEST(SelfFilterTest, CountsRobotPixelsLeftInTheBandOutsideThePadding) {
-  const robot::RobotModel m = sphere_robot(0.2);
-  std::vector<double> q{2.1};
-  std::vector<Eigen::Isometry3d> poses(m.link_count());
-  ASSERT_TRUE(m.forward_kinematics(q, poses));
-  const Eigen::Isometry3d cam = camera_looking_forward(1.0);
+  const SphereInWall scene;
+  const robot::RobotModel& m = scene.m;
+  const auto& poses = scene.poses;
+  const Eigen::Isometry3d& cam = scene.cam;
   const CameraIntrinsics in{};
   const std::vector<std::uint16_t> depth(kW * kH, 2000);
   for (const double floor_m : {-10.0, 1.0}) {

@@ -56,8 +56,8 @@ CheckSummary parse_summary(const std::string& log, const std::string& camera) {
   if (at == std::string::npos) return s;
   const std::string rest = log.substr(at + key.size());
   s.found = std::sscanf(rest.c_str(),
-                        "%ld frames judged, %ld over the bound, largest fraction of robot pixels "
-                        "left %lf, raised invalid_calibration %ld",
+                        "%ld frames judged, %ld over the bound, largest misfit fraction of the "
+                        "robot pixels in view %lf, raised invalid_calibration %ld",
                         &s.judged, &s.over, &s.max_fraction, &s.raised) == 4;
   return s;
 }
@@ -117,11 +117,10 @@ struct CalibrationCheckFixture : ::testing::Test {
     ChildProcess daemon(SAFETRACKD_PATH, {"--config", cfg.string()}, env(), dir,
                         "safetrackd-" + robot);
     const std::string timeout = std::to_string(commands / 20 + 40);
-    ChildProcess cmd(
-        SAFETRACK_ECHO_PATH,
-        {"--topic", "safety", "--robot-id", robot, "--domain", std::to_string(domain),
-         "--count", std::to_string(commands), "--timeout-s", timeout},
-        env(), dir, "echo-cmd-" + robot);
+    ChildProcess cmd(SAFETRACK_ECHO_PATH,
+                     {"--topic", "safety", "--robot-id", robot, "--domain", std::to_string(domain),
+                      "--count", std::to_string(commands), "--timeout-s", timeout},
+                     env(), dir, "echo-cmd-" + robot);
     ChildProcess health(SAFETRACK_ECHO_PATH,
                         {"--topic", "health", "--robot-id", robot, "--domain",
                          std::to_string(domain), "--count", "100000", "--timeout-s", timeout},
@@ -197,8 +196,9 @@ TEST_F(CalibrationCheckFixture, WrongMountRaisesInvalidCalibrationTrueMountNever
   EXPECT_TRUE(named) << "no health message names the camera's invalid calibration";
   ASSERT_TRUE(bad.summary.found) << bad.daemon_log;
   EXPECT_GE(bad.summary.raised, 1);
-  std::printf("[ measured ] wrong mount: %ld frames judged, %ld over, largest fraction %.4f\n",
-              bad.summary.judged, bad.summary.over, bad.summary.max_fraction);
+  std::printf(
+      "[ measured ] wrong mount: %ld frames judged, %ld over, largest misfit fraction %.4f\n",
+      bad.summary.judged, bad.summary.over, bad.summary.max_fraction);
 
   const std::string good_robot = "it_calib_true_" + std::to_string(getpid());
   const Run good = run(good_robot, unique_domain(2), Mount{}, 400);
@@ -210,8 +210,9 @@ TEST_F(CalibrationCheckFixture, WrongMountRaisesInvalidCalibrationTrueMountNever
   // The check was live: it judged (nearly) every frame of the ~20 s and never raised.
   EXPECT_GT(good.summary.judged, 100) << good.daemon_log;
   EXPECT_EQ(good.summary.raised, 0);
-  std::printf("[ measured ] true mount: %ld frames judged, %ld over, largest fraction %.4f\n",
-              good.summary.judged, good.summary.over, good.summary.max_fraction);
+  std::printf(
+      "[ measured ] true mount: %ld frames judged, %ld over, largest misfit fraction %.4f\n",
+      good.summary.judged, good.summary.over, good.summary.max_fraction);
 }
 
 }  // namespace
