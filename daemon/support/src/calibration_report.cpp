@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -76,7 +77,11 @@ std::string check_calibration_report(const SensorConfig& sensor, const KinectCon
     NumberFields expected;
     MountConfig m = sensor.mount;
     m.serialize(expected);
-    expected.fields.emplace_back("pitch_deg", kinect.pitch_deg);  // the camera's tilt
+    // The camera's tilt is kinect.pitch_deg (unless the mount form itself gains a pitch_deg).
+    if (std::none_of(expected.fields.begin(), expected.fields.end(),
+                     [](const auto& f) { return f.first == "pitch_deg"; })) {
+      expected.fields.emplace_back("pitch_deg", kinect.pitch_deg);
+    }
     std::map<std::string, bool> known;
     for (const auto& [key, value] : expected.fields) {
       known[key] = true;
