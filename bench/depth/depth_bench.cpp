@@ -3,6 +3,8 @@
 // a box, Kinect-like noise):
 //   BM_SelfFilter/<padding mm>   SelfFilter::process: bad-frame hash, self-filter, height band,
 //                                grid-cell reduction and kept points. Goal < 5 ms on one core.
+//                                With the calibration check's counts (misfit_px: default band).
+//   BM_SelfFilterNoBand/40       the same without the check's residual band (its fit test stays).
 //   BM_ForwardKinematics         forward kinematics of the demo robot (22 links).
 //   BM_LinkDistance/<mode>       octree build (set_points) + min distance of the 7 arm links
 //                                (compute) on the frame's self-filtered points.
@@ -47,10 +49,12 @@ const demo::DemoScene& scene() {
   return s;
 }
 
-void BM_SelfFilter(benchmark::State& state) {
+/// `band_m`: the calibration check's residual band (the default 0.04 m, or 0: its band off).
+void self_filter(benchmark::State& state, double band_m) {
   const auto& s = scene();
   SelfFilterParams p;
   p.padding_m = static_cast<double>(state.range(0)) * 1e-3;
+  p.residual_band_m = band_m;
   SelfFilter f(s.model, s.intrinsics, p);
   std::vector<std::uint16_t> depth = s.depth;
   SelfFilterResult r;
@@ -67,12 +71,20 @@ void BM_SelfFilter(benchmark::State& state) {
   }
   state.counters["tested_px"] = static_cast<double>(f.pixels_tested());
   state.counters["robot_px"] = r.count(PixelClass::kRobot);
+  state.counters["misfit_px"] = r.robot_misfit();
   state.counters["kept_px"] = r.count(PixelClass::kKept);
   state.counters["cells"] = static_cast<double>(r.cells.size());
   state.counters["wall_ms"] =
       benchmark::Counter(1e3 * wall / static_cast<double>(state.iterations()));
 }
+void BM_SelfFilter(benchmark::State& state) {
+  self_filter(state, SelfFilterParams{}.residual_band_m);
+}
 BENCHMARK(BM_SelfFilter)->Arg(40)->Arg(0)->UseManualTime()->Unit(benchmark::kMillisecond);
+void BM_SelfFilterNoBand(benchmark::State& state) {
+  self_filter(state, 0.0);
+}
+BENCHMARK(BM_SelfFilterNoBand)->Arg(40)->UseManualTime()->Unit(benchmark::kMillisecond);
 
 void BM_ForwardKinematics(benchmark::State& state) {
   const auto& s = scene();
