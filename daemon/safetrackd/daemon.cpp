@@ -192,6 +192,7 @@ Expected<std::unique_ptr<Daemon>, std::string> Daemon::configure(
   for (std::size_t i = 0; i < config.sensors.size(); ++i) {
     const SensorConfig& sc = config.sensors[i];
     auto sensor = std::make_unique<Sensor>();
+    sensor->calibration = CalibrationCheck(config.safety.policy.calibration_check);
     sensor->config = sc;
     sensor->index = static_cast<std::uint16_t>(i);
     if (auto fits = check_slot_size(config, i); !fits) return Unexpected{fits.error()};
@@ -826,6 +827,7 @@ void Daemon::fusion_loop() {
         s.seen = true;
         if (h.stamp_ns >= s.last_stamp_ns && h.kind == SensorKind::kDepth3D) {
           s.close_range_m = static_cast<double>(h.close_range_m);
+          (void)s.calibration.update(h.stamp_ns, h.robot_pixels, h.robot_misfit_pixels);
         }
         s.last_stamp_ns = std::max(s.last_stamp_ns, h.stamp_ns);
         // Latency stamps follow the newest batch of the cycle (by acquisition).
@@ -941,6 +943,7 @@ void Daemon::fusion_loop() {
       PolicySensor& p = policy_sensors[i];
       p.seen = sensors_[i]->seen;
       p.newest_stamp_ns = sensors_[i]->last_stamp_ns;
+      p.calibration_invalid = sensors_[i]->calibration.invalid();
       // The driver's own verdict after its last acquire, through the one decoder health uses
       // (a value no driver writes decodes as faulted).
       switch (sensor_report(i).condition) {
@@ -1114,15 +1117,18 @@ void Daemon::fusion_loop() {
         if (s.ring) {
           const ipc::RingStatus rs = s.ring->status();
           ss.ring_drops = rs.dropped_full + rs.dropped_oversize;
+          ss.ring_corrupt_slots = s.ring->corrupt_slots_seen();
+          ss.ring_resyncs = s.ring->index_resyncs_seen();
         }
         ss.malformed = s.malformed;
         ss.last_defect = s.last_defect;
-        ss.ring_corrupt_slots = s.ring->corrupt_slots_seen();
-        ss.ring_resyncs = s.ring->index_resyncs_seen();
         ss.driver_faults = s.counters.driver_faults.load(std::memory_order_relaxed);
         ss.stamps_refused = s.stamps_refused;
         ss.status = verdicts[i];
         ss.required = s.config.required;
+        ss.calibration_invalid = s.calibration.invalid();
+        ss.robot_pixels = s.calibration.last_in_view();
+        ss.robot_misfit_pixels = s.calibration.last_misfit();
         std::memcpy(p, &ss, sizeof ss);
         p += sizeof ss;
       }
@@ -1502,6 +1508,20 @@ void Daemon::add_cause_messages(const SnapshotView& v, ipc::dds::HealthSample& h
         sensors.empty() || inputs.empty() ? "" : " and ",
         inputs.empty() ? "" : "inputs " + inputs));
   }
+  if (causes & kCauseInvalidCalibration) {
+    const CalibrationCheckParams& cc = config_.safety.policy.calibration_check;
+    for (std::size_t i = 0; i < v.sensors.size(); ++i) {
+      const SensorSnapshot& s = v.sensors[i];
+      if (!s.calibration_invalid) continue;
+      const auto in_view = static_cast<double>(s.robot_pixels);
+      (void)health.add_message(fmt::format(
+          "invalid calibration: camera '{}': {} of {} robot pixels off its model ({:.1f} %; bound "
+          "{:.1f} % or {} for {} s): mount wrong?",
+          config_.sensors[i].name, s.robot_misfit_pixels, static_cast<std::uint64_t>(in_view),
+          in_view > 0.0 ? 100.0 * s.robot_misfit_pixels / in_view : 0.0,
+          100.0 * cc.max_misfit_fraction, cc.max_misfit_pixels, format_number(cc.raise_after_s)));
+    }
+  }
   if (causes & kCauseLatencyExceeded) {
     const bool known = p.late_sensor < config_.sensors.size();
     (void)health.add_message(fmt::format(
@@ -1761,7 +1781,16 @@ void Daemon::stop() {
         s->config.name, s->batches, rs.dropped_full + rs.dropped_oversize, s->malformed,
         s->counters.driver_faults.load(), dc.malformed, dc.reconnects, dc.telegrams,
         dc.dropped_superseded, s->counters.dropped_ring_full.load(), s->stamps_refused,
-        s->ring->corrupt_slots_seen(), s->ring->index_resyncs_seen());
+        s->ring ? s->ring->corrupt_slots_seen() : 0, s->ring ? s->ring->index_resyncs_seen() : 0);
+    if (s->config.kind() == SensorKind::kDepth3D) {
+      const CalibrationCheck& c = s->calibration;
+      log_->info(
+          "final: sensor '{}': calibration check: {} frames judged, {} over the bound, largest "
+          "misfit fraction of the robot pixels in view {:.4f}, raised invalid_calibration {} "
+          "time(s), {} now",
+          s->config.name, c.judged_frames(), c.over_frames(), c.max_fraction(), c.raised(),
+          c.invalid() ? "invalid" : "valid");
+    }
   }
   const auto& stats = fusion_->stats();
   const auto& tc = fusion_->tracker().counters();

@@ -380,6 +380,8 @@ void SensorHost::run(const std::atomic<bool>& stop) {
     header.sensor_index = options_.index;
     header.kind = driver.kind();
     header.close_range_m = r.close_range_min_distance_m;
+    header.robot_pixels = r.robot_pixels;
+    header.robot_misfit_pixels = r.robot_misfit_pixels;
     header.received_ns = r.received_ns;
     header.committed_ns = mono_now_ns();
     std::memcpy(slot.data(), &header, sizeof header);
