@@ -7,7 +7,7 @@ target_link_libraries(calibration_tests PRIVATE safetrack_calibration safetrack_
 target_compile_definitions(calibration_tests PRIVATE
   SAFETRACK_DEMO_URDF="${PROJECT_SOURCE_DIR}/config/robot/demo_manipulator.urdf")
 safetrack_target_defaults(calibration_tests)
-gtest_discover_tests(calibration_tests PROPERTIES LABELS core)
+gtest_discover_tests(calibration_tests PROPERTIES LABELS calibration)
 
 # safetrack-calibrate end to end on config/sim-depth.yaml (a real process, its report files).
 add_executable(calibrate_tool_tests calibrate_tool_test.cpp)
@@ -18,4 +18,4 @@ target_compile_definitions(calibrate_tool_tests PRIVATE
   SAFETRACK_SIM_DEPTH_CONFIG="${PROJECT_SOURCE_DIR}/config/sim-depth.yaml")
 add_dependencies(calibrate_tool_tests safetrack-calibrate)
 safetrack_target_defaults(calibrate_tool_tests)
-gtest_discover_tests(calibrate_tool_tests PROPERTIES LABELS integration)
+gtest_discover_tests(calibrate_tool_tests PROPERTIES LABELS calibration)
