@@ -71,19 +71,19 @@ struct PumpFrameHeader {
 };
 
 struct KinectDriverCounters {
-  std::uint64_t frames{0};                  ///< depth frames received
-  std::uint64_t no_data{0};                 ///< acquire() calls without a new frame
-  std::uint64_t stuck{0};                   ///< frames identical to the previous one
-  std::uint64_t all_invalid{0};             ///< frames without a single valid pixel
-  std::uint64_t wrong_size{0};              ///< frames of another size (or a broken pump stream)
-  std::uint64_t open_failures{0};           ///< failed opens (camera missing, pump not started)
-  std::uint64_t lost{0};                    ///< open cameras lost (libfreenect error, pump exit)
-  std::uint64_t cells_dropped{0};           ///< occupied cells beyond max_cells or the slot
-  std::uint64_t last_points{0};             ///< points of the last batch
-  std::uint64_t joint_updates{0};           ///< joint positions taken from the input and used
-  std::uint64_t joint_updates_rejected{0};  ///< taken but ignored: wrong count or not finite
-  std::uint64_t last_robot_pixels{0};       ///< pixels of the last frame removed as robot
-  std::uint64_t last_kept_pixels{0};        ///< pixels of the last frame kept as obstacles
+  std::uint64_t frames{0};                    ///< depth frames received
+  std::uint64_t no_data{0};                   ///< acquire() calls without a new frame
+  std::uint64_t stuck{0};                     ///< frames identical to the previous one
+  std::uint64_t all_invalid{0};               ///< frames without a single valid pixel
+  std::uint64_t wrong_size{0};                ///< frames of another size (or a broken pump stream)
+  std::uint64_t open_failures{0};             ///< failed opens (camera missing, pump not started)
+  std::uint64_t lost{0};                      ///< open cameras lost (libfreenect error, pump exit)
+  std::uint64_t cells_dropped{0};             ///< occupied cells beyond max_cells or the slot
+  std::uint64_t last_points{0};               ///< points of the last batch
+  std::uint64_t joint_updates{0};             ///< joint positions taken from the input and used
+  std::uint64_t joint_updates_rejected{0};    ///< taken but ignored: wrong count or not finite
+  std::uint64_t last_robot_pixels{0};         ///< pixels of the last frame removed as robot
+  std::uint64_t last_kept_pixels{0};          ///< pixels of the last frame kept as obstacles
   std::uint64_t last_robot_misfit_pixels{0};  ///< robot pixels left or off the model, last frame
   /// Forward kinematics (on a joint update) + self-filter + reduction time of the last frame.
   std::uint64_t last_cost_ns{0};
